@@ -1,1 +1,21 @@
-//! graph
+//! The ORION lattice graphs (orion-reference.md §4–§6): the combined graph (prior + belief),
+//! the current graph (optimistic and known-free edges), the ground-truth graph, frontiers and
+//! utilities, and the reference's searches.
+
+mod combined;
+mod current;
+mod frontiers;
+mod gt;
+mod lattice;
+mod quadtree;
+mod search;
+
+pub use combined::{CombinedGraph, CombinedNode};
+pub use current::{CurrentGraph, CurrentNode, NodeStatus};
+pub use frontiers::{global_frontiers, window_frontiers, FrontierSet};
+pub use gt::GtGraph;
+pub use lattice::{
+    key_of_coords, lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, K_SIZE, NODE_RESOLUTION,
+};
+pub use quadtree::QuadOrder;
+pub use search::{dijkstra, dijkstra_until, round2, ucs_path, DijkstraResult, UNREACHED};

@@ -2,5 +2,13 @@
 //! map_server PGM+YAML) and the reference's 4-connected ray walk.
 
 mod grid;
+mod map_server;
+mod orion;
+mod pyfloat;
+mod raywalk;
 
 pub use grid::{codes, Grid, MapInfo};
+pub use map_server::load_map_server;
+pub use orion::{load_orion_pair, read_grey_png, write_grey_png, OrionPair};
+pub use pyfloat::{py_divmod, py_floordiv, round1, round_half_even};
+pub use raywalk::RayWalk;

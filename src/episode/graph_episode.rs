@@ -1,0 +1,499 @@
+use super::conflicts::{resolve, ConflictRules, Request};
+use crate::error::{InputError, InputResult};
+use crate::graph::{
+    key_of_coords, los_clear, node_cell, node_coords, window_frontiers, global_frontiers, Blocks, CombinedGraph,
+    CurrentGraph, GtGraph, NodeKey, Window,
+};
+use crate::map::{codes, OrionPair};
+use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
+use crate::observe::{build_observation, BuiltObservation, ObsInput, Observation};
+use crate::planner::{Decision, Planner, StageRules, TeamView};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use serde::Serialize;
+use std::collections::{HashSet, VecDeque};
+
+/// Sensing positions per move (the reference's NUM_SIM_STEPS).
+const SENSING_POINTS_PER_MOVE: usize = 10;
+
+/// Episode settings. Defaults follow the reference (128 steps) except the conflict rules
+/// (see [`ConflictRules`]).
+#[derive(Clone, Copy, Debug)]
+pub struct EpisodeConfig {
+    pub max_steps: usize,
+    pub conflicts: ConflictRules,
+    /// Seed of the one random draw of an episode (the execution order of arrived agents).
+    pub seed: u64,
+}
+
+impl Default for EpisodeConfig {
+    fn default() -> Self {
+        EpisodeConfig { max_steps: 128, conflicts: ConflictRules::default(), seed: 0 }
+    }
+}
+
+/// How an agent's move is produced at a step.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DecisionKind {
+    Policy,
+    RapidConvergence,
+    BackTrick,
+    Done,
+}
+
+/// Per-step record (positions before the step's moves and what was decided).
+#[derive(Clone, Debug, Serialize)]
+pub struct StepRecord {
+    pub positions: Vec<[f64; 2]>,
+    pub kinds: Vec<DecisionKind>,
+    pub requested: Vec<[f64; 2]>,
+    pub resolved: Vec<[f64; 2]>,
+    pub execution_order: Vec<usize>,
+    pub logp: Vec<Option<Vec<f32>>>,
+    pub termination_logit: Vec<Option<f32>>,
+    pub option: Vec<u8>,
+}
+
+/// Metrics of a finished episode (orion-reference.md §10).
+#[derive(Clone, Debug, Serialize)]
+pub struct EpisodeResult {
+    pub map: String,
+    pub agents: usize,
+    pub planner: String,
+    pub max_dist: f64,
+    pub mean_dist: f64,
+    pub min_dist: f64,
+    /// 0-based index of the step at which the last agent finished (0 when failed).
+    pub steps: usize,
+    pub success: bool,
+    pub explored_rate: f64,
+    pub dist: Vec<f64>,
+    /// Positions of all agents after k steps (k = 0: start).
+    pub trajectory: Vec<Vec<[f64; 2]>>,
+    /// Number of steps at which conflict resolution changed some request.
+    pub conflicts_resolved: usize,
+}
+
+/// A graph-mode episode: the constant description (targets, collaboration lists, GT graph)
+/// and the dynamic team state.
+pub struct GraphEpisode {
+    pub name: String,
+    pub config: EpisodeConfig,
+    pub maps: TeamMaps,
+    pub combined: CombinedGraph,
+    pub current: CurrentGraph,
+    gt: GtGraph,
+    /// Approximate targets (nodes), raw target positions and the approximate-target cells.
+    pub targets: Vec<NodeKey>,
+    pub target_raw: Vec<(f64, f64)>,
+    target_cells: Vec<(i64, i64)>,
+    pub collaboration: Vec<Vec<usize>>,
+    pub positions: Vec<NodeKey>,
+    cells: Vec<(i64, i64)>,
+    pub finding: Vec<bool>,
+    pub reached: Vec<bool>,
+    pub done: Vec<bool>,
+    pub prev_option: Vec<u8>,
+    pub rapid: Vec<bool>,
+    pub back_trick: Vec<bool>,
+    rapid_path: Vec<VecDeque<NodeKey>>,
+    back_path: Vec<VecDeque<NodeKey>>,
+    pub travel: Vec<f64>,
+    pub explored_rate: f64,
+    pub step_index: usize,
+    pub finished_at: Option<usize>,
+    pub trajectory: Vec<Vec<[f64; 2]>>,
+    pub records: Vec<StepRecord>,
+    conflicts_resolved: usize,
+    rng: rand_chacha::ChaCha8Rng,
+    range_cells: i64,
+}
+
+fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
+    ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
+}
+
+/// The 3 targets nearest to agent i's target (own first), fixed for the episode.
+fn collaboration_lists(targets: &[NodeKey]) -> Vec<Vec<usize>> {
+    targets
+        .iter()
+        .map(|&t| {
+            let tc = node_coords(t);
+            let mut idx: Vec<usize> = (0..targets.len()).collect();
+            idx.sort_by(|&a, &b| dist(node_coords(targets[a]), tc).total_cmp(&dist(node_coords(targets[b]), tc)));
+            idx.truncate(3);
+            idx
+        })
+        .collect()
+}
+
+impl GraphEpisode {
+    /// Resets an episode on an ORION map pair with `n_agents` agents (§1.4, §3, §4).
+    pub fn new(pair: &OrionPair, n_agents: usize, config: EpisodeConfig) -> InputResult<Self> {
+        if n_agents == 0 {
+            return Err(InputError::new(&pair.prior_path, "at least one agent is needed"));
+        }
+        if n_agents > 64 {
+            return Err(InputError::new(&pair.prior_path, "at most 64 agents are supported"));
+        }
+        if pair.n_markers() < n_agents {
+            return Err(InputError::new(
+                &pair.prior_path,
+                format!("markers for {} agents only, {n_agents} requested", pair.n_markers()),
+            ));
+        }
+        let mut maps = TeamMaps::new(pair.truth.clone(), pair.prior.clone(), pair.origin.0, pair.origin.1, pair.cell_size);
+        let range_cells = (SENSOR_RANGE_M / maps.cell_size).round_ties_even() as i64;
+        let mut combined = CombinedGraph::from_prior(&maps);
+        let mut current = CurrentGraph::initial(&maps, (0.0, 0.0));
+        let gt = GtGraph::new(&maps);
+        let prior_order = combined.ordered();
+
+        // Starts: agent 0 at (0, 0); others at the first marker cell that is a node of both the
+        // initial prior graph and the ground-truth graph.
+        let mut positions = vec![(0, 0)];
+        for i in 1..n_agents {
+            let found = pair.start_markers[i].iter().find_map(|&(c, r)| {
+                let (x, y) = maps.coords_of(c, r);
+                key_of_coords(x, y).filter(|&k| combined.contains(k) && gt.contains(k))
+            });
+            match found {
+                Some(k) => positions.push(k),
+                None => {
+                    return Err(InputError::new(
+                        &pair.prior_path,
+                        format!("start marker {} of agent {i} contains no lattice node free in both maps", 208 + i),
+                    ))
+                }
+            }
+        }
+        if !combined.contains((0, 0)) || !gt.contains((0, 0)) {
+            return Err(InputError::new(&pair.prior_path, "agent 0's start (marker 208) is not free in both maps"));
+        }
+        let cells: Vec<(i64, i64)> = positions.iter().map(|&k| node_cell(&maps, k)).collect();
+        for &c in &cells {
+            maps.sense_reference(c, range_cells);
+        }
+        maps.update_combined(&cells, range_cells);
+
+        // Approximate targets: the nearest initial prior node that is also a GT node.
+        let mut targets = Vec::new();
+        let mut target_raw = Vec::new();
+        for i in 0..n_agents {
+            let (c, r) = pair.target_cells[i];
+            let raw = maps.coords_of(c, r);
+            let mut cands: Vec<(f64, usize)> =
+                prior_order.iter().enumerate().map(|(j, &k)| (dist(node_coords(k), raw), j)).collect();
+            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let Some(&(_, j)) = cands.iter().find(|(_, j)| gt.contains(prior_order[*j])) else {
+                return Err(InputError::new(&pair.truth_path, format!("no ground-truth node for target of agent {i}")));
+            };
+            targets.push(prior_order[j]);
+            target_raw.push(raw);
+        }
+        combined.set_targets_confident(&targets);
+        let target_cells = targets.iter().map(|&t| node_cell(&maps, t)).collect();
+
+        let changed: HashSet<u32> = maps.take_changed().into_iter().collect();
+        combined.delete_changed(&maps, &changed);
+        current.delete_changed(&maps, &changed);
+
+        let collaboration = collaboration_lists(&targets);
+        let mut ep = GraphEpisode {
+            name: pair.name(),
+            config,
+            maps,
+            combined,
+            current,
+            gt,
+            targets,
+            target_raw,
+            target_cells,
+            collaboration,
+            cells,
+            finding: vec![false; n_agents],
+            reached: vec![false; n_agents],
+            done: vec![false; n_agents],
+            prev_option: vec![0; n_agents],
+            rapid: vec![false; n_agents],
+            back_trick: vec![false; n_agents],
+            rapid_path: vec![VecDeque::new(); n_agents],
+            back_path: vec![VecDeque::new(); n_agents],
+            travel: vec![0.0; n_agents],
+            explored_rate: 0.0,
+            step_index: 0,
+            finished_at: None,
+            trajectory: Vec::new(),
+            records: Vec::new(),
+            conflicts_resolved: 0,
+            rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
+            range_cells,
+            positions,
+        };
+        ep.update_graphs();
+        ep.trajectory.push(ep.position_coords());
+        Ok(ep)
+    }
+
+    pub fn n_agents(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn position_coords(&self) -> Vec<[f64; 2]> {
+        self.positions.iter().map(|&k| [node_coords(k).0, node_coords(k).1]).collect()
+    }
+
+    pub fn is_finished(&self) -> bool {
+        self.done.iter().all(|&d| d) || self.step_index >= self.config.max_steps
+    }
+
+    /// Every agent's graph update (update_posteriori_graph, update_current_graph, visited).
+    fn update_graphs(&mut self) {
+        let global = global_frontiers(&self.maps);
+        for a in 0..self.n_agents() {
+            let loc = node_coords(self.positions[a]);
+            let window = Window::around(&self.maps, loc);
+            let frontiers = window_frontiers(&self.maps, &window);
+            self.combined.update_window(&self.maps, loc, &window, &frontiers, &global);
+            self.current.update_window(&self.maps, loc, &window);
+            self.combined.set_visited(self.positions[a], a);
+        }
+    }
+
+    /// The observation agent `a` reads at the current decision step.
+    pub fn observe(&self, a: usize) -> BuiltObservation {
+        build_observation(&ObsInput {
+            maps: &self.maps,
+            combined: &self.combined,
+            current: &self.current,
+            positions: &self.positions,
+            targets: &self.targets,
+            finding: &self.finding,
+            collaboration: &self.collaboration[a],
+            agent: a,
+            prev_option: self.prev_option[a],
+        })
+    }
+
+    /// Moves agent `a` to `next`, sensing at the 10 intermediate cells.
+    fn move_agent(&mut self, a: usize, next: NodeKey) {
+        let cur = self.cells[a];
+        let nc = node_cell(&self.maps, next);
+        for q in 1..=SENSING_POINTS_PER_MOVE {
+            let t = q as f64 / SENSING_POINTS_PER_MOVE as f64;
+            let c = (
+                (cur.0 as f64 + (nc.0 - cur.0) as f64 * t).round_ties_even() as i64,
+                (cur.1 as f64 + (nc.1 - cur.1) as f64 * t).round_ties_even() as i64,
+            );
+            self.maps.sense_reference(c, self.range_cells);
+        }
+        self.positions[a] = next;
+        self.cells[a] = nc;
+        for (i, &(c, r)) in self.target_cells.iter().enumerate() {
+            if !self.finding[i] && self.maps.current.get(c as usize, r as usize) == codes::FREE {
+                self.finding[i] = true;
+            }
+        }
+    }
+
+    /// Own target within sensor range and visible both ways on the current map.
+    fn target_in_sight(&self, a: usize) -> bool {
+        let (p, t) = (node_coords(self.positions[a]), node_coords(self.targets[a]));
+        if dist(p, t) >= SENSOR_RANGE_M {
+            return false;
+        }
+        let (pc, tc) = (self.cells[a], node_cell(&self.maps, self.targets[a]));
+        los_clear(&self.maps.current, pc, tc, Blocks::OccupiedUnknown) && los_clear(&self.maps.current, tc, pc, Blocks::OccupiedUnknown)
+    }
+
+    /// One decision step: decisions, conflict resolution, moves, map and graph updates.
+    pub fn step(&mut self, planner: &mut dyn Planner) -> anyhow::Result<()> {
+        let n = self.n_agents();
+        let rules = planner.rules();
+        let dual = rules == StageRules::ReferenceDualStage;
+        let last_collab = self.collaboration[n - 1].clone();
+        let found_signal = last_collab.iter().all(|&j| self.finding[j]);
+
+        // Which agents the planner decides for.
+        let mut kinds = vec![DecisionKind::Policy; n];
+        for a in 0..n {
+            kinds[a] = if self.done[a] {
+                DecisionKind::Done
+            } else if dual && !self.reached[a] && self.rapid[a] {
+                DecisionKind::RapidConvergence
+            } else if dual && self.reached[a] && self.back_trick[a] {
+                DecisionKind::BackTrick
+            } else {
+                DecisionKind::Policy
+            };
+        }
+        let policy_agents: Vec<usize> = (0..n).filter(|&a| kinds[a] == DecisionKind::Policy).collect();
+        let observations: Vec<Option<Observation>> = if planner.needs_observations() {
+            (0..n).map(|a| policy_agents.contains(&a).then(|| self.observe(a).obs)).collect()
+        } else {
+            vec![None; n]
+        };
+        let decisions: Vec<Decision> = if policy_agents.is_empty() {
+            Vec::new()
+        } else {
+            let view = TeamView {
+                maps: &self.maps,
+                combined: &self.combined,
+                current: &self.current,
+                positions: &self.positions,
+                targets: &self.targets,
+                reached: &self.reached,
+                done: &self.done,
+                observations: &observations,
+            };
+            planner.decide(&view, &policy_agents)?
+        };
+        anyhow::ensure!(decisions.len() == policy_agents.len(), "planner {} returned {} decisions for {} agents", planner.name(), decisions.len(), policy_agents.len());
+
+        let mut requests: Vec<Request> = vec![(0.0, 0.0); n];
+        let mut dists = vec![0.0; n];
+        let mut logp = vec![None; n];
+        let mut term = vec![None; n];
+        let mut di = 0;
+        for a in 0..n {
+            let here = node_coords(self.positions[a]);
+            let next: NodeKey = match kinds[a] {
+                DecisionKind::Done => {
+                    self.prev_option[a] = 0;
+                    requests[a] = if self.config.conflicts.parked_agents_block { here } else { self.target_raw[a] };
+                    dists[a] = 0.0;
+                    continue;
+                }
+                DecisionKind::RapidConvergence => {
+                    self.prev_option[a] = 0;
+                    self.rapid_path[a].pop_front().unwrap_or(self.positions[a])
+                }
+                DecisionKind::BackTrick => {
+                    self.prev_option[a] = 0;
+                    self.back_path[a].pop_front().unwrap_or(self.positions[a])
+                }
+                DecisionKind::Policy => {
+                    let d = &decisions[di];
+                    di += 1;
+                    self.prev_option[a] = d.option;
+                    logp[a] = d.logp.clone();
+                    term[a] = d.termination_logit;
+                    d.next
+                }
+            };
+            let nc = node_coords(next);
+            requests[a] = nc;
+            let onto_target_counts_zero = kinds[a] != DecisionKind::Policy || self.reached[a];
+            dists[a] = if next == self.targets[a] && onto_target_counts_zero { 0.0 } else { dist(nc, here) };
+            if dual && self.reached[a] && !self.done[a] {
+                if self.finding.iter().all(|&f| f) {
+                    self.back_trick[a] = true;
+                }
+                if self.back_trick[a] && self.back_path[a].is_empty() {
+                    self.back_path[a] = self.gt.path(next, self.targets[a]).into();
+                }
+            }
+        }
+
+        let order = self.combined.ordered();
+        let (resolved, changed) = resolve(&self.combined, &order, &self.positions, &requests, &dists, self.config.conflicts);
+        if changed > 0 {
+            self.conflicts_resolved += 1;
+        }
+
+        // Execution order: not-arrived agents by id, then arrived ones (shuffled when exactly two).
+        let mut exec: Vec<usize> = (0..n).filter(|&a| !self.reached[a]).collect();
+        let mut arrived: Vec<usize> = (0..n).filter(|&a| self.reached[a]).collect();
+        if arrived.len() == 2 {
+            arrived.shuffle(&mut self.rng);
+        }
+        exec.extend(arrived);
+        let positions_before = self.position_coords();
+        let mut arrive_list = Vec::new();
+        let mut executed = Vec::new();
+        for &a in &exec {
+            if self.done[a] {
+                continue;
+            }
+            executed.push(a);
+            let next = key_of_coords(resolved[a].0, resolved[a].1).unwrap_or(self.positions[a]);
+            self.travel[a] += dist(node_coords(self.positions[a]), node_coords(next));
+            self.move_agent(a, next);
+            if !self.reached[a] {
+                if dual && !self.rapid[a] && self.target_in_sight(a) {
+                    let path = self.gt.path(self.positions[a], self.targets[a]);
+                    if !path.is_empty() {
+                        self.rapid[a] = true;
+                        self.rapid_path[a] = path.into();
+                    }
+                }
+                if next == self.targets[a] {
+                    self.reached[a] = true;
+                    arrive_list.push(a);
+                    if !dual {
+                        self.done[a] = true;
+                    }
+                }
+            } else if next == self.targets[a] {
+                self.done[a] = true;
+            }
+        }
+        if dual && found_signal {
+            for &a in &arrive_list {
+                self.done[a] = true;
+            }
+        }
+
+        self.maps.update_combined(&self.cells.clone(), self.range_cells);
+        let changed: HashSet<u32> = self.maps.take_changed().into_iter().collect();
+        self.combined.delete_changed(&self.maps, &changed);
+        self.current.delete_changed(&self.maps, &changed);
+        self.explored_rate = self.maps.explored_rate();
+        self.update_graphs();
+
+        self.records.push(StepRecord {
+            positions: positions_before,
+            kinds,
+            requested: requests.iter().map(|p| [p.0, p.1]).collect(),
+            resolved: resolved.iter().map(|p| [p.0, p.1]).collect(),
+            execution_order: executed,
+            logp,
+            termination_logit: term,
+            option: self.prev_option.clone(),
+        });
+        if self.done.iter().all(|&d| d) && self.finished_at.is_none() {
+            self.finished_at = Some(self.step_index);
+        }
+        self.step_index += 1;
+        self.trajectory.push(self.position_coords());
+        Ok(())
+    }
+
+    /// Runs to the end and returns the metrics.
+    pub fn run(&mut self, planner: &mut dyn Planner) -> anyhow::Result<EpisodeResult> {
+        while !self.is_finished() {
+            self.step(planner)?;
+        }
+        Ok(self.result(planner.name()))
+    }
+
+    pub fn result(&self, planner: &str) -> EpisodeResult {
+        let n = self.n_agents() as f64;
+        let success = self.finished_at.is_some();
+        EpisodeResult {
+            map: self.name.clone(),
+            agents: self.n_agents(),
+            planner: planner.to_string(),
+            max_dist: self.travel.iter().copied().fold(f64::MIN, f64::max),
+            mean_dist: self.travel.iter().sum::<f64>() / n,
+            min_dist: self.travel.iter().copied().fold(f64::MAX, f64::min),
+            steps: self.finished_at.unwrap_or(0),
+            success,
+            explored_rate: self.explored_rate,
+            dist: self.travel.clone(),
+            trajectory: self.trajectory.clone(),
+            conflicts_resolved: self.conflicts_resolved,
+        }
+    }
+}

@@ -1,0 +1,326 @@
+use super::frontiers::FrontierSet;
+use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
+use super::quadtree::QuadOrder;
+use crate::map::{codes, Grid};
+use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
+use std::collections::HashMap;
+
+/// Utility range (metres, strict <).
+pub const UTILITY_RANGE: f64 = 0.8 * SENSOR_RANGE_M;
+/// Utilities at or below this count are zeroed.
+pub const MIN_UTILITY: usize = 2;
+
+/// A node of the combined graph (the reference's `LocalNode`).
+#[derive(Clone, Debug)]
+pub struct CombinedNode {
+    pub key: NodeKey,
+    /// Neighbour set, always containing the node itself.
+    pub neighbors: Vec<NodeKey>,
+    /// 5×5 flags: 1 edge known, −1 not; not reset when a neighbour is deleted (as the reference).
+    matrix: [i8; 25],
+    /// Created from observations (CERTAIN) rather than from the prior.
+    pub certain: bool,
+    /// 1 for nodes (re)created from observations and for target nodes.
+    pub confidence: u8,
+    pub prior_utility: usize,
+    pub cur_utility: usize,
+    prior_frontiers: FrontierSet,
+    cur_frontiers: FrontierSet,
+    /// Bit i set when agent i visited the node.
+    pub visited: u64,
+}
+
+impl CombinedNode {
+    fn new(key: NodeKey, certain: bool) -> Self {
+        let mut matrix = [-1i8; 25];
+        matrix[12] = 1;
+        CombinedNode {
+            key,
+            neighbors: vec![key],
+            matrix,
+            certain,
+            confidence: certain as u8,
+            prior_utility: 0,
+            cur_utility: 0,
+            prior_frontiers: FrontierSet::new(),
+            cur_frontiers: FrontierSet::new(),
+            visited: 0,
+        }
+    }
+}
+
+/// The combined ("prior dict") graph: nodes on FREE/FP cells of the combined map.
+#[derive(Clone, Debug, Default)]
+pub struct CombinedGraph {
+    nodes: HashMap<NodeKey, CombinedNode>,
+    order: QuadOrder,
+}
+
+fn add_to_set(set: &mut Vec<NodeKey>, k: NodeKey) {
+    if !set.contains(&k) {
+        set.push(k);
+    }
+}
+
+fn remove_from_set(set: &mut Vec<NodeKey>, k: NodeKey) {
+    if let Some(i) = set.iter().position(|&x| x == k) {
+        set.swap_remove(i);
+    }
+}
+
+/// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
+fn observable(
+    maps: &TeamMaps,
+    grid: &Grid,
+    node: NodeKey,
+    candidates: impl Iterator<Item = u32>,
+    blocks: Blocks,
+    out: &mut FrontierSet,
+) {
+    let (nx, ny) = node_coords(node);
+    let ncell = node_cell(maps, node);
+    let w = maps.width();
+    for f in candidates {
+        let (c, r) = ((f as usize % w) as i64, (f as usize / w) as i64);
+        let (fx, fy) = maps.coords_of(c, r);
+        let (dx, dy) = (fx - nx, fy - ny);
+        if (dx * dx + dy * dy).sqrt() >= UTILITY_RANGE {
+            continue;
+        }
+        if los_clear(grid, ncell, (c, r), blocks) && los_clear(grid, (c, r), ncell, blocks) {
+            out.insert(f);
+        }
+    }
+}
+
+impl CombinedGraph {
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+    pub fn get(&self, k: NodeKey) -> Option<&CombinedNode> {
+        self.nodes.get(&k)
+    }
+    pub fn contains(&self, k: NodeKey) -> bool {
+        self.nodes.contains_key(&k)
+    }
+    pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
+        self.nodes.get(&k).map(|n| n.neighbors.as_slice())
+    }
+    /// Keys in the reference's node order.
+    pub fn ordered(&self) -> Vec<NodeKey> {
+        self.order.ordered()
+    }
+
+    fn insert(&mut self, node: CombinedNode) {
+        self.order.insert(node.key);
+        self.nodes.insert(node.key, node);
+    }
+
+    /// Removes a node and unlinks it from its neighbours' sets.
+    pub fn remove(&mut self, k: NodeKey) {
+        if let Some(node) = self.nodes.remove(&k) {
+            for nb in node.neighbors {
+                if nb != k {
+                    if let Some(n) = self.nodes.get_mut(&nb) {
+                        remove_from_set(&mut n.neighbors, k);
+                    }
+                }
+            }
+            self.order.remove(k);
+        }
+    }
+
+    /// Initial graph from the prior: a node on every FREE lattice point, add-only edges with
+    /// `check_node_collision` on the prior (§4.3, reset).
+    pub fn from_prior(maps: &TeamMaps) -> Self {
+        Self::from_grid(maps, &maps.prior)
+    }
+
+    /// A graph with a node on every FREE/FP lattice point of `grid` and add-only edges checked
+    /// with `check_node_collision` on it (also used for the ground-truth graph).
+    pub fn from_grid(maps: &TeamMaps, grid: &Grid) -> Self {
+        let mut g = CombinedGraph::default();
+        let w = Window::full(maps);
+        let keys: Vec<NodeKey> = lattice_keys(maps, &w)
+            .into_iter()
+            .filter(|&k| {
+                let (c, r) = node_cell(maps, k);
+                let v = grid.get(c as usize, r as usize);
+                v == codes::FREE || v == codes::FALSE_POSITIVE
+            })
+            .collect();
+        for &k in &keys {
+            g.insert(CombinedNode::new(k, false));
+        }
+        for &k in &keys {
+            g.link_add_only(maps, grid, k, Blocks::OccupiedFalseNegative);
+        }
+        g
+    }
+
+    /// Add-only edge pass over the 24 offsets of `k` whose flag is still −1.
+    fn link_add_only(&mut self, maps: &TeamMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
+        for i in 0..5i32 {
+            for j in 0..5i32 {
+                let idx = (i * 5 + j) as usize;
+                if self.nodes[&k].matrix[idx] != -1 {
+                    continue;
+                }
+                if i == 2 && j == 2 {
+                    continue;
+                }
+                let nb = (k.0 + i - 2, k.1 + j - 2);
+                if !self.nodes.contains_key(&nb) {
+                    continue;
+                }
+                if los_clear(grid, node_cell(maps, k), node_cell(maps, nb), blocks) {
+                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    n.matrix[idx] = 1;
+                    add_to_set(&mut n.neighbors, nb);
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    m.matrix[ridx] = 1;
+                    add_to_set(&mut m.neighbors, k);
+                }
+            }
+        }
+    }
+
+    /// Add/remove edge pass of `k` on the global combined map (§4.3 step 4).
+    fn relink(&mut self, maps: &TeamMaps, k: NodeKey) {
+        let grid = &maps.combined;
+        let kc = node_cell(maps, k);
+        for i in 0..5i32 {
+            for j in 0..5i32 {
+                if i == 2 && j == 2 {
+                    continue;
+                }
+                let nb = (k.0 + i - 2, k.1 + j - 2);
+                if !self.nodes.contains_key(&nb) {
+                    continue;
+                }
+                let idx = (i * 5 + j) as usize;
+                let ridx = ((4 - i) * 5 + (4 - j)) as usize;
+                let nc = node_cell(maps, nb);
+                if los_clear(grid, kc, nc, Blocks::OccupiedFalseNegative) {
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    n.matrix[idx] = 1;
+                    add_to_set(&mut n.neighbors, nb);
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    m.matrix[ridx] = 1;
+                    add_to_set(&mut m.neighbors, k);
+                } else if !los_clear(grid, nc, kc, Blocks::OccupiedFalseNegative) {
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    if n.neighbors.contains(&nb) {
+                        n.matrix[idx] = -1;
+                        remove_from_set(&mut n.neighbors, nb);
+                    }
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    if m.neighbors.contains(&k) {
+                        m.matrix[ridx] = -1;
+                        remove_from_set(&mut m.neighbors, k);
+                    }
+                }
+            }
+        }
+    }
+
+    /// Marks the approximate-target nodes as verified.
+    pub fn set_targets_confident(&mut self, targets: &[NodeKey]) {
+        for t in targets {
+            if let Some(n) = self.nodes.get_mut(t) {
+                n.confidence = 1;
+            }
+        }
+    }
+
+    /// One agent's update (`update_posteriori_graph`, §4.3): create missing nodes in the
+    /// window as CERTAIN with utilities, refresh utilities of CERTAIN nodes within 40 m, and
+    /// re-check edges of window nodes within 24 m on the global combined map.
+    pub fn update_window(
+        &mut self,
+        maps: &TeamMaps,
+        loc: (f64, f64),
+        window: &Window,
+        frontiers: &(FrontierSet, FrontierSet),
+        global: &(FrontierSet, FrontierSet),
+    ) {
+        let keys: Vec<NodeKey> = lattice_keys(maps, window)
+            .into_iter()
+            .filter(|&k| {
+                let (c, r) = node_cell(maps, k);
+                let v = maps.combined.get(c as usize, r as usize);
+                v == codes::FREE || v == codes::FALSE_POSITIVE
+            })
+            .collect();
+        let dist = |k: NodeKey| {
+            let (x, y) = node_coords(k);
+            ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt()
+        };
+        for &k in &keys {
+            match self.nodes.get_mut(&k) {
+                None => {
+                    let mut node = CombinedNode::new(k, true);
+                    observable(maps, &maps.combined, k, frontiers.0.iter().copied(), Blocks::Uncertain, &mut node.prior_frontiers);
+                    observable(maps, &maps.current, k, frontiers.1.iter().copied(), Blocks::OccupiedUnknown, &mut node.cur_frontiers);
+                    node.prior_utility = settle(&mut node.prior_frontiers);
+                    node.cur_utility = settle(&mut node.cur_frontiers);
+                    self.insert(node);
+                }
+                Some(node) => {
+                    if !node.certain || dist(k) > 2.0 * SENSOR_RANGE_M {
+                        continue;
+                    }
+                    node.prior_frontiers.retain(|f| global.0.contains(f));
+                    let new: Vec<u32> = frontiers.0.iter().copied().filter(|f| !node.prior_frontiers.contains(f)).collect();
+                    observable(maps, &maps.combined, k, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
+                    node.prior_utility = settle(&mut node.prior_frontiers);
+                    node.cur_frontiers.retain(|f| global.1.contains(f));
+                    let new: Vec<u32> = frontiers.1.iter().copied().filter(|f| !node.cur_frontiers.contains(f)).collect();
+                    observable(maps, &maps.current, k, new.into_iter(), Blocks::OccupiedUnknown, &mut node.cur_frontiers);
+                    node.cur_utility = settle(&mut node.cur_frontiers);
+                }
+            }
+        }
+        for &k in &keys {
+            if dist(k) < SENSOR_RANGE_M + NODE_RESOLUTION {
+                self.relink(maps, k);
+            }
+        }
+    }
+
+    /// Marks the node at `k` visited by `agent`, clearing its frontiers until the next refresh.
+    pub fn set_visited(&mut self, k: NodeKey, agent: usize) {
+        if let Some(n) = self.nodes.get_mut(&k) {
+            n.visited |= 1 << agent;
+            n.prior_frontiers.clear();
+            n.cur_frontiers.clear();
+            n.prior_utility = 0;
+            n.cur_utility = 0;
+        }
+    }
+
+    /// Deletes every node whose cell is in `changed` (global cell indices).
+    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &std::collections::HashSet<u32>) {
+        let w = maps.width();
+        for k in self.ordered() {
+            let (c, r) = node_cell(maps, k);
+            if changed.contains(&((r as usize * w + c as usize) as u32)) {
+                self.remove(k);
+            }
+        }
+    }
+}
+
+/// Applies the MIN_UTILITY rule and returns the utility.
+fn settle(set: &mut FrontierSet) -> usize {
+    if set.len() <= MIN_UTILITY {
+        set.clear();
+        0
+    } else {
+        set.len()
+    }
+}

@@ -1,0 +1,298 @@
+use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
+use super::quadtree::QuadOrder;
+use crate::map::codes;
+use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
+use std::collections::{HashMap, HashSet, VecDeque};
+
+/// Status of a current-graph node: FREE ⇔ its cell is observed free.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NodeStatus {
+    Unknown,
+    Free,
+}
+
+/// A node of the current graph (the reference's `Current_node`).
+#[derive(Clone, Debug)]
+pub struct CurrentNode {
+    pub key: NodeKey,
+    pub status: NodeStatus,
+    /// Optimistic edges (lines free of OCCUPIED only).
+    pub neighbors_free: Vec<NodeKey>,
+    matrix_free: [i8; 25],
+    /// Known-free edges (lines free of OCCUPIED and UNKNOWN, both ends FREE).
+    pub neighbors: Vec<NodeKey>,
+    matrix: [i8; 25],
+}
+
+impl CurrentNode {
+    fn new(key: NodeKey, status: NodeStatus) -> Self {
+        let mut m = [-1i8; 25];
+        m[12] = 1;
+        CurrentNode { key, status, neighbors_free: vec![key], matrix_free: m, neighbors: vec![key], matrix: m }
+    }
+}
+
+/// The current graph: lattice points reachable through free-or-unknown space, minus the outer
+/// ring fixed at reset.
+#[derive(Clone, Debug, Default)]
+pub struct CurrentGraph {
+    nodes: HashMap<NodeKey, CurrentNode>,
+    order: QuadOrder,
+    /// (x_min, x_max, y_min, y_max) lattice indices of the ring removed at reset.
+    ring: (i32, i32, i32, i32),
+}
+
+fn add(set: &mut Vec<NodeKey>, k: NodeKey) {
+    if !set.contains(&k) {
+        set.push(k);
+    }
+}
+fn remove(set: &mut Vec<NodeKey>, k: NodeKey) {
+    if let Some(i) = set.iter().position(|&x| x == k) {
+        set.swap_remove(i);
+    }
+}
+
+/// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
+/// current map (within the window) that contains `loc`.
+fn connected_keys(maps: &TeamMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
+    let (ww, wh) = (window.width() as usize, window.height() as usize);
+    let cur = &maps.current;
+    let passable = |c: i64, r: i64| {
+        let v = cur.get(c as usize, r as usize);
+        v == codes::FREE || v == codes::UNKNOWN
+    };
+    let mut comp = vec![false; ww * wh];
+    let start = maps.cell_of(loc.0, loc.1);
+    if window.contains(start) && passable(start.0, start.1) {
+        let mut q = VecDeque::new();
+        let li = |c: i64, r: i64| (r - window.r0) as usize * ww + (c - window.c0) as usize;
+        comp[li(start.0, start.1)] = true;
+        q.push_back(start);
+        while let Some((c, r)) = q.pop_front() {
+            for dc in -1..=1 {
+                for dr in -1..=1 {
+                    let (cc, rr) = (c + dc, r + dr);
+                    if (dc == 0 && dr == 0) || !window.contains((cc, rr)) {
+                        continue;
+                    }
+                    let i = li(cc, rr);
+                    if !comp[i] && passable(cc, rr) {
+                        comp[i] = true;
+                        q.push_back((cc, rr));
+                    }
+                }
+            }
+        }
+    }
+    lattice_keys(maps, window)
+        .into_iter()
+        .filter(|&k| {
+            let (c, r) = node_cell(maps, k);
+            comp[(r - window.r0) as usize * ww + (c - window.c0) as usize]
+        })
+        .collect()
+}
+
+impl CurrentGraph {
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+    pub fn get(&self, k: NodeKey) -> Option<&CurrentNode> {
+        self.nodes.get(&k)
+    }
+    pub fn status(&self, k: NodeKey) -> Option<NodeStatus> {
+        self.nodes.get(&k).map(|n| n.status)
+    }
+    pub fn is_free(&self, k: NodeKey) -> bool {
+        self.status(k) == Some(NodeStatus::Free)
+    }
+    pub fn ordered(&self) -> Vec<NodeKey> {
+        self.order.ordered()
+    }
+    /// Known-free neighbour set.
+    pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
+        self.nodes.get(&k).map(|n| n.neighbors.as_slice())
+    }
+    /// Optimistic neighbour set.
+    pub fn neighbors_free(&self, k: NodeKey) -> Option<&[NodeKey]> {
+        self.nodes.get(&k).map(|n| n.neighbors_free.as_slice())
+    }
+    /// FREE nodes in node order.
+    pub fn free_nodes(&self) -> Vec<NodeKey> {
+        self.ordered().into_iter().filter(|&k| self.is_free(k)).collect()
+    }
+
+    fn insert(&mut self, node: CurrentNode) {
+        self.order.insert(node.key);
+        self.nodes.insert(node.key, node);
+    }
+
+    fn in_ring(&self, k: NodeKey) -> bool {
+        let (x0, x1, y0, y1) = self.ring;
+        k.0 == x0 || k.0 == x1 || k.1 == y0 || k.1 == y1
+    }
+
+    /// Reset (`update_all_current_graph`): called on the all-unknown current map, so every
+    /// lattice point of the map except the outer ring becomes an UNKNOWN node with optimistic
+    /// add-only edges.
+    pub fn initial(maps: &TeamMaps, loc: (f64, f64)) -> Self {
+        let mut g = CurrentGraph::default();
+        let keys = connected_keys(maps, &Window::full(maps), loc);
+        if keys.is_empty() {
+            return g;
+        }
+        let x0 = keys.iter().map(|k| k.0).min().unwrap();
+        let x1 = keys.iter().map(|k| k.0).max().unwrap();
+        let y0 = keys.iter().map(|k| k.1).min().unwrap();
+        let y1 = keys.iter().map(|k| k.1).max().unwrap();
+        g.ring = (x0, x1, y0, y1);
+        let keys: Vec<NodeKey> = keys.into_iter().filter(|&k| !g.in_ring(k)).collect();
+        for &k in &keys {
+            if !g.nodes.contains_key(&k) {
+                g.insert(CurrentNode::new(k, NodeStatus::Unknown));
+            }
+        }
+        for &k in &keys {
+            g.link_free_add_only(maps, k);
+        }
+        g
+    }
+
+    fn link_free_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
+        for i in 0..5i32 {
+            for j in 0..5i32 {
+                let idx = (i * 5 + j) as usize;
+                if self.nodes[&k].matrix_free[idx] != -1 || (i == 2 && j == 2) {
+                    continue;
+                }
+                let nb = (k.0 + i - 2, k.1 + j - 2);
+                if !self.nodes.contains_key(&nb) {
+                    continue;
+                }
+                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::Occupied) {
+                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    n.matrix_free[idx] = 1;
+                    add(&mut n.neighbors_free, nb);
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    m.matrix_free[ridx] = 1;
+                    add(&mut m.neighbors_free, k);
+                }
+            }
+        }
+    }
+
+    fn relink_free(&mut self, maps: &TeamMaps, k: NodeKey) {
+        let grid = &maps.current;
+        let kc = node_cell(maps, k);
+        for i in 0..5i32 {
+            for j in 0..5i32 {
+                if i == 2 && j == 2 {
+                    continue;
+                }
+                let nb = (k.0 + i - 2, k.1 + j - 2);
+                if !self.nodes.contains_key(&nb) {
+                    continue;
+                }
+                let idx = (i * 5 + j) as usize;
+                let ridx = ((4 - i) * 5 + (4 - j)) as usize;
+                let nc = node_cell(maps, nb);
+                if los_clear(grid, kc, nc, Blocks::Occupied) {
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    n.matrix_free[idx] = 1;
+                    add(&mut n.neighbors_free, nb);
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    m.matrix_free[ridx] = 1;
+                    add(&mut m.neighbors_free, k);
+                } else if !los_clear(grid, nc, kc, Blocks::Occupied) {
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    if n.neighbors_free.contains(&nb) {
+                        n.matrix_free[idx] = -1;
+                        remove(&mut n.neighbors_free, nb);
+                    }
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    if m.neighbors_free.contains(&k) {
+                        m.matrix_free[ridx] = -1;
+                        remove(&mut m.neighbors_free, k);
+                    }
+                }
+            }
+        }
+    }
+
+    fn link_known_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
+        for i in 0..5i32 {
+            for j in 0..5i32 {
+                let idx = (i * 5 + j) as usize;
+                if self.nodes[&k].matrix[idx] != -1 || (i == 2 && j == 2) {
+                    continue;
+                }
+                let nb = (k.0 + i - 2, k.1 + j - 2);
+                match self.nodes.get(&nb) {
+                    Some(m) if m.status == NodeStatus::Free => {}
+                    _ => continue,
+                }
+                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::OccupiedUnknown) {
+                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
+                    let n = self.nodes.get_mut(&k).unwrap();
+                    n.matrix[idx] = 1;
+                    add(&mut n.neighbors, nb);
+                    let m = self.nodes.get_mut(&nb).unwrap();
+                    m.matrix[ridx] = 1;
+                    add(&mut m.neighbors, k);
+                }
+            }
+        }
+    }
+
+    /// One agent's update (`update_current_graph`, §4.4).
+    pub fn update_window(&mut self, maps: &TeamMaps, loc: (f64, f64), window: &Window) {
+        let keys: Vec<NodeKey> = connected_keys(maps, window, loc).into_iter().filter(|&k| !self.in_ring(k)).collect();
+        for &k in &keys {
+            if !self.nodes.contains_key(&k) {
+                self.insert(CurrentNode::new(k, NodeStatus::Free));
+            }
+        }
+        for &k in &keys {
+            let (x, y) = node_coords(k);
+            if ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt() < SENSOR_RANGE_M + NODE_RESOLUTION {
+                self.relink_free(maps, k);
+                if self.nodes[&k].status == NodeStatus::Free {
+                    self.link_known_add_only(maps, k);
+                }
+            }
+        }
+    }
+
+    /// Deletes every node whose cell is in `changed` and unlinks it from both neighbour sets.
+    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &HashSet<u32>) {
+        let w = maps.width();
+        for k in self.ordered() {
+            let (c, r) = node_cell(maps, k);
+            if !changed.contains(&((r as usize * w + c as usize) as u32)) {
+                continue;
+            }
+            if let Some(node) = self.nodes.remove(&k) {
+                for nb in node.neighbors {
+                    if nb != k {
+                        if let Some(n) = self.nodes.get_mut(&nb) {
+                            remove(&mut n.neighbors, k);
+                        }
+                    }
+                }
+                for nb in node.neighbors_free {
+                    if nb != k {
+                        if let Some(n) = self.nodes.get_mut(&nb) {
+                            remove(&mut n.neighbors_free, k);
+                        }
+                    }
+                }
+                self.order.remove(k);
+            }
+        }
+    }
+}

@@ -1,0 +1,47 @@
+use super::combined::CombinedGraph;
+use super::lattice::NodeKey;
+use super::search::{dijkstra, ucs_path};
+use crate::mapping::TeamMaps;
+
+/// The ground-truth graph (FREE lattice points of the truth, 5×5 edges). Used only by the
+/// reference's privileged scripted moves, by metrics and to place starts and targets — never
+/// by the observation builder.
+#[derive(Clone, Debug)]
+pub struct GtGraph {
+    graph: CombinedGraph,
+}
+
+impl GtGraph {
+    pub fn new(maps: &TeamMaps) -> Self {
+        GtGraph { graph: CombinedGraph::from_grid(maps, &maps.truth) }
+    }
+
+    pub fn contains(&self, k: NodeKey) -> bool {
+        self.graph.contains(k)
+    }
+
+    pub fn len(&self) -> usize {
+        self.graph.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.graph.is_empty()
+    }
+
+    /// The reference's scripted path: its "A*" on the truth, with the Dijkstra tree as
+    /// fallback (which gives [] when the goal is unreachable).
+    pub fn path(&self, from: NodeKey, to: NodeKey) -> Vec<NodeKey> {
+        match ucs_path(from, to, |k| self.graph.neighbors(k)) {
+            Some((p, _)) => p,
+            None => {
+                let order = self.graph.ordered();
+                dijkstra(&order, from, |k| self.graph.neighbors(k)).path_to(to)
+            }
+        }
+    }
+
+    /// Shortest ground-truth distance (metres, edges rounded to 0.01), or None.
+    pub fn distance(&self, from: NodeKey, to: NodeKey) -> Option<f64> {
+        ucs_path(from, to, |k| self.graph.neighbors(k)).map(|(_, d)| d)
+    }
+}

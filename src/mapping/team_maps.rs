@@ -1,0 +1,183 @@
+use crate::map::{codes, round1, round_half_even, Grid, RayWalk};
+
+/// Sensor range of the reference (metres).
+pub const SENSOR_RANGE_M: f64 = 20.0;
+
+/// The maps one team shares ("perfect communication"), plus the bookkeeping of which cells
+/// changed since the graphs last looked (the reference's "increase mask").
+#[derive(Clone, Debug)]
+pub struct TeamMaps {
+    /// Ground truth (FREE / OCCUPIED). Read only by the graph-mode sensor, metrics and the
+    /// reference's privileged scripted moves; never by the observation builder.
+    pub truth: Grid,
+    /// The prior map (FREE / OCCUPIED).
+    pub prior: Grid,
+    /// Observed cells only (FREE / OCCUPIED / UNKNOWN).
+    pub current: Grid,
+    /// The combined map ("robot belief"): prior overwritten by observations plus shadow marks.
+    pub combined: Grid,
+    /// The persistent belief mask (127 untouched, 255 seen, 1 shadow).
+    pub mask: Grid,
+    pub origin_x: f64,
+    pub origin_y: f64,
+    pub cell_size: f64,
+    /// Cells of `current` whose value changed since `take_changed`.
+    changed: Vec<u32>,
+    changed_flag: Vec<bool>,
+    truth_free: usize,
+}
+
+impl TeamMaps {
+    pub fn new(truth: Grid, prior: Grid, origin_x: f64, origin_y: f64, cell_size: f64) -> Self {
+        let (w, h) = (truth.width, truth.height);
+        let truth_free = truth.count(codes::FREE);
+        TeamMaps {
+            combined: prior.clone(),
+            prior,
+            current: Grid::filled(w, h, codes::UNKNOWN),
+            mask: Grid::filled(w, h, codes::UNKNOWN),
+            truth,
+            origin_x,
+            origin_y,
+            cell_size,
+            changed: Vec::new(),
+            changed_flag: vec![false; w * h],
+            truth_free,
+        }
+    }
+
+    pub fn width(&self) -> usize {
+        self.truth.width
+    }
+    pub fn height(&self) -> usize {
+        self.truth.height
+    }
+
+    /// World → cell (round half to even, as the reference).
+    #[inline]
+    pub fn cell_of(&self, x: f64, y: f64) -> (i64, i64) {
+        (
+            round_half_even((x - self.origin_x) / self.cell_size) as i64,
+            round_half_even((y - self.origin_y) / self.cell_size) as i64,
+        )
+    }
+
+    /// Cell → world, rounded to 0.1 m.
+    #[inline]
+    pub fn coords_of(&self, col: i64, row: i64) -> (f64, f64) {
+        (round1(col as f64 * self.cell_size + self.origin_x), round1(row as f64 * self.cell_size + self.origin_y))
+    }
+
+    /// Writes one observed value into the current map, recording the change.
+    #[inline]
+    pub fn observe_cell(&mut self, idx: usize, value: u8) {
+        if self.current.data[idx] != value {
+            self.current.data[idx] = value;
+            if !self.changed_flag[idx] {
+                self.changed_flag[idx] = true;
+                self.changed.push(idx as u32);
+            }
+        }
+    }
+
+    /// The reference sensor at `cell`: 720 rays of `range_cells`, each writing free cells and
+    /// the first obstacle from the ground truth, never the exact end cell (§3.2).
+    pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
+        let (w, h) = (self.width(), self.height());
+        let inc = 0.5 / 180.0 * std::f64::consts::PI;
+        let mut angle = 0.0f64;
+        let (x0, y0) = cell;
+        while angle < 2.0 * std::f64::consts::PI {
+            let x1 = round_half_even(x0 as f64 + angle.cos() * range_cells as f64) as i64;
+            let y1 = round_half_even(y0 as f64 + angle.sin() * range_cells as f64) as i64;
+            let mut hits = 0;
+            for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
+                let idx = y as usize * w + x as usize;
+                let k = self.truth.data[idx];
+                if k == codes::OCCUPIED {
+                    hits += 1;
+                    if hits >= 2 {
+                        break;
+                    }
+                } else if hits > 0 {
+                    break;
+                }
+                if end {
+                    break;
+                }
+                self.observe_cell(idx, k);
+            }
+            angle += inc;
+        }
+    }
+
+    /// Belief-mask rays from `cell` over the current map (§3.3).
+    fn mask_rays(&mut self, cell: (i64, i64), range_cells: i64) {
+        let (w, h) = (self.width(), self.height());
+        let inc = 0.5 / 180.0 * std::f64::consts::PI;
+        let mut angle = 0.0f64;
+        let (x0, y0) = cell;
+        while angle < 2.0 * std::f64::consts::PI {
+            let x1 = round_half_even(x0 as f64 + angle.cos() * range_cells as f64) as i64;
+            let y1 = round_half_even(y0 as f64 + angle.sin() * range_cells as f64) as i64;
+            let mut old: Option<u8> = None;
+            for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
+                let idx = y as usize * w + x as usize;
+                let k = self.current.data[idx];
+                if old == Some(codes::FREE) && k == codes::UNKNOWN {
+                    break;
+                }
+                if end {
+                    break;
+                }
+                if k == codes::OCCUPIED {
+                    self.mask.data[idx] = 255;
+                } else if k == codes::UNKNOWN {
+                    self.mask.data[idx] = 1;
+                } else {
+                    self.mask.data[idx] = 255;
+                }
+                old = Some(k);
+            }
+            angle += inc;
+        }
+    }
+
+    /// Rebuilds the combined map after a step: belief-mask rays from every agent cell, then
+    /// observed cells overwrite the prior and unobserved shadow cells become FN (prior
+    /// obstacle) or FP (prior free).
+    pub fn update_combined(&mut self, agent_cells: &[(i64, i64)], range_cells: i64) {
+        for &c in agent_cells {
+            self.mask_rays(c, range_cells);
+        }
+        for i in 0..self.current.data.len() {
+            let cur = self.current.data[i];
+            if cur != codes::UNKNOWN {
+                self.combined.data[i] = cur;
+            } else if self.mask.data[i] == 1 {
+                let b = self.combined.data[i];
+                self.combined.data[i] = if b == codes::OCCUPIED || b == codes::FALSE_NEGATIVE {
+                    codes::FALSE_NEGATIVE
+                } else {
+                    codes::FALSE_POSITIVE
+                };
+            }
+        }
+    }
+
+    /// The cells of `current` that changed since the last call (the increase mask).
+    pub fn take_changed(&mut self) -> Vec<u32> {
+        for &i in &self.changed {
+            self.changed_flag[i as usize] = false;
+        }
+        std::mem::take(&mut self.changed)
+    }
+
+    /// (#current-map cells FREE) / (#ground-truth cells FREE).
+    pub fn explored_rate(&self) -> f64 {
+        if self.truth_free == 0 {
+            return 0.0;
+        }
+        self.current.count(codes::FREE) as f64 / self.truth_free as f64
+    }
+}
