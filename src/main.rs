@@ -12,14 +12,30 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Graph-mode evaluation: one episode per ORION map pair, Table I summary.
+    Eval(cli::eval::Args),
+    /// Run to decision step K and write every agent's observation (reference fixture format).
+    Observe(cli::observe::Args),
+    /// Load a map (map_server YAML or ORION PNG) and print what was understood.
+    Map(cli::map::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {
+    let result = match cli.command {
+        Command::Eval(a) => cli::eval::run(a),
+        Command::Observe(a) => cli::observe::run(a),
+        Command::Map(a) => cli::map::run(a),
     };
     if let Err(err) = result {
-        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
+        let code = if err
+            .chain()
+            .any(|e| e.downcast_ref::<InputError>().is_some())
+        {
+            2
+        } else {
+            1
+        };
         eprintln!("error: {err:#}");
         std::process::exit(code);
     }

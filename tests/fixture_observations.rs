@@ -23,7 +23,10 @@ fn episode_for(case: &Value) -> GraphEpisode {
     let truth = maps.join(case["ground_truth_map"].as_str().unwrap());
     let n = case["n_agents"].as_u64().unwrap() as usize;
     let pair = load_orion_pair(&prior, &truth, n).unwrap();
-    let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), ..EpisodeConfig::default() };
+    let cfg = EpisodeConfig {
+        conflicts: ConflictRules::reference(),
+        ..EpisodeConfig::default()
+    };
     GraphEpisode::new(&pair, n, cfg).unwrap()
 }
 
@@ -33,16 +36,30 @@ fn key(p: &[f64]) -> Key {
 }
 
 /// Compares one observation; returns (mismatch messages, number of guidepost tie cases).
-fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) -> (Vec<String>, usize) {
+fn compare(
+    ours: &Observation,
+    refj: &Value,
+    ep: &GraphEpisode,
+    agent: usize,
+) -> (Vec<String>, usize) {
     let mut errs = Vec::new();
-    let ref_nodes: Vec<Key> = refj["nodes"].as_array().unwrap().iter().map(|v| key(&serde_json::from_value::<Vec<f64>>(v.clone()).unwrap())).collect();
+    let ref_nodes: Vec<Key> = refj["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| key(&serde_json::from_value::<Vec<f64>>(v.clone()).unwrap()))
+        .collect();
     let our_nodes: Vec<Key> = ours.nodes.iter().map(|p| key(p)).collect();
     let mut a = ref_nodes.clone();
     a.sort();
     let mut b = our_nodes.clone();
     b.sort();
     if a != b {
-        errs.push(format!("node sets differ: ref {} ours {}", a.len(), b.len()));
+        errs.push(format!(
+            "node sets differ: ref {} ours {}",
+            a.len(),
+            b.len()
+        ));
         return (errs, 0);
     }
     let our_idx: HashMap<Key, usize> = our_nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
@@ -53,12 +70,18 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
     for (ri, (rf, rn)) in ni.iter().zip(&nni).enumerate() {
         let oi = map_ref(ri);
         for c in 0..9 {
-            for (name, refv, ourv) in [("node_inputs", rf[c], ours.node_inputs[oi][c]), ("navi_node_inputs", rn[c], ours.navi_node_inputs[oi][c])] {
+            for (name, refv, ourv) in [
+                ("node_inputs", rf[c], ours.node_inputs[oi][c]),
+                ("navi_node_inputs", rn[c], ours.navi_node_inputs[oi][c]),
+            ] {
                 if (refv - ourv as f64).abs() > 1e-6 {
                     if c == 7 || c == 8 {
                         guidepost_diff[c - 7] = true;
                     } else {
-                        errs.push(format!("{name}[{:?}][{c}]: ref {refv} ours {ourv}", ref_nodes[ri]));
+                        errs.push(format!(
+                            "{name}[{:?}][{c}]: ref {refv} ours {ourv}",
+                            ref_nodes[ri]
+                        ));
                     }
                 }
             }
@@ -69,10 +92,16 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
         for (ri, list) in r.iter().enumerate() {
             let mut want: Vec<Key> = list.iter().map(|&j| ref_nodes[j]).collect();
             want.sort();
-            let mut got: Vec<Key> = ours_adj[map_ref(ri)].iter().map(|&j| our_nodes[j as usize]).collect();
+            let mut got: Vec<Key> = ours_adj[map_ref(ri)]
+                .iter()
+                .map(|&j| our_nodes[j as usize])
+                .collect();
             got.sort();
             if want != got {
-                errs.push(format!("{field}[{:?}]: ref {want:?} ours {got:?}", ref_nodes[ri]));
+                errs.push(format!(
+                    "{field}[{:?}]: ref {want:?} ours {got:?}",
+                    ref_nodes[ri]
+                ));
             }
         }
     }
@@ -80,7 +109,12 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
     if ref_nodes[rc] != our_nodes[ours.current_index] {
         errs.push("current_index differs".into());
     }
-    let rce: Vec<Key> = refj["current_edge"].as_array().unwrap().iter().map(|j| ref_nodes[j.as_u64().unwrap() as usize]).collect();
+    let rce: Vec<Key> = refj["current_edge"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| ref_nodes[j.as_u64().unwrap() as usize])
+        .collect();
     let oce: Vec<Key> = ours.current_edge.iter().map(|&j| our_nodes[j]).collect();
     let (mut s1, mut s2) = (rce.clone(), oce.clone());
     s1.sort();
@@ -89,8 +123,18 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
         errs.push(format!("current_edge: ref {rce:?} ours {oce:?}"));
     }
     let rpm: Vec<u8> = serde_json::from_value(refj["edge_padding_mask"].clone()).unwrap();
-    let rpad: Vec<Key> = rce.iter().zip(&rpm).filter(|(_, &m)| m == 1).map(|(k, _)| *k).collect();
-    let opad: Vec<Key> = oce.iter().zip(&ours.edge_padding_mask).filter(|(_, &m)| m == 1).map(|(k, _)| *k).collect();
+    let rpad: Vec<Key> = rce
+        .iter()
+        .zip(&rpm)
+        .filter(|(_, &m)| m == 1)
+        .map(|(k, _)| *k)
+        .collect();
+    let opad: Vec<Key> = oce
+        .iter()
+        .zip(&ours.edge_padding_mask)
+        .filter(|(_, &m)| m == 1)
+        .map(|(k, _)| *k)
+        .collect();
     if rpad != opad {
         errs.push("edge_padding_mask differs".into());
     }
@@ -101,16 +145,32 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
             continue;
         }
         let col = 7 + gi;
-        let rset: Vec<Key> = ni.iter().enumerate().filter(|(_, f)| f[col] > 0.5).map(|(i, _)| ref_nodes[i]).collect();
-        let oset: Vec<Key> = (0..our_nodes.len()).filter(|&i| ours.node_inputs[i][col] > 0.5).map(|i| our_nodes[i]).collect();
+        let rset: Vec<Key> = ni
+            .iter()
+            .enumerate()
+            .filter(|(_, f)| f[col] > 0.5)
+            .map(|(i, _)| ref_nodes[i])
+            .collect();
+        let oset: Vec<Key> = (0..our_nodes.len())
+            .filter(|&i| ours.node_inputs[i][col] > 0.5)
+            .map(|i| our_nodes[i])
+            .collect();
         let built = ep.observe(agent);
-        let path = if gi == 0 { &built.navi_path } else { &built.explore_path };
-        let end = path.last().map(|k| key(&[k.0 as f64 * 4.0, k.1 as f64 * 4.0]));
+        let path = if gi == 0 {
+            &built.navi_path
+        } else {
+            &built.explore_path
+        };
+        let end = path
+            .last()
+            .map(|k| key(&[k.0 as f64 * 4.0, k.1 as f64 * 4.0]));
         let ok = end.is_some_and(|e| rset.contains(&e)) && rset.len() == oset.len();
         if ok {
             ties += 1;
         } else {
-            errs.push(format!("guidepost column {col}: ref {rset:?} ours {oset:?}"));
+            errs.push(format!(
+                "guidepost column {col}: ref {rset:?} ours {oset:?}"
+            ));
         }
     }
     (errs, ties)
@@ -122,13 +182,20 @@ fn check_case(case: &str) {
     let ep = episode_for(&a0);
     // Maps cell for cell.
     let dir = shared().join("fixtures/orion-reference");
-    for (png, grid) in [(format!("{case}_current.png"), &ep.maps.current), (format!("{case}_combined.png"), &ep.maps.combined)] {
+    for (png, grid) in [
+        (format!("{case}_current.png"), &ep.maps.current),
+        (format!("{case}_combined.png"), &ep.maps.combined),
+    ] {
         let (w, h, px) = read_grey_png(&dir.join(&png)).unwrap();
         assert_eq!((w, h), (grid.width, grid.height), "{png} shape");
         let diff = px.iter().zip(&grid.data).filter(|(a, b)| a != b).count();
         assert_eq!(diff, 0, "{png}: {diff} cells differ");
     }
-    assert_eq!(ep.combined.len() as u64, maps_j["n_nodes"].as_u64().unwrap(), "combined node count");
+    assert_eq!(
+        ep.combined.len() as u64,
+        maps_j["n_nodes"].as_u64().unwrap(),
+        "combined node count"
+    );
     let mut total_ties = 0;
     let mut all_errs = Vec::new();
     for agent in 0..a0["n_agents"].as_u64().unwrap() as usize {
@@ -139,7 +206,17 @@ fn check_case(case: &str) {
         all_errs.extend(errs.into_iter().map(|e| format!("agent {agent}: {e}")));
     }
     println!("{case}: guidepost columns differing only by an equal-cost path: {total_ties}");
-    assert!(all_errs.is_empty(), "{} mismatches:\n{}", all_errs.len(), all_errs.iter().take(40).cloned().collect::<Vec<_>>().join("\n"));
+    assert!(
+        all_errs.is_empty(),
+        "{} mismatches:\n{}",
+        all_errs.len(),
+        all_errs
+            .iter()
+            .take(40)
+            .cloned()
+            .collect::<Vec<_>>()
+            .join("\n")
+    );
 }
 
 #[test]

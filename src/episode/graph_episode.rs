@@ -1,8 +1,8 @@
 use super::conflicts::{resolve, ConflictRules, Request};
 use crate::error::{InputError, InputResult};
 use crate::graph::{
-    key_of_coords, los_clear, node_cell, node_coords, window_frontiers, global_frontiers, Blocks, CombinedGraph,
-    CurrentGraph, GtGraph, NodeKey, Window,
+    global_frontiers, key_of_coords, los_clear, node_cell, node_coords, window_frontiers, Blocks,
+    CombinedGraph, CurrentGraph, GtGraph, NodeKey, Window,
 };
 use crate::map::{codes, OrionPair};
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
@@ -28,7 +28,11 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig { max_steps: 128, conflicts: ConflictRules::default(), seed: 0 }
+        EpisodeConfig {
+            max_steps: 128,
+            conflicts: ConflictRules::default(),
+            seed: 0,
+        }
     }
 }
 
@@ -121,7 +125,9 @@ fn collaboration_lists(targets: &[NodeKey]) -> Vec<Vec<usize>> {
         .map(|&t| {
             let tc = node_coords(t);
             let mut idx: Vec<usize> = (0..targets.len()).collect();
-            idx.sort_by(|&a, &b| dist(node_coords(targets[a]), tc).total_cmp(&dist(node_coords(targets[b]), tc)));
+            idx.sort_by(|&a, &b| {
+                dist(node_coords(targets[a]), tc).total_cmp(&dist(node_coords(targets[b]), tc))
+            });
             idx.truncate(3);
             idx
         })
@@ -132,18 +138,33 @@ impl GraphEpisode {
     /// Resets an episode on an ORION map pair with `n_agents` agents (§1.4, §3, §4).
     pub fn new(pair: &OrionPair, n_agents: usize, config: EpisodeConfig) -> InputResult<Self> {
         if n_agents == 0 {
-            return Err(InputError::new(&pair.prior_path, "at least one agent is needed"));
+            return Err(InputError::new(
+                &pair.prior_path,
+                "at least one agent is needed",
+            ));
         }
         if n_agents > 64 {
-            return Err(InputError::new(&pair.prior_path, "at most 64 agents are supported"));
+            return Err(InputError::new(
+                &pair.prior_path,
+                "at most 64 agents are supported",
+            ));
         }
         if pair.n_markers() < n_agents {
             return Err(InputError::new(
                 &pair.prior_path,
-                format!("markers for {} agents only, {n_agents} requested", pair.n_markers()),
+                format!(
+                    "markers for {} agents only, {n_agents} requested",
+                    pair.n_markers()
+                ),
             ));
         }
-        let mut maps = TeamMaps::new(pair.truth.clone(), pair.prior.clone(), pair.origin.0, pair.origin.1, pair.cell_size);
+        let mut maps = TeamMaps::new(
+            pair.truth.clone(),
+            pair.prior.clone(),
+            pair.origin.0,
+            pair.origin.1,
+            pair.cell_size,
+        );
         let range_cells = (SENSOR_RANGE_M / maps.cell_size).round_ties_even() as i64;
         let mut combined = CombinedGraph::from_prior(&maps);
         let mut current = CurrentGraph::initial(&maps, (0.0, 0.0));
@@ -160,16 +181,20 @@ impl GraphEpisode {
             });
             match found {
                 Some(k) => positions.push(k),
-                None => {
-                    return Err(InputError::new(
-                        &pair.prior_path,
-                        format!("start marker {} of agent {i} contains no lattice node free in both maps", 208 + i),
-                    ))
-                }
+                None => return Err(InputError::new(
+                    &pair.prior_path,
+                    format!(
+                        "start marker {} of agent {i} contains no lattice node free in both maps",
+                        208 + i
+                    ),
+                )),
             }
         }
         if !combined.contains((0, 0)) || !gt.contains((0, 0)) {
-            return Err(InputError::new(&pair.prior_path, "agent 0's start (marker 208) is not free in both maps"));
+            return Err(InputError::new(
+                &pair.prior_path,
+                "agent 0's start (marker 208) is not free in both maps",
+            ));
         }
         let cells: Vec<(i64, i64)> = positions.iter().map(|&k| node_cell(&maps, k)).collect();
         for &c in &cells {
@@ -183,11 +208,17 @@ impl GraphEpisode {
         for i in 0..n_agents {
             let (c, r) = pair.target_cells[i];
             let raw = maps.coords_of(c, r);
-            let mut cands: Vec<(f64, usize)> =
-                prior_order.iter().enumerate().map(|(j, &k)| (dist(node_coords(k), raw), j)).collect();
+            let mut cands: Vec<(f64, usize)> = prior_order
+                .iter()
+                .enumerate()
+                .map(|(j, &k)| (dist(node_coords(k), raw), j))
+                .collect();
             cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
             let Some(&(_, j)) = cands.iter().find(|(_, j)| gt.contains(prior_order[*j])) else {
-                return Err(InputError::new(&pair.truth_path, format!("no ground-truth node for target of agent {i}")));
+                return Err(InputError::new(
+                    &pair.truth_path,
+                    format!("no ground-truth node for target of agent {i}"),
+                ));
             };
             targets.push(prior_order[j]);
             target_raw.push(raw);
@@ -241,7 +272,10 @@ impl GraphEpisode {
     }
 
     pub fn position_coords(&self) -> Vec<[f64; 2]> {
-        self.positions.iter().map(|&k| [node_coords(k).0, node_coords(k).1]).collect()
+        self.positions
+            .iter()
+            .map(|&k| [node_coords(k).0, node_coords(k).1])
+            .collect()
     }
 
     pub fn is_finished(&self) -> bool {
@@ -255,7 +289,8 @@ impl GraphEpisode {
             let loc = node_coords(self.positions[a]);
             let window = Window::around(&self.maps, loc);
             let frontiers = window_frontiers(&self.maps, &window);
-            self.combined.update_window(&self.maps, loc, &window, &frontiers, &global);
+            self.combined
+                .update_window(&self.maps, loc, &window, &frontiers, &global);
             self.current.update_window(&self.maps, loc, &window);
             self.combined.set_visited(self.positions[a], a);
         }
@@ -304,7 +339,8 @@ impl GraphEpisode {
             return false;
         }
         let (pc, tc) = (self.cells[a], node_cell(&self.maps, self.targets[a]));
-        los_clear(&self.maps.current, pc, tc, Blocks::OccupiedUnknown) && los_clear(&self.maps.current, tc, pc, Blocks::OccupiedUnknown)
+        los_clear(&self.maps.current, pc, tc, Blocks::OccupiedUnknown)
+            && los_clear(&self.maps.current, tc, pc, Blocks::OccupiedUnknown)
     }
 
     /// One decision step: decisions, conflict resolution, moves, map and graph updates.
@@ -328,9 +364,13 @@ impl GraphEpisode {
                 DecisionKind::Policy
             };
         }
-        let policy_agents: Vec<usize> = (0..n).filter(|&a| kinds[a] == DecisionKind::Policy).collect();
+        let policy_agents: Vec<usize> = (0..n)
+            .filter(|&a| kinds[a] == DecisionKind::Policy)
+            .collect();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
-            (0..n).map(|a| policy_agents.contains(&a).then(|| self.observe(a).obs)).collect()
+            (0..n)
+                .map(|a| policy_agents.contains(&a).then(|| self.observe(a).obs))
+                .collect()
         } else {
             vec![None; n]
         };
@@ -349,7 +389,13 @@ impl GraphEpisode {
             };
             planner.decide(&view, &policy_agents)?
         };
-        anyhow::ensure!(decisions.len() == policy_agents.len(), "planner {} returned {} decisions for {} agents", planner.name(), decisions.len(), policy_agents.len());
+        anyhow::ensure!(
+            decisions.len() == policy_agents.len(),
+            "planner {} returned {} decisions for {} agents",
+            planner.name(),
+            decisions.len(),
+            policy_agents.len()
+        );
 
         let mut requests: Vec<Request> = vec![(0.0, 0.0); n];
         let mut dists = vec![0.0; n];
@@ -361,7 +407,11 @@ impl GraphEpisode {
             let next: NodeKey = match kinds[a] {
                 DecisionKind::Done => {
                     self.prev_option[a] = 0;
-                    requests[a] = if self.config.conflicts.parked_agents_block { here } else { self.target_raw[a] };
+                    requests[a] = if self.config.conflicts.parked_agents_block {
+                        here
+                    } else {
+                        self.target_raw[a]
+                    };
                     dists[a] = 0.0;
                     continue;
                 }
@@ -385,7 +435,11 @@ impl GraphEpisode {
             let nc = node_coords(next);
             requests[a] = nc;
             let onto_target_counts_zero = kinds[a] != DecisionKind::Policy || self.reached[a];
-            dists[a] = if next == self.targets[a] && onto_target_counts_zero { 0.0 } else { dist(nc, here) };
+            dists[a] = if next == self.targets[a] && onto_target_counts_zero {
+                0.0
+            } else {
+                dist(nc, here)
+            };
             if dual && self.reached[a] && !self.done[a] {
                 if self.finding.iter().all(|&f| f) {
                     self.back_trick[a] = true;
@@ -397,7 +451,14 @@ impl GraphEpisode {
         }
 
         let order = self.combined.ordered();
-        let (resolved, changed) = resolve(&self.combined, &order, &self.positions, &requests, &dists, self.config.conflicts);
+        let (resolved, changed) = resolve(
+            &self.combined,
+            &order,
+            &self.positions,
+            &requests,
+            &dists,
+            self.config.conflicts,
+        );
         if changed > 0 {
             self.conflicts_resolved += 1;
         }
@@ -445,7 +506,8 @@ impl GraphEpisode {
             }
         }
 
-        self.maps.update_combined(&self.cells.clone(), self.range_cells);
+        self.maps
+            .update_combined(&self.cells.clone(), self.range_cells);
         let changed: HashSet<u32> = self.maps.take_changed().into_iter().collect();
         self.combined.delete_changed(&self.maps, &changed);
         self.current.delete_changed(&self.maps, &changed);

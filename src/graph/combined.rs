@@ -1,5 +1,7 @@
 use super::frontiers::FrontierSet;
-use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
+use super::lattice::{
+    lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION,
+};
 use super::quadtree::QuadOrder;
 use crate::map::{codes, Grid};
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
@@ -264,8 +266,22 @@ impl CombinedGraph {
             match self.nodes.get_mut(&k) {
                 None => {
                     let mut node = CombinedNode::new(k, true);
-                    observable(maps, &maps.combined, k, frontiers.0.iter().copied(), Blocks::Uncertain, &mut node.prior_frontiers);
-                    observable(maps, &maps.current, k, frontiers.1.iter().copied(), Blocks::OccupiedUnknown, &mut node.cur_frontiers);
+                    observable(
+                        maps,
+                        &maps.combined,
+                        k,
+                        frontiers.0.iter().copied(),
+                        Blocks::Uncertain,
+                        &mut node.prior_frontiers,
+                    );
+                    observable(
+                        maps,
+                        &maps.current,
+                        k,
+                        frontiers.1.iter().copied(),
+                        Blocks::OccupiedUnknown,
+                        &mut node.cur_frontiers,
+                    );
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_utility = settle(&mut node.cur_frontiers);
                     self.insert(node);
@@ -275,12 +291,36 @@ impl CombinedGraph {
                         continue;
                     }
                     node.prior_frontiers.retain(|f| global.0.contains(f));
-                    let new: Vec<u32> = frontiers.0.iter().copied().filter(|f| !node.prior_frontiers.contains(f)).collect();
-                    observable(maps, &maps.combined, k, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
+                    let new: Vec<u32> = frontiers
+                        .0
+                        .iter()
+                        .copied()
+                        .filter(|f| !node.prior_frontiers.contains(f))
+                        .collect();
+                    observable(
+                        maps,
+                        &maps.combined,
+                        k,
+                        new.into_iter(),
+                        Blocks::Uncertain,
+                        &mut node.prior_frontiers,
+                    );
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_frontiers.retain(|f| global.1.contains(f));
-                    let new: Vec<u32> = frontiers.1.iter().copied().filter(|f| !node.cur_frontiers.contains(f)).collect();
-                    observable(maps, &maps.current, k, new.into_iter(), Blocks::OccupiedUnknown, &mut node.cur_frontiers);
+                    let new: Vec<u32> = frontiers
+                        .1
+                        .iter()
+                        .copied()
+                        .filter(|f| !node.cur_frontiers.contains(f))
+                        .collect();
+                    observable(
+                        maps,
+                        &maps.current,
+                        k,
+                        new.into_iter(),
+                        Blocks::OccupiedUnknown,
+                        &mut node.cur_frontiers,
+                    );
                     node.cur_utility = settle(&mut node.cur_frontiers);
                 }
             }

@@ -42,7 +42,11 @@ impl Ord for MinItem {
 
 /// Path from `start` to `goal` (excluding start, including goal) and its length rounded to
 /// 0.01, or None. `neighbours(k)` lists k's neighbour set (it may contain k itself).
-pub fn ucs_path<'a, F>(start: NodeKey, goal: NodeKey, mut neighbours: F) -> Option<(Vec<NodeKey>, f64)>
+pub fn ucs_path<'a, F>(
+    start: NodeKey,
+    goal: NodeKey,
+    mut neighbours: F,
+) -> Option<(Vec<NodeKey>, f64)>
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
@@ -182,7 +186,10 @@ where
         }
     }
     if !interest.is_empty() {
-        res.found = nodes.iter().copied().find(|k| interest.contains(k) && !settled.contains(k));
+        res.found = nodes
+            .iter()
+            .copied()
+            .find(|k| interest.contains(k) && !settled.contains(k));
     }
     res
 }

@@ -1,1 +1,5 @@
-//! metrics
+//! Aggregate tables over episodes (Table I of the ORION paper).
+
+mod summary;
+
+pub use summary::{MeanStd, Summary};

@@ -22,7 +22,11 @@ impl Planner for GreedyPlanner {
                 let (from, to) = (view.positions[a], view.targets[a]);
                 let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
                 let path = tree.path_to(to);
-                Decision::goto(if tree.dist_to(to) < crate::graph::UNREACHED { path.first().copied().unwrap_or(from) } else { from })
+                Decision::goto(if tree.dist_to(to) < crate::graph::UNREACHED {
+                    path.first().copied().unwrap_or(from)
+                } else {
+                    from
+                })
             })
             .collect())
     }

@@ -1,0 +1,165 @@
+//! Malformed inputs give a one-line error naming the file and the problem, exit code 2.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_orion-sim"))
+}
+
+fn shared() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/orion-maps")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("orion-sim-badinput-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Runs, expects exit 2 and a single stderr line containing every needle.
+fn expect_input_error(cmd: &mut Command, needles: &[&str]) {
+    let out = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line expected: {err}");
+    for n in needles {
+        assert!(err.contains(n), "`{n}` missing in: {err}");
+    }
+}
+
+fn write_png(path: &Path, w: u32, h: u32, px: &[u8]) {
+    let f = std::fs::File::create(path).unwrap();
+    let mut e = png::Encoder::new(std::io::BufWriter::new(f), w, h);
+    e.set_color(png::ColorType::Grayscale);
+    e.set_depth(png::BitDepth::Eight);
+    e.write_header().unwrap().write_image_data(px).unwrap();
+}
+
+#[test]
+fn missing_map_file() {
+    let d = tmp("missing");
+    let p = d.join("nope.png");
+    expect_input_error(
+        bin()
+            .args(["observe", "--agents", "3", "--out"])
+            .arg(&d)
+            .arg("--prior")
+            .arg(&p)
+            .arg("--truth")
+            .arg(&p),
+        &["nope.png", "cannot open"],
+    );
+}
+
+#[test]
+fn non_png_file() {
+    let d = tmp("nonpng");
+    let p = d.join("text.png");
+    std::fs::write(&p, "this is not an image").unwrap();
+    expect_input_error(
+        bin()
+            .args(["observe", "--agents", "1", "--out"])
+            .arg(&d)
+            .arg("--prior")
+            .arg(&p)
+            .arg("--truth")
+            .arg(&p),
+        &["text.png", "PNG"],
+    );
+}
+
+#[test]
+fn map_without_markers() {
+    let d = tmp("nomarkers");
+    let p = d.join("blank.png");
+    write_png(&p, 50, 40, &vec![255u8; 2000]);
+    expect_input_error(
+        bin()
+            .args(["observe", "--agents", "1", "--out"])
+            .arg(&d)
+            .arg("--prior")
+            .arg(&p)
+            .arg("--truth")
+            .arg(&p),
+        &["blank.png", "markers"],
+    );
+}
+
+#[test]
+fn more_agents_than_markers() {
+    let prior = shared().join("maps_priori_test_new_3/img_0.png");
+    let truth = shared().join("maps_GT_test_new_3/img_0.png");
+    let d = tmp("toomany");
+    expect_input_error(
+        bin()
+            .args(["observe", "--agents", "5", "--out"])
+            .arg(&d)
+            .arg("--prior")
+            .arg(&prior)
+            .arg("--truth")
+            .arg(&truth),
+        &["img_0.png", "markers for 3 agents", "5 requested"],
+    );
+}
+
+#[test]
+fn yaml_with_missing_field() {
+    let d = tmp("yaml");
+    std::fs::write(d.join("m.pgm"), b"P5\n2 2\n255\n\x00\xff\xff\x00").unwrap();
+    let y = d.join("m.yaml");
+    std::fs::write(
+        &y,
+        "image: m.pgm\nresolution: 0.05\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    expect_input_error(bin().arg("map").arg(&y), &["m.yaml", "origin"]);
+}
+
+#[test]
+fn good_yaml_is_read() {
+    let d = tmp("yamlok");
+    // 2×2: top row (y = 1) black, white; bottom row white, black.
+    std::fs::write(d.join("m.pgm"), b"P5\n2 2\n255\n\x00\xff\xff\x00").unwrap();
+    let y = d.join("m.yaml");
+    std::fs::write(&y, "image: m.pgm\nresolution: 0.05\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
+    let m = orion_sim::map::load_map_server(&y).unwrap();
+    assert_eq!(
+        (
+            m.grid.width,
+            m.grid.height,
+            m.cell_size,
+            m.origin_x,
+            m.origin_y
+        ),
+        (2, 2, 0.05, -1.0, 2.0)
+    );
+    // Row index grows with y: the PGM's first row is row 1.
+    assert_eq!(m.grid.get(0, 1), orion_sim::map::codes::OCCUPIED);
+    assert_eq!(m.grid.get(1, 1), orion_sim::map::codes::FREE);
+    assert_eq!(m.grid.get(0, 0), orion_sim::map::codes::FREE);
+    assert_eq!(m.grid.get(1, 0), orion_sim::map::codes::OCCUPIED);
+}
+
+#[test]
+fn unknown_planner() {
+    let prior = shared().join("maps_priori_test_new_3");
+    let truth = shared().join("maps_GT_test_new_3");
+    expect_input_error(
+        bin()
+            .args([
+                "eval",
+                "--agents",
+                "3",
+                "--maps",
+                "img_0",
+                "--planner",
+                "teleport",
+                "--prior-dir",
+            ])
+            .arg(&prior)
+            .arg("--truth-dir")
+            .arg(&truth),
+        &["--planner", "teleport"],
+    );
+}
