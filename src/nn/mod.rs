@@ -1,1 +1,21 @@
-//! nn
+//! The ORION policy and critic networks (candle, CPU inference) and their checkpoint I/O.
+
+mod attention;
+mod decoder;
+mod encoder;
+mod error;
+mod layers;
+mod policy;
+mod qnet;
+mod sparse;
+mod weights;
+
+pub use attention::{log_softmax, KeyMask, MultiHeadAttention, Pointer, MASK_FILL};
+pub use decoder::DecoderLayer;
+pub use encoder::{Encoder, EncoderLayer};
+pub use error::NnError;
+pub use layers::{FeedForward, LayerNorm, Linear};
+pub use policy::{AttentionMode, PolicyNet, PolicyOutput, EMBED, ENCODER_LAYERS, FF_HIDDEN, HEADS};
+pub use qnet::{QNet, QNetInput};
+pub use sparse::{sparse_attention, Csr};
+pub use weights::{detect_format, read_state_dict, CheckpointFormat, StateDict, TensorSpec};

@@ -1,0 +1,181 @@
+//! The reference's bias-free multi-head attention (8 heads of 16) and the 10·tanh pointer.
+
+use candle_core::{Device, Result, Tensor, D};
+
+use super::sparse::{sparse_attention, Csr};
+use super::weights::StateDict;
+
+/// The score given to masked (query, key) pairs, as in the reference (a fill, not an addition).
+pub const MASK_FILL: f32 = -1e8;
+
+/// Which keys each query may attend to.
+#[derive(Clone, Copy, Debug)]
+pub enum KeyMask<'a> {
+    /// Every key (the reference's all-zero key_padding_mask).
+    All,
+    /// Dense rows × cols u8 tensor, 1 = masked.
+    Dense(&'a Tensor),
+    /// Neighbour lists of the unmasked keys.
+    Sparse(&'a Csr),
+}
+
+/// MultiHeadAttention(128, 8): per-head projections fused into 128×128 matrices whose
+/// column h·16+t is `w_*[h, :, t]`, so that one GEMM projects all heads and the result is
+/// already in the head-major order the reference concatenates in.
+#[derive(Clone, Debug)]
+pub struct MultiHeadAttention {
+    pub heads: usize,
+    pub head_dim: usize,
+    w_query: Tensor,
+    w_key: Tensor,
+    w_value: Tensor,
+    /// [w_key | w_value], (d, 2d), for memory projections.
+    w_kv: Tensor,
+    /// [w_query | w_key | w_value], (d, 3d), for self-attention.
+    w_qkv: Tensor,
+    /// (d, d): w_out viewed as (heads·hd, d).
+    w_out: Tensor,
+}
+
+impl MultiHeadAttention {
+    pub fn load(sd: &StateDict, prefix: &str) -> Result<Self> {
+        let get = |s: &str| sd.f32(&format!("{prefix}.{s}"));
+        let wq = get("w_query")?;
+        let (heads, d, hd) = wq.dims3()?;
+        let fuse = |w: Tensor| -> Result<Tensor> {
+            w.permute((1, 0, 2))?.reshape((d, heads * hd))?.contiguous()
+        };
+        let w_query = fuse(wq)?;
+        let w_key = fuse(get("w_key")?)?;
+        let w_value = fuse(get("w_value")?)?;
+        let w_out = get("w_out")?.reshape((heads * hd, d))?.contiguous()?;
+        let w_kv = Tensor::cat(&[&w_key, &w_value], 1)?.contiguous()?;
+        let w_qkv = Tensor::cat(&[&w_query, &w_key, &w_value], 1)?.contiguous()?;
+        Ok(MultiHeadAttention {
+            heads,
+            head_dim: hd,
+            w_query,
+            w_key,
+            w_value,
+            w_kv,
+            w_qkv,
+            w_out,
+        })
+    }
+
+    fn scale(&self) -> f32 {
+        1.0 / (self.head_dim as f32).sqrt()
+    }
+
+    /// Self-attention of `x` (n, d) with the given mask.
+    pub fn self_attention(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        let d = self.heads * self.head_dim;
+        let qkv = x.matmul(&self.w_qkv)?;
+        let q = qkv.narrow(1, 0, d)?;
+        let k = qkv.narrow(1, d, d)?;
+        let v = qkv.narrow(1, 2 * d, d)?;
+        self.attend(&q, &k, &v, mask)
+    }
+
+    /// Attention of queries `q_in` (nq, d) over memory `kv_in` (nk, d).
+    pub fn cross_attention(&self, q_in: &Tensor, kv_in: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        let d = self.heads * self.head_dim;
+        let q = q_in.matmul(&self.w_query)?;
+        let kv = kv_in.matmul(&self.w_kv)?;
+        let k = kv.narrow(1, 0, d)?;
+        let v = kv.narrow(1, d, d)?;
+        self.attend(&q, &k, &v, mask)
+    }
+
+    /// The unfused projections, kept for checks and for callers that need them.
+    pub fn projections(&self) -> (&Tensor, &Tensor, &Tensor, &Tensor) {
+        (&self.w_query, &self.w_key, &self.w_value, &self.w_out)
+    }
+
+    fn attend(&self, q: &Tensor, k: &Tensor, v: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        let heads_out = match mask {
+            KeyMask::Sparse(adj) => {
+                let (nq, d) = q.dims2()?;
+                let qv = q.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+                let kv = k.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+                let vv = v.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
+                let o = sparse_attention(&qv, &kv, &vv, adj, self.heads, self.scale());
+                Tensor::from_vec(o, (nq, d), &Device::Cpu)?
+            }
+            KeyMask::All => self.dense_heads(q, k, v, None)?,
+            KeyMask::Dense(m) => self.dense_heads(q, k, v, Some(m))?,
+        };
+        heads_out.matmul(&self.w_out)
+    }
+
+    /// Dense formulation: (heads, nq, nk) scores, −1e8 fill, softmax over keys.
+    fn dense_heads(
+        &self,
+        q: &Tensor,
+        k: &Tensor,
+        v: &Tensor,
+        mask: Option<&Tensor>,
+    ) -> Result<Tensor> {
+        let (nq, d) = q.dims2()?;
+        let nk = k.dim(0)?;
+        let (h, hd) = (self.heads, self.head_dim);
+        let qh = q.reshape((nq, h, hd))?.transpose(0, 1)?.contiguous()?;
+        let kt = k.reshape((nk, h, hd))?.permute((1, 2, 0))?.contiguous()?;
+        let vh = v.reshape((nk, h, hd))?.transpose(0, 1)?.contiguous()?;
+        let mut scores = (qh.matmul(&kt)? * self.scale() as f64)?;
+        if let Some(m) = mask {
+            let m = m.unsqueeze(0)?.broadcast_as((h, nq, nk))?;
+            let fill = Tensor::full(MASK_FILL, (h, nq, nk), &Device::Cpu)?;
+            scores = m.where_cond(&fill, &scores)?;
+        }
+        let attn = candle_nn::ops::softmax_last_dim(&scores)?;
+        attn.matmul(&vh)?.transpose(0, 1)?.reshape((nq, d))
+    }
+}
+
+/// SingleHeadAttention pointer: U = 10·tanh(Q·Kᵀ/√d), masked slots −1e8, log-softmax.
+#[derive(Clone, Debug)]
+pub struct Pointer {
+    w_query: Tensor,
+    w_key: Tensor,
+}
+
+impl Pointer {
+    pub const CLIP: f32 = 10.0;
+
+    pub fn load(sd: &StateDict, prefix: &str) -> Result<Self> {
+        Ok(Pointer {
+            w_query: sd.f32(&format!("{prefix}.w_query"))?,
+            w_key: sd.f32(&format!("{prefix}.w_key"))?,
+        })
+    }
+
+    /// q: (1, d), keys: (k, d), masked: one flag per key (true = masked) → k log-probabilities.
+    pub fn log_probs(&self, q: &Tensor, keys: &Tensor, masked: &[bool]) -> Result<Vec<f32>> {
+        let d = q.dim(D::Minus1)?;
+        let qq = q.matmul(&self.w_query)?;
+        let kk = keys.matmul(&self.w_key)?;
+        let u = qq.matmul(&kk.t()?)?.flatten_all()?.to_vec1::<f32>()?;
+        let norm = 1.0 / (d as f32).sqrt();
+        let u: Vec<f32> = u
+            .iter()
+            .zip(masked)
+            .map(|(&s, &m)| {
+                if m {
+                    MASK_FILL
+                } else {
+                    Self::CLIP * (s * norm).tanh()
+                }
+            })
+            .collect();
+        Ok(log_softmax(&u))
+    }
+}
+
+/// log_softmax as (x − max) − ln Σ exp(x − max).
+pub fn log_softmax(u: &[f32]) -> Vec<f32> {
+    let m = u.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let s: f32 = u.iter().map(|&x| (x - m).exp()).sum();
+    let ls = s.ln();
+    u.iter().map(|&x| (x - m) - ls).collect()
+}

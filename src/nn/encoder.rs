@@ -1,0 +1,57 @@
+//! Pre-norm transformer encoder layer and the 6-layer stacks built from it.
+
+use candle_core::{Result, Tensor};
+
+use super::attention::{KeyMask, MultiHeadAttention};
+use super::layers::{FeedForward, LayerNorm};
+use super::weights::StateDict;
+
+/// h = x + MHA(LN1(x)); out = h + FF(LN2(h)).
+#[derive(Clone, Debug)]
+pub struct EncoderLayer {
+    pub attention: MultiHeadAttention,
+    pub norm1: LayerNorm,
+    pub ff: FeedForward,
+    pub norm2: LayerNorm,
+}
+
+impl EncoderLayer {
+    pub fn load(sd: &StateDict, prefix: &str) -> Result<Self> {
+        Ok(EncoderLayer {
+            attention: MultiHeadAttention::load(sd, &format!("{prefix}.multiHeadAttention"))?,
+            norm1: LayerNorm::load(sd, &format!("{prefix}.normalization1.normalizer"))?,
+            ff: FeedForward::load(sd, &format!("{prefix}.feedForward"))?,
+            norm2: LayerNorm::load(sd, &format!("{prefix}.normalization2.normalizer"))?,
+        })
+    }
+
+    pub fn forward(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        let h = (x + self
+            .attention
+            .self_attention(&self.norm1.forward(x)?, mask)?)?;
+        &h + self.ff.forward(&self.norm2.forward(&h)?)?
+    }
+}
+
+/// `{prefix}.layers.0..count`, applied in order with one shared mask.
+#[derive(Clone, Debug)]
+pub struct Encoder {
+    pub layers: Vec<EncoderLayer>,
+}
+
+impl Encoder {
+    pub fn load(sd: &StateDict, prefix: &str, count: usize) -> Result<Self> {
+        let layers = (0..count)
+            .map(|i| EncoderLayer::load(sd, &format!("{prefix}.layers.{i}")))
+            .collect::<Result<_>>()?;
+        Ok(Encoder { layers })
+    }
+
+    pub fn forward(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        let mut h = x.clone();
+        for l in &self.layers {
+            h = l.forward(&h, mask)?;
+        }
+        Ok(h)
+    }
+}

@@ -1,0 +1,345 @@
+//! PolicyNet (orion-reference.md §8): the ORION actor, inference only.
+
+use std::path::Path;
+
+use candle_core::{Device, Tensor};
+
+use super::attention::{KeyMask, Pointer};
+use super::decoder::DecoderLayer;
+use super::encoder::Encoder;
+use super::error::NnError;
+use super::layers::Linear;
+use super::sparse::{sparse_attention_flops, Csr};
+use super::weights::{
+    attention_layer_specs, build_error, linear_specs, read_state_dict, StateDict, TensorSpec,
+};
+use crate::error::{InputError, InputResult};
+use crate::observe::{Observation, FEATURE_DIM};
+
+/// Embedding width of the reference network.
+pub const EMBED: usize = 128;
+/// Attention heads.
+pub const HEADS: usize = 8;
+/// Hidden width of the feed-forward blocks.
+pub const FF_HIDDEN: usize = 512;
+/// Layers per graph encoder.
+pub const ENCODER_LAYERS: usize = 6;
+/// Prefix of the unused option-selector head, accepted and ignored when loading.
+pub const IGNORED_PREFIXES: &[&str] = &["option_selector."];
+
+/// How the two graph encoders evaluate their masked attention. Both give the same result
+/// (within float32 summation-order noise, tested); `Sparse` is much faster.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum AttentionMode {
+    /// Gathered attention over the adjacency lists.
+    #[default]
+    Sparse,
+    /// The reference formulation: n×n scores with −1e8 fill.
+    Dense,
+}
+
+/// One decision of the policy for one observation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PolicyOutput {
+    /// Log-probabilities over the `current_edge` slots (the masked own slot is ≈ −1e8).
+    pub logp: Vec<f32>,
+    /// Termination-head logit for `prev_option`.
+    pub termination_logit: f32,
+    /// sigmoid(logit) > 0.5.
+    pub terminate: bool,
+    /// The new option: flipped when `terminate`, else `prev_option`.
+    pub option: u8,
+    /// Argmax slot of `logp` (first maximum).
+    pub action_index: usize,
+    /// `current_edge[action_index]`: the node to move to.
+    pub next_node_index: usize,
+}
+
+/// The ORION PolicyNet(9, 128) with its weights. Immutable after loading, hence `Send + Sync`:
+/// one instance can serve episodes running on several threads.
+///
+/// Threading: every matrix product goes through candle's CPU GEMM, which splits work over
+/// `RAYON_NUM_THREADS` threads (default: all cores). When episodes already run in parallel,
+/// set `RAYON_NUM_THREADS=1` so that each forward stays on its own thread.
+#[derive(Clone, Debug)]
+pub struct PolicyNet {
+    initial_embedding: Linear,
+    encoder: Encoder,
+    update_graph_encoder: Encoder,
+    feature_combine: DecoderLayer,
+    decoder: DecoderLayer,
+    current_embedding: Linear,
+    pointer: Pointer,
+    termination_fc1: Linear,
+    termination_fc2: Linear,
+    /// (2, 128) rows, as Tensors (1, 128).
+    option_embedding1: [Tensor; 2],
+    option_embedding2: [Tensor; 2],
+    mode: AttentionMode,
+}
+
+impl PolicyNet {
+    /// The exact state_dict layout (184 tensors with the 4 option_selector ones; this list
+    /// holds the 180 that forward uses).
+    pub fn specs() -> Vec<TensorSpec> {
+        let mut s = Vec::new();
+        for enc in ["encoder", "update_graph_encoder"] {
+            for i in 0..ENCODER_LAYERS {
+                s.extend(attention_layer_specs(
+                    &format!("{enc}.layers.{i}"),
+                    EMBED,
+                    HEADS,
+                    FF_HIDDEN,
+                ));
+            }
+        }
+        s.extend(attention_layer_specs(
+            "feature_combine.layers.0",
+            EMBED,
+            HEADS,
+            FF_HIDDEN,
+        ));
+        s.extend(attention_layer_specs(
+            "decoder.layers.0",
+            EMBED,
+            HEADS,
+            FF_HIDDEN,
+        ));
+        s.extend(linear_specs("initial_embedding", FEATURE_DIM, EMBED));
+        s.extend(linear_specs("current_embedding", 2 * EMBED, EMBED));
+        s.push(TensorSpec::new("pointer.w_query", &[EMBED, EMBED]));
+        s.push(TensorSpec::new("pointer.w_key", &[EMBED, EMBED]));
+        s.extend(linear_specs("termination_head.0", EMBED, 64));
+        s.extend(linear_specs("termination_head.2", 64, 1));
+        s.push(TensorSpec::new("option_embedding1.weight", &[2, EMBED]));
+        s.push(TensorSpec::new("option_embedding2.weight", &[2, EMBED]));
+        s
+    }
+
+    /// Load from a `.pth` (the reference's checkpoint dict, entry `policy_model`, or a bare
+    /// state_dict) or a `.safetensors` file. Names and shapes are checked strictly.
+    pub fn load(path: impl AsRef<Path>) -> InputResult<PolicyNet> {
+        let path = path.as_ref();
+        let sd = read_state_dict(path, Some("policy_model"))?;
+        Self::from_state_dict(&sd, path)
+    }
+
+    /// Build from an already read state_dict; `path` only names the file in errors.
+    pub fn from_state_dict(sd: &StateDict, path: &Path) -> InputResult<PolicyNet> {
+        sd.check(&Self::specs(), IGNORED_PREFIXES).map_err(|m| {
+            InputError::new(
+                path,
+                format!("not a PolicyNet(9,128) state_dict{}: {m}", entry_note(sd)),
+            )
+        })?;
+        Self::build(sd).map_err(|e| build_error(path, e))
+    }
+
+    fn build(sd: &StateDict) -> candle_core::Result<PolicyNet> {
+        let row = |name: &str, i: usize| sd.f32(name)?.narrow(0, i, 1)?.contiguous();
+        Ok(PolicyNet {
+            initial_embedding: Linear::load(sd, "initial_embedding")?,
+            encoder: Encoder::load(sd, "encoder", ENCODER_LAYERS)?,
+            update_graph_encoder: Encoder::load(sd, "update_graph_encoder", ENCODER_LAYERS)?,
+            feature_combine: DecoderLayer::load(sd, "feature_combine.layers.0")?,
+            decoder: DecoderLayer::load(sd, "decoder.layers.0")?,
+            current_embedding: Linear::load(sd, "current_embedding")?,
+            pointer: Pointer::load(sd, "pointer")?,
+            termination_fc1: Linear::load(sd, "termination_head.0")?,
+            termination_fc2: Linear::load(sd, "termination_head.2")?,
+            option_embedding1: [
+                row("option_embedding1.weight", 0)?,
+                row("option_embedding1.weight", 1)?,
+            ],
+            option_embedding2: [
+                row("option_embedding2.weight", 0)?,
+                row("option_embedding2.weight", 1)?,
+            ],
+            mode: AttentionMode::Sparse,
+        })
+    }
+
+    /// Select dense or sparse encoder attention (default sparse).
+    pub fn with_mode(mut self, mode: AttentionMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    pub fn mode(&self) -> AttentionMode {
+        self.mode
+    }
+
+    /// One decision. Panics only if `obs` is internally inconsistent (a programming error in
+    /// the observation builder); use [`PolicyNet::try_forward`] for observations from files.
+    pub fn forward(&self, obs: &Observation) -> PolicyOutput {
+        match self.try_forward(obs) {
+            Ok(o) => o,
+            Err(e) => panic!("PolicyNet::forward: {e}"),
+        }
+    }
+
+    /// Several observations (e.g. one team's agents). Evaluated one after the other: the
+    /// per-observation work is already GEMM-sized (n ≈ 600 rows), and the observations do not
+    /// share masks or features, so stacking them measured no faster (see `orion-sim bench nn`).
+    pub fn forward_batch(&self, obs: &[&Observation]) -> Vec<PolicyOutput> {
+        obs.iter().map(|o| self.forward(o)).collect()
+    }
+
+    /// One decision, with the observation checked first.
+    pub fn try_forward(&self, obs: &Observation) -> Result<PolicyOutput, NnError> {
+        let (edge, navi) = validate(obs)?;
+        Ok(self.run(obs, &edge, &navi)?)
+    }
+
+    fn run(&self, obs: &Observation, edge: &Csr, navi: &Csr) -> candle_core::Result<PolicyOutput> {
+        let n = obs.node_inputs.len();
+        let dev = Device::Cpu;
+        let feats = |f: &[[f32; FEATURE_DIM]]| {
+            Tensor::from_vec(
+                f.iter().flatten().copied().collect::<Vec<f32>>(),
+                (n, FEATURE_DIM),
+                &dev,
+            )
+        };
+        let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
+        let en = self
+            .initial_embedding
+            .forward(&feats(&obs.navi_node_inputs)?)?;
+
+        let (s, sn) = match self.mode {
+            AttentionMode::Sparse => (
+                self.encoder.forward(&e, KeyMask::Sparse(edge))?,
+                self.update_graph_encoder
+                    .forward(&en, KeyMask::Sparse(navi))?,
+            ),
+            AttentionMode::Dense => {
+                let m1 = Tensor::from_vec(edge.dense_mask(), (n, n), &dev)?;
+                let m2 = Tensor::from_vec(navi.dense_mask(), (n, n), &dev)?;
+                (
+                    self.encoder.forward(&e, KeyMask::Dense(&m1))?,
+                    self.update_graph_encoder
+                        .forward(&en, KeyMask::Dense(&m2))?,
+                )
+            }
+        };
+        let g = self.feature_combine.forward(&s, &sn, KeyMask::All)?;
+
+        let cur = g.narrow(0, obs.current_index, 1)?;
+        let prev = obs.prev_option as usize;
+        let t_in = (&cur + &self.option_embedding1[prev])?;
+        let logit = self
+            .termination_fc2
+            .forward(&self.termination_fc1.forward(&t_in)?.relu()?)?;
+        let termination_logit = logit.flatten_all()?.to_vec1::<f32>()?[0];
+        let terminate = 1.0 / (1.0 + (-termination_logit).exp()) > 0.5;
+        let option = if terminate {
+            1 - obs.prev_option
+        } else {
+            obs.prev_option
+        };
+
+        let h = (&cur + &self.option_embedding2[option as usize])?;
+        let d = self.decoder.forward(&h, &g, KeyMask::All)?;
+        let sq = self
+            .current_embedding
+            .forward(&Tensor::cat(&[&d, &h], 1)?)?;
+        let idx: Vec<u32> = obs.current_edge.iter().map(|&i| i as u32).collect();
+        let k = idx.len();
+        let nbrs = g.index_select(&Tensor::from_vec(idx, k, &dev)?, 0)?;
+        let masked: Vec<bool> = obs.edge_padding_mask.iter().map(|&m| m != 0).collect();
+        let logp = self.pointer.log_probs(&sq, &nbrs, &masked)?;
+
+        let mut action_index = 0;
+        for (i, &v) in logp.iter().enumerate() {
+            if v > logp[action_index] {
+                action_index = i;
+            }
+        }
+        Ok(PolicyOutput {
+            logp,
+            termination_logit,
+            terminate,
+            option,
+            action_index,
+            next_node_index: obs.current_edge[action_index],
+        })
+    }
+
+    /// Floating-point operations of one forward on `obs` in the given mode (multiply-add = 2).
+    pub fn flops(obs: &Observation, mode: AttentionMode) -> Result<u64, NnError> {
+        let (edge, navi) = validate(obs)?;
+        let n = obs.node_inputs.len() as u64;
+        let d = EMBED as u64;
+        let ff = 4 * n * d * FF_HIDDEN as u64;
+        let attn = |adj: &Csr| match mode {
+            AttentionMode::Sparse => sparse_attention_flops(adj, EMBED),
+            AttentionMode::Dense => 4 * n * n * d,
+        };
+        let mut f = 2 * 2 * n * FEATURE_DIM as u64 * d;
+        for adj in [&edge, &navi] {
+            f += ENCODER_LAYERS as u64 * (2 * n * d * 3 * d + attn(adj) + 2 * n * d * d + ff);
+        }
+        // feature_combine: q, kv, dense attention, out, FF
+        f += 2 * n * d * d + 2 * n * d * 2 * d + 4 * n * n * d + 2 * n * d * d + ff;
+        // decoder: kv projection of all nodes, one query
+        f += 2 * n * d * 2 * d + 4 * n * d;
+        Ok(f)
+    }
+}
+
+fn entry_note(sd: &StateDict) -> String {
+    match &sd.entry {
+        Some(e) => format!(" (entry `{e}`)"),
+        None => String::new(),
+    }
+}
+
+/// Check every index and length of `obs`; returns the two adjacencies in CSR form.
+pub(crate) fn validate(obs: &Observation) -> Result<(Csr, Csr), NnError> {
+    let bad = |m: String| NnError::InvalidInput(m);
+    let n = obs.node_inputs.len();
+    if n == 0 {
+        return Err(bad("node_inputs is empty".into()));
+    }
+    if obs.navi_node_inputs.len() != n {
+        return Err(bad(format!(
+            "navi_node_inputs has {} rows, node_inputs {n}",
+            obs.navi_node_inputs.len()
+        )));
+    }
+    if obs.edge_adj.len() != n || obs.navi_adj.len() != n {
+        return Err(bad(format!(
+            "edge_adj/navi_adj have {}/{} rows, expected {n}",
+            obs.edge_adj.len(),
+            obs.navi_adj.len()
+        )));
+    }
+    if obs.current_index >= n {
+        return Err(bad(format!(
+            "current_index {} out of range (n = {n})",
+            obs.current_index
+        )));
+    }
+    if obs.current_edge.is_empty() {
+        return Err(bad("current_edge is empty".into()));
+    }
+    if let Some(&j) = obs.current_edge.iter().find(|&&j| j >= n) {
+        return Err(bad(format!("current_edge lists node {j}, n = {n}")));
+    }
+    if obs.edge_padding_mask.len() != obs.current_edge.len() {
+        return Err(bad(format!(
+            "edge_padding_mask has {} entries, current_edge {}",
+            obs.edge_padding_mask.len(),
+            obs.current_edge.len()
+        )));
+    }
+    if obs.prev_option > 1 {
+        return Err(bad(format!(
+            "prev_option is {}, expected 0 or 1",
+            obs.prev_option
+        )));
+    }
+    let edge = Csr::from_lists(&obs.edge_adj, n).map_err(|m| bad(format!("edge_adj: {m}")))?;
+    let navi = Csr::from_lists(&obs.navi_adj, n).map_err(|m| bad(format!("navi_adj: {m}")))?;
+    Ok((edge, navi))
+}
