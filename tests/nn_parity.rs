@@ -60,6 +60,18 @@ fn safetensors() -> &'static PolicyNet {
 
 fn check(name: &str, out: &PolicyOutput, r: &RefOutput, masked: &[u8]) {
     assert_eq!(out.logp.len(), r.logp.len(), "{name}: logp length");
+    let worst = out
+        .logp
+        .iter()
+        .zip(&r.logp)
+        .zip(masked)
+        .filter(|(_, &m)| m == 0)
+        .map(|((&a, &b), _)| (a as f64 - b).abs())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "{name}: max |logp - ref| {worst:.2e}, |logit - ref| {:.2e}",
+        (out.termination_logit as f64 - r.termination_logit).abs()
+    );
     for (i, (&a, &b)) in out.logp.iter().zip(&r.logp).enumerate() {
         if masked[i] != 0 {
             assert!(b <= -1e7, "{name}: reference masked slot {i} is {b}");
@@ -144,4 +156,26 @@ fn forward_batch_equals_single_forwards() {
 fn policy_is_send_sync() {
     fn assert_send_sync<T: Send + Sync>() {}
     assert_send_sync::<PolicyNet>();
+}
+
+#[test]
+fn inconsistent_observation_is_an_error_not_a_panic() {
+    let mut obs = cases()[0].1.obs.clone();
+    obs.current_index = obs.node_inputs.len();
+    let e = pth().try_forward(&obs).unwrap_err().to_string();
+    assert!(e.contains("current_index"), "{e}");
+    let mut obs = cases()[0].1.obs.clone();
+    obs.edge_padding_mask.pop();
+    assert!(pth()
+        .try_forward(&obs)
+        .unwrap_err()
+        .to_string()
+        .contains("edge_padding_mask"));
+    let mut obs = cases()[0].1.obs.clone();
+    obs.navi_adj[3].push(100_000);
+    assert!(pth()
+        .try_forward(&obs)
+        .unwrap_err()
+        .to_string()
+        .contains("navi_adj"));
 }

@@ -142,16 +142,16 @@ pub fn sparse_attention(
     out
 }
 
+/// Mean of every row of `v`, accumulated in f64: a long f32 running sum over ~650 rows drifts
+/// by ~1e-5, more than the dense softmax-then-GEMM formulation does.
 fn column_mean(v: &[f32], rows: usize, d: usize) -> Vec<f32> {
-    let mut m = vec![0f32; d];
+    let mut m = vec![0f64; d];
     for r in 0..rows {
         for (a, b) in m.iter_mut().zip(&v[r * d..(r + 1) * d]) {
-            *a += *b;
+            *a += *b as f64;
         }
     }
-    let inv = 1.0 / rows as f32;
-    m.iter_mut().for_each(|x| *x *= inv);
-    m
+    m.iter().map(|x| (x / rows as f64) as f32).collect()
 }
 
 /// Multiply-adds of [`sparse_attention`] (scores and weighted sum), for FLOP reports.

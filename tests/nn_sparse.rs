@@ -1,0 +1,195 @@
+//! The sparse (gathered) attention equals the dense −1e8-fill formulation.
+
+use std::sync::OnceLock;
+
+use candle_core::{Device, Tensor};
+use orion_sim::nn::{sparse_attention, AttentionMode, Csr, PolicyNet, MASK_FILL};
+use orion_sim::observe::Observation;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+mod nn_common;
+use nn_common::fixtures;
+
+/// Dense reference: per head, scores = q·kᵀ·scale, masked → −1e8, softmax over all keys.
+fn dense_reference(
+    q: &[f32],
+    k: &[f32],
+    v: &[f32],
+    mask: &[u8],
+    nq: usize,
+    nk: usize,
+    heads: usize,
+    scale: f32,
+) -> Vec<f32> {
+    let d = q.len() / nq;
+    let hd = d / heads;
+    let dev = Device::Cpu;
+    let qh = Tensor::from_slice(q, (nq, heads, hd), &dev)
+        .unwrap()
+        .transpose(0, 1)
+        .unwrap()
+        .contiguous()
+        .unwrap();
+    let kt = Tensor::from_slice(k, (nk, heads, hd), &dev)
+        .unwrap()
+        .permute((1, 2, 0))
+        .unwrap()
+        .contiguous()
+        .unwrap();
+    let vh = Tensor::from_slice(v, (nk, heads, hd), &dev)
+        .unwrap()
+        .transpose(0, 1)
+        .unwrap()
+        .contiguous()
+        .unwrap();
+    let s = (qh.matmul(&kt).unwrap() * scale as f64).unwrap();
+    let m = Tensor::from_slice(mask, (nq, nk), &dev)
+        .unwrap()
+        .unsqueeze(0)
+        .unwrap()
+        .broadcast_as((heads, nq, nk))
+        .unwrap();
+    let fill = Tensor::full(MASK_FILL, (heads, nq, nk), &dev).unwrap();
+    let s = m.where_cond(&fill, &s).unwrap();
+    let a = candle_nn::ops::softmax_last_dim(&s).unwrap();
+    a.matmul(&vh)
+        .unwrap()
+        .transpose(0, 1)
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f32>()
+        .unwrap()
+}
+
+/// Exact reference in f64: masked scores → −1e8, softmax over all keys.
+fn f64_reference(
+    q: &[f32],
+    k: &[f32],
+    v: &[f32],
+    lists: &[Vec<u32>],
+    n: usize,
+    heads: usize,
+    scale: f64,
+) -> Vec<f64> {
+    let d = q.len() / n;
+    let hd = d / heads;
+    let mut out = vec![0f64; n * d];
+    let mut s = vec![0f64; n];
+    for i in 0..n {
+        let allowed: std::collections::HashSet<u32> = lists[i].iter().copied().collect();
+        for h in 0..heads {
+            for j in 0..n {
+                s[j] = if allowed.contains(&(j as u32)) {
+                    (0..hd)
+                        .map(|t| q[i * d + h * hd + t] as f64 * k[j * d + h * hd + t] as f64)
+                        .sum::<f64>()
+                        * scale
+                } else {
+                    MASK_FILL as f64
+                };
+            }
+            let m = s.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let z: f64 = s.iter().map(|x| (x - m).exp()).sum();
+            for j in 0..n {
+                let w = (s[j] - m).exp() / z;
+                for t in 0..hd {
+                    out[i * d + h * hd + t] += w * v[j * d + h * hd + t] as f64;
+                }
+            }
+        }
+    }
+    out
+}
+
+fn max_diff(a: &[f32], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(&x, &y)| (x as f64 - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// A graph shaped like a current-graph mask: lattice-like rows, fully masked (UNKNOWN) rows,
+/// and a few long rows (target links).
+fn random_graph(rng: &mut ChaCha8Rng, n: usize) -> Vec<Vec<u32>> {
+    let mut lists = vec![Vec::new(); n];
+    for (i, l) in lists.iter_mut().enumerate() {
+        if i % 3 == 1 {
+            continue; // fully masked row: must become uniform over all keys
+        }
+        let lo = i.saturating_sub(12);
+        for j in lo..(i + 13).min(n) {
+            if j == i || rng.random_range(0.0..1.0) < 0.6 {
+                l.push(j as u32);
+            }
+        }
+    }
+    lists[5] = (0..n as u32).filter(|j| j % 2 == 0).collect();
+    lists[n - 2] = (0..n as u32).filter(|j| j % 5 != 1).collect();
+    lists
+}
+
+#[test]
+fn sparse_kernel_equals_dense_on_random_graph_with_empty_rows() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    let (n, d, heads) = (650, 128, 8);
+    let lists = random_graph(&mut rng, n);
+    let adj = Csr::from_lists(&lists, n).unwrap();
+    let mut r = |len: usize| {
+        (0..len)
+            .map(|_| rng.random_range(-3.0f32..3.0))
+            .collect::<Vec<f32>>()
+    };
+    let (q, k, v) = (r(n * d), r(n * d), r(n * d));
+    let sparse = sparse_attention(&q, &k, &v, &adj, heads, 0.25);
+    let dense = dense_reference(&q, &k, &v, &adj.dense_mask(), n, n, heads, 0.25);
+    let exact = f64_reference(&q, &k, &v, &lists, n, heads, 0.25);
+    let worst: f32 = sparse
+        .iter()
+        .zip(&dense)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    let (es, ed) = (max_diff(&sparse, &exact), max_diff(&dense, &exact));
+    eprintln!("sparse vs dense {worst:.2e}; vs f64: sparse {es:.2e}, dense {ed:.2e}");
+    assert!(worst <= 1e-5, "sparse vs dense max |diff| = {worst}");
+    assert!(es <= 1e-5, "sparse vs f64 max |diff| = {es}");
+    // the empty row 1 is the mean of v over all keys
+    let mean0: f32 = (0..n).map(|j| v[j * d]).sum::<f32>() / n as f32;
+    assert!((sparse[d] - mean0).abs() < 1e-4);
+}
+
+#[test]
+/// End to end, the two formulations differ only by float32 summation order, amplified by 14
+/// residual/LayerNorm layers (measured ≤ 5e-5 in logp, the same size as either one's
+/// distance to the PyTorch reference), so the network-level check uses the parity tolerance.
+fn sparse_and_dense_policy_agree() {
+    static OBS: OnceLock<Observation> = OnceLock::new();
+    let obs = OBS.get_or_init(|| {
+        let p = fixtures().join("img_0_3agents_step3_agent1.json");
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    });
+    let net = PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap();
+    assert_eq!(net.mode(), AttentionMode::Sparse);
+    let s = net.forward(obs);
+    let d = net.with_mode(AttentionMode::Dense).forward(obs);
+    assert!((s.termination_logit - d.termination_logit).abs() <= 1e-4);
+    let mut worst = 0f32;
+    for (i, (a, b)) in s.logp.iter().zip(&d.logp).enumerate() {
+        if obs.edge_padding_mask[i] == 0 {
+            worst = worst.max((a - b).abs());
+        } else {
+            assert!(*a <= -1e7 && *b <= -1e7);
+        }
+    }
+    eprintln!("sparse vs dense policy: max |logp diff| {worst:.2e}");
+    assert!(worst <= 1e-4, "sparse vs dense logp differ by {worst}");
+    assert_eq!(s.action_index, d.action_index);
+    assert_eq!(s.option, d.option);
+}
+
+#[test]
+fn csr_rejects_out_of_range_indices() {
+    let err = Csr::from_lists(&[vec![0, 3]], 2).unwrap_err();
+    assert!(err.contains("node 3"), "{err}");
+}

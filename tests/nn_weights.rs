@@ -1,0 +1,169 @@
+//! Checkpoint loading: both formats, strict names/shapes, one clear error for bad files.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use candle_core::{DType, Device, Tensor};
+use orion_sim::nn::{read_state_dict, PolicyNet, QNet};
+
+mod nn_common;
+use nn_common::fixtures;
+
+fn pth() -> PathBuf {
+    fixtures().join("policy_random_seed1155.pth")
+}
+
+fn st() -> PathBuf {
+    fixtures().join("policy_random_seed1155.safetensors")
+}
+
+/// A fresh scratch directory for one test.
+fn scratch(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("orion_nn_{}_{name}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn policy_tensors() -> HashMap<String, Tensor> {
+    read_state_dict(&st(), None).unwrap().tensors
+}
+
+fn save(tensors: &HashMap<String, Tensor>, path: &Path) {
+    candle_core::safetensors::save(tensors, path).unwrap();
+}
+
+fn load_err(path: &Path) -> String {
+    let e = PolicyNet::load(path).expect_err("loading must fail");
+    assert_eq!(e.path, path, "the error names the file");
+    let msg = e.to_string();
+    assert!(msg.contains(&path.display().to_string()), "{msg}");
+    assert!(!msg.contains('\n'), "one-line error: {msg}");
+    msg
+}
+
+#[test]
+fn both_formats_load_the_same_weights() {
+    let a = read_state_dict(&pth(), Some("policy_model")).unwrap();
+    let b = read_state_dict(&st(), None).unwrap();
+    assert_eq!(a.entry.as_deref(), Some("policy_model"));
+    assert_eq!(a.tensors.len(), 184);
+    assert_eq!(b.tensors.len(), 184);
+    assert_eq!(a.parameter_count(), 2_852_803);
+    for (k, t) in &a.tensors {
+        let u = &b.tensors[k];
+        assert_eq!(t.dims(), u.dims(), "{k}");
+        let d = (t - u)
+            .unwrap()
+            .abs()
+            .unwrap()
+            .flatten_all()
+            .unwrap()
+            .max(0)
+            .unwrap()
+            .to_scalar::<f32>()
+            .unwrap();
+        assert_eq!(d, 0.0, "{k} differs between .pth and .safetensors");
+    }
+}
+
+#[test]
+fn truncated_files_give_one_clear_error() {
+    let dir = scratch("trunc");
+    for (src, name) in [(pth(), "cut.pth"), (st(), "cut.safetensors")] {
+        let bytes = std::fs::read(&src).unwrap();
+        for frac in [0.0, 0.01, 0.5, 0.999] {
+            let p = dir.join(name);
+            std::fs::write(&p, &bytes[..(bytes.len() as f64 * frac) as usize]).unwrap();
+            let msg = load_err(&p);
+            assert!(msg.contains("not a readable"), "{msg}");
+        }
+    }
+    // garbage with no telling extension
+    let p = dir.join("garbage.bin");
+    std::fs::write(&p, b"this is not a checkpoint at all").unwrap();
+    load_err(&p);
+    assert!(load_err(&dir.join("absent.pth")).contains("does not exist"));
+}
+
+#[test]
+fn qnet_state_dict_is_rejected_as_policy() {
+    let dir = scratch("qnet");
+    let q = read_state_dict(&pth(), Some("q_net1_model")).unwrap();
+    assert_eq!(q.tensors.len(), 103);
+    assert_eq!(q.parameter_count(), 1_617_025);
+    let p = dir.join("qnet.safetensors");
+    save(&q.tensors, &p);
+    let msg = load_err(&p);
+    assert!(msg.contains("not a PolicyNet"), "{msg}");
+    assert!(
+        msg.contains("missing") && msg.contains("unexpected"),
+        "{msg}"
+    );
+    assert!(msg.contains("agent_decoder"), "{msg}");
+}
+
+#[test]
+fn missing_key_is_named() {
+    let dir = scratch("missing");
+    let mut t = policy_tensors();
+    t.remove("pointer.w_key").unwrap();
+    let p = dir.join("missing.safetensors");
+    save(&t, &p);
+    let msg = load_err(&p);
+    assert!(msg.contains("1 missing: pointer.w_key"), "{msg}");
+}
+
+#[test]
+fn wrong_shape_and_unexpected_tensors_are_listed_together() {
+    let dir = scratch("shape");
+    let mut t = policy_tensors();
+    let name = "decoder.layers.0.feedForward.0.weight";
+    t.insert(
+        name.into(),
+        Tensor::zeros((512, 64), DType::F32, &Device::Cpu).unwrap(),
+    );
+    t.insert(
+        "extra.head.weight".into(),
+        Tensor::zeros(3, DType::F32, &Device::Cpu).unwrap(),
+    );
+    let p = dir.join("shape.safetensors");
+    save(&t, &p);
+    let msg = load_err(&p);
+    assert!(
+        msg.contains(&format!("{name} is [512, 64], expected [512, 128]")),
+        "{msg}"
+    );
+    assert!(msg.contains("1 unexpected: extra.head.weight"), "{msg}");
+}
+
+#[test]
+fn option_selector_is_optional_and_ignored() {
+    let dir = scratch("optsel");
+    let mut t = policy_tensors();
+    t.retain(|k, _| !k.starts_with("option_selector."));
+    assert_eq!(t.len(), 180);
+    let p = dir.join("no_selector.safetensors");
+    save(&t, &p);
+    PolicyNet::load(&p).unwrap();
+}
+
+#[test]
+fn qnet_loads_strictly() {
+    QNet::load(pth(), "q_net1_model").unwrap();
+    QNet::load(pth(), "q_net2_model").unwrap();
+    let e = QNet::load(st(), "q_net1_model").unwrap_err().to_string();
+    assert!(e.contains("not a QNet") && e.contains("missing"), "{e}");
+}
+
+#[test]
+fn non_float_tensor_is_rejected() {
+    let dir = scratch("dtype");
+    let mut t = policy_tensors();
+    t.insert(
+        "pointer.w_key".into(),
+        Tensor::zeros((128, 128), DType::U8, &Device::Cpu).unwrap(),
+    );
+    let p = dir.join("dtype.safetensors");
+    save(&t, &p);
+    assert!(load_err(&p).contains("dtype"));
+}
