@@ -11,20 +11,24 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Summarise a checkpoint file (.pth / .safetensors).
+    InspectWeights(cli::weights::Args),
+    /// Speed measurements (release build).
+    Bench {
+        #[command(subcommand)]
+        which: cli::bench::Which,
+    },
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::InspectWeights(args) => cli::weights::run(args),
+        Command::Bench { which } => cli::bench::run(which),
+    };
     if let Err(err) = result {
-        let code = if err
-            .chain()
-            .any(|e| e.downcast_ref::<InputError>().is_some())
-        {
-            2
-        } else {
-            1
-        };
+        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
         eprintln!("error: {err:#}");
         std::process::exit(code);
     }
