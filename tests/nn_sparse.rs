@@ -193,3 +193,48 @@ fn csr_rejects_out_of_range_indices() {
     let err = Csr::from_lists(&[vec![0, 3]], 2).unwrap_err();
     assert!(err.contains("node 3"), "{err}");
 }
+
+#[test]
+fn full_attention_kernel_equals_dense_softmax() {
+    let mut rng = ChaCha8Rng::seed_from_u64(11);
+    let (nq, nk, d, heads) = (37, 650, 128, 8);
+    let mut r = |len: usize| {
+        (0..len)
+            .map(|_| rng.random_range(-3.0f32..3.0))
+            .collect::<Vec<f32>>()
+    };
+    let (q, k, v) = (r(nq * d), r(nk * d), r(nk * d));
+    let fast = orion_sim::nn::full_attention(&q, &k, &v, nq, nk, heads, 0.25);
+    let dense = dense_reference(&q, &k, &v, &vec![0u8; nq * nk], nq, nk, heads, 0.25);
+    let worst: f32 = fast
+        .iter()
+        .zip(&dense)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f32::max);
+    assert!(
+        worst <= 1e-5,
+        "full attention vs dense max |diff| = {worst}"
+    );
+}
+
+#[test]
+fn fast_exp_is_accurate() {
+    let mut worst = 0f64;
+    let mut x = -87.0f32;
+    while x < 88.0 {
+        let a = orion_sim::nn::fast_exp(x) as f64;
+        let b = (x as f64).exp();
+        worst = worst.max(((a - b) / b).abs());
+        x += 0.0137;
+    }
+    assert!(worst < 4e-7, "fast_exp max relative error {worst:e}");
+    assert!(orion_sim::nn::fast_exp(-1e8) < 1e-37);
+    assert_eq!(orion_sim::nn::fast_exp(0.0), 1.0);
+}
+
+#[test]
+fn lane_reductions() {
+    let v: Vec<f32> = (0..37).map(|i| (i as f32 - 20.0) * 0.5).collect();
+    assert_eq!(orion_sim::nn::lane_max(&v), 8.0);
+    assert!((orion_sim::nn::lane_sum(&v) - v.iter().sum::<f32>()).abs() < 1e-5);
+}

@@ -2,6 +2,7 @@
 
 use candle_core::{Device, Result, Tensor, D};
 
+use super::kernels::full_attention;
 use super::sparse::{sparse_attention, Csr};
 use super::weights::StateDict;
 
@@ -96,20 +97,37 @@ impl MultiHeadAttention {
         let heads_out = match mask {
             KeyMask::Sparse(adj) => {
                 let (nq, d) = q.dims2()?;
-                let qv = q.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-                let kv = k.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-                let vv = v.contiguous()?.flatten_all()?.to_vec1::<f32>()?;
-                let o = sparse_attention(&qv, &kv, &vv, adj, self.heads, self.scale());
+                let o = sparse_attention(
+                    &to_vec(q)?,
+                    &to_vec(k)?,
+                    &to_vec(v)?,
+                    adj,
+                    self.heads,
+                    self.scale(),
+                );
                 Tensor::from_vec(o, (nq, d), &Device::Cpu)?
             }
-            KeyMask::All => self.dense_heads(q, k, v, None)?,
+            KeyMask::All => {
+                let (nq, d) = q.dims2()?;
+                let nk = k.dim(0)?;
+                let o = full_attention(
+                    &to_vec(q)?,
+                    &to_vec(k)?,
+                    &to_vec(v)?,
+                    nq,
+                    nk,
+                    self.heads,
+                    self.scale(),
+                );
+                Tensor::from_vec(o, (nq, d), &Device::Cpu)?
+            }
             KeyMask::Dense(m) => self.dense_heads(q, k, v, Some(m))?,
         };
         heads_out.matmul(&self.w_out)
     }
 
     /// Dense formulation: (heads, nq, nk) scores, −1e8 fill, softmax over keys.
-    fn dense_heads(
+    pub fn dense_heads(
         &self,
         q: &Tensor,
         k: &Tensor,
@@ -178,4 +196,8 @@ pub fn log_softmax(u: &[f32]) -> Vec<f32> {
     let s: f32 = u.iter().map(|&x| (x - m).exp()).sum();
     let ls = s.ln();
     u.iter().map(|&x| (x - m) - ls).collect()
+}
+
+fn to_vec(t: &Tensor) -> Result<Vec<f32>> {
+    t.contiguous()?.flatten_all()?.to_vec1::<f32>()
 }

@@ -4,6 +4,7 @@ mod attention;
 mod decoder;
 mod encoder;
 mod error;
+mod kernels;
 mod layers;
 mod policy;
 mod qnet;
@@ -14,6 +15,7 @@ pub use attention::{log_softmax, KeyMask, MultiHeadAttention, Pointer, MASK_FILL
 pub use decoder::DecoderLayer;
 pub use encoder::{Encoder, EncoderLayer};
 pub use error::NnError;
+pub use kernels::{fast_exp, full_attention, lane_max, lane_sum};
 pub use layers::{FeedForward, LayerNorm, Linear};
 pub use policy::{AttentionMode, PolicyNet, PolicyOutput, EMBED, ENCODER_LAYERS, FF_HIDDEN, HEADS};
 pub use qnet::{QNet, QNetInput};
