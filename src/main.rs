@@ -18,6 +18,13 @@ enum Command {
     Observe(cli::observe::Args),
     /// Load a map (map_server YAML or ORION PNG) and print what was understood.
     Map(cli::map::Args),
+    /// Summarise a checkpoint file (.pth / .safetensors).
+    InspectWeights(cli::weights::Args),
+    /// Speed measurements (release build).
+    Bench {
+        #[command(subcommand)]
+        which: cli::bench::Which,
+    },
 }
 
 fn main() {
@@ -26,6 +33,8 @@ fn main() {
         Command::Eval(a) => cli::eval::run(a),
         Command::Observe(a) => cli::observe::run(a),
         Command::Map(a) => cli::map::run(a),
+        Command::InspectWeights(args) => cli::weights::run(args),
+        Command::Bench { which } => cli::bench::run(which),
     };
     if let Err(err) = result {
         let code = if err

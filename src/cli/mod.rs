@@ -2,7 +2,10 @@
 //! and `run(args) -> anyhow::Result<()>`; errors that are bad input carry an
 //! [`crate::error::InputError`] so that `main` exits with code 2.
 
+pub mod bench;
+pub mod bench_graph;
 pub mod common;
 pub mod eval;
 pub mod map;
 pub mod observe;
+pub mod weights;
