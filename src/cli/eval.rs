@@ -4,7 +4,7 @@ use super::common::{episode_seed, map_pairs};
 use crate::episode::{ConflictRules, EpisodeConfig, EpisodeResult, GraphEpisode};
 use crate::map::load_orion_pair;
 use crate::metrics::Summary;
-use crate::planner::planner_by_name;
+use crate::planner::PlannerSpec;
 use anyhow::Context;
 use rayon::prelude::*;
 use std::path::PathBuf;
@@ -48,7 +48,7 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pairs = map_pairs(&args.prior_dir, &args.truth_dir, args.maps.as_deref())?;
-    planner_by_name(&args.planner, args.weights.as_deref())?;
+    let spec = PlannerSpec::new(&args.planner, args.weights.as_deref())?;
     let conflicts = if args.reference_conflicts {
         ConflictRules::reference()
     } else {
@@ -75,7 +75,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     conflicts,
                     seed: episode_seed(args.seed, &pair.name()),
                 };
-                let mut planner = planner_by_name(&args.planner, args.weights.as_deref())?;
+                let mut planner = spec.build();
                 let mut ep = GraphEpisode::new(&pair, args.agents, cfg)?;
                 let r = ep
                     .run(planner.as_mut())

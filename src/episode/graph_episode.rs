@@ -181,13 +181,15 @@ impl GraphEpisode {
             });
             match found {
                 Some(k) => positions.push(k),
-                None => return Err(InputError::new(
-                    &pair.prior_path,
-                    format!(
+                None => {
+                    return Err(InputError::new(
+                        &pair.prior_path,
+                        format!(
                         "start marker {} of agent {i} contains no lattice node free in both maps",
                         208 + i
                     ),
-                )),
+                    ))
+                }
             }
         }
         if !combined.contains((0, 0)) || !gt.contains((0, 0)) {

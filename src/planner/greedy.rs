@@ -1,9 +1,11 @@
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::dijkstra;
+use crate::graph::{dijkstra, node_coords, UNREACHED};
 
 /// Every agent follows its shortest path to its target on the combined graph (the current
-/// belief), replanned at every decision, with no cooperation. An agent whose target is
-/// unreachable on the belief waits.
+/// belief), replanned at every decision, with no cooperation. When the belief has no path to
+/// the target (the true route runs through space the prior believes blocked), the agent heads
+/// for the reachable node nearest to its target (Euclidean) instead, so that sensing there can
+/// reveal the way; it waits only when it already stands on that node.
 #[derive(Clone, Debug, Default)]
 pub struct GreedyPlanner;
 
@@ -21,12 +23,24 @@ impl Planner for GreedyPlanner {
             .map(|&a| {
                 let (from, to) = (view.positions[a], view.targets[a]);
                 let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
-                let path = tree.path_to(to);
-                Decision::goto(if tree.dist_to(to) < crate::graph::UNREACHED {
-                    path.first().copied().unwrap_or(from)
+                let goal = if tree.dist_to(to) < UNREACHED {
+                    to
                 } else {
-                    from
-                })
+                    let (tx, ty) = node_coords(to);
+                    order
+                        .iter()
+                        .copied()
+                        .filter(|&k| tree.dist_to(k) < UNREACHED)
+                        .min_by(|&p, &q| {
+                            let d = |k| {
+                                let (x, y) = node_coords(k);
+                                (x - tx).powi(2) + (y - ty).powi(2)
+                            };
+                            d(p).total_cmp(&d(q))
+                        })
+                        .unwrap_or(from)
+                };
+                Decision::goto(tree.path_to(goal).first().copied().unwrap_or(from))
             })
             .collect())
     }
