@@ -1,5 +1,6 @@
 //! Observations of the graph-mode environment against the reference fixtures
-//! (../shared/fixtures/orion-reference) at the reset states.
+//! (../shared/fixtures/orion-reference): the reset states, and step 3 of img_0 reached by
+//! driving the episode with the ORION planner and the fixtures' seeded random weights.
 
 use orion_sim::episode::{ConflictRules, EpisodeConfig, GraphEpisode};
 use orion_sim::map::{load_orion_pair, read_grey_png};
@@ -179,7 +180,15 @@ fn compare(
 fn check_case(case: &str) {
     let maps_j = fixture(&format!("{case}_maps.json"));
     let a0 = fixture(&format!("{case}_agent0.json"));
-    let ep = episode_for(&a0);
+    let mut ep = episode_for(&a0);
+    let steps = a0["step"].as_u64().unwrap() as usize;
+    if steps > 0 {
+        let w = shared().join("fixtures/orion-reference/policy_random_seed1155.safetensors");
+        let mut planner = orion_sim::planner::planner_by_name("orion", Some(&w)).unwrap();
+        for _ in 0..steps {
+            ep.step(planner.as_mut()).unwrap();
+        }
+    }
     // Maps cell for cell.
     let dir = shared().join("fixtures/orion-reference");
     for (png, grid) in [
@@ -227,4 +236,9 @@ fn test_map_img_0_reset_matches_reference() {
 #[test]
 fn training_map_img_1_reset_matches_reference() {
     check_case("train_img_1_3agents_step0");
+}
+
+#[test]
+fn test_map_img_0_step3_matches_reference() {
+    check_case("img_0_3agents_step3");
 }
