@@ -11,15 +11,20 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {
-}
+enum Command {}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {
-    };
+    let result: anyhow::Result<()> = match cli.command {};
     if let Err(err) = result {
-        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
+        let code = if err
+            .chain()
+            .any(|e| e.downcast_ref::<InputError>().is_some())
+        {
+            2
+        } else {
+            1
+        };
         eprintln!("error: {err:#}");
         std::process::exit(code);
     }

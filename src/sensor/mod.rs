@@ -1,1 +1,11 @@
-//! sensor
+//! LiDAR: rays cast against the physics scene (shelves and other robots), noise models, LaserScan output.
+
+mod laser_scan;
+mod lidar;
+mod noise;
+mod rng;
+
+pub use laser_scan::LaserScan;
+pub use lidar::{scan, LidarConfig, Sweep};
+pub use noise::{LidarNoise, NoHit};
+pub use rng::stream_rng;

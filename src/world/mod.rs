@@ -1,1 +1,18 @@
-//! world
+//! Warehouse worlds: shelves as rectangles, ground truth vs prior, perturbation, grid import and rasterisation.
+
+mod file;
+mod merge;
+mod perturb;
+mod pose;
+mod raster;
+mod rect;
+#[allow(clippy::module_inception)]
+mod world;
+
+pub use file::load_world;
+pub use merge::merge_occupied;
+pub use perturb::{perturb, Perturbation, PerturbationReport};
+pub use pose::{wrap_angle, Pose2};
+pub use raster::{rasterize, DEFAULT_RESOLUTION};
+pub use rect::Rect;
+pub use world::{Bounds, StartArea, World};

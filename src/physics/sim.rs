@@ -1,0 +1,362 @@
+//! The rapier2d world of one physics-mode run: the dynamic state (MuJoCo's `mjData` role).
+
+use super::{actuate, ContactEvent, ContactOther, ContactStats, WheelState};
+use crate::robot::{DriveSpec, Footprint, RobotModel};
+use crate::world::{Pose2, Rect, World};
+use rapier2d::parry::bounding_volume::{Aabb, BoundingVolume};
+use rapier2d::parry::query;
+use rapier2d::prelude::{
+    ColliderBuilder, ColliderHandle, PhysicsWorld, Pose, QueryFilter, QueryPipeline,
+    RigidBodyBuilder, RigidBodyHandle, Vector,
+};
+use std::collections::BTreeSet;
+
+/// Physics settings. The defaults are the ones physics mode runs with.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhysicsConfig {
+    /// Step length (s). Default 1/50 s (50 Hz sim time, the required minimum rate).
+    pub dt: f64,
+    /// Two shapes closer than this count as touching (m). Default 0.01.
+    pub contact_distance: f64,
+    /// Clearance is searched up to this distance; farther is reported as this value (m).
+    pub clearance_range: f64,
+    /// Friction between robots and everything else.
+    pub friction: f64,
+}
+
+impl Default for PhysicsConfig {
+    fn default() -> Self {
+        PhysicsConfig {
+            dt: 1.0 / 50.0,
+            contact_distance: 0.01,
+            clearance_range: 5.0,
+            friction: 0.3,
+        }
+    }
+}
+
+/// A robot in a [`PhysicsSim`], by insertion order (0, 1, 2…).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RobotHandle(pub usize);
+
+struct RobotBody {
+    body: RigidBodyHandle,
+    collider: ColliderHandle,
+    drive: DriveSpec,
+    wheels: WheelState,
+    command: (f64, f64),
+    stats: ContactStats,
+    clearance: f64,
+    min_clearance: f64,
+}
+
+// Collider tags in `user_data`: kind in the high 64 bits, index in the low 64.
+const TAG_SHELF: u128 = 1;
+const TAG_OBSTACLE: u128 = 2;
+const TAG_WALL: u128 = 3;
+const TAG_ROBOT: u128 = 4;
+
+fn tag(kind: u128, index: usize) -> u128 {
+    (kind << 64) | index as u128
+}
+
+fn untag(data: u128) -> Option<ContactOther> {
+    let i = (data & u64::MAX as u128) as usize;
+    match data >> 64 {
+        TAG_SHELF => Some(ContactOther::Shelf(i)),
+        TAG_OBSTACLE => Some(ContactOther::Obstacle(i)),
+        TAG_WALL => Some(ContactOther::Wall(i)),
+        TAG_ROBOT => Some(ContactOther::Robot(i)),
+        _ => None,
+    }
+}
+
+fn rect_collider(r: &Rect, user_data: u128) -> ColliderBuilder {
+    ColliderBuilder::cuboid((r.size_x / 2.0) as f32, (r.size_y / 2.0) as f32)
+        .position(Pose::new(
+            Vector::new(r.cx as f32, r.cy as f32),
+            r.yaw as f32,
+        ))
+        .user_data(user_data)
+}
+
+/// The physics state: a rapier2d world holding the ground-truth obstacles of a [`World`] as
+/// fixed colliders and each robot as a dynamic body with its footprint collider.
+///
+/// Each [`PhysicsSim::step`]: the diff-drive model turns each robot's command into a body
+/// velocity (see [`actuate`]); rapier integrates and resolves contacts; then contacts are read
+/// from the narrow phase (every contact start is counted and logged, never dropped) and each
+/// robot's clearance is measured with parry distance queries against the colliders near it.
+pub struct PhysicsSim {
+    /// The rapier state. Public for scene queries; change bodies only through this type.
+    pub rapier: PhysicsWorld,
+    config: PhysicsConfig,
+    robots: Vec<RobotBody>,
+    touching: BTreeSet<(usize, ContactOther)>,
+    events: Vec<ContactEvent>,
+    time: f64,
+    steps: u64,
+    queries_fresh: bool,
+}
+
+impl PhysicsSim {
+    /// Builds the fixed colliders of the world's ground truth (shelves, obstacles, walls).
+    pub fn new(world: &World, config: PhysicsConfig) -> Self {
+        let mut rapier = PhysicsWorld::new();
+        rapier.gravity = Vector::ZERO;
+        rapier.integration_parameters.dt = config.dt as f32;
+        for (i, r) in world.shelves.iter().enumerate() {
+            rapier.insert_collider(rect_collider(r, tag(TAG_SHELF, i)), None);
+        }
+        for (i, r) in world.obstacles.iter().enumerate() {
+            rapier.insert_collider(rect_collider(r, tag(TAG_OBSTACLE, i)), None);
+        }
+        for (i, r) in world.wall_rects().iter().enumerate() {
+            rapier.insert_collider(rect_collider(r, tag(TAG_WALL, i)), None);
+        }
+        PhysicsSim {
+            rapier,
+            config,
+            robots: Vec::new(),
+            touching: BTreeSet::new(),
+            events: Vec::new(),
+            time: 0.0,
+            steps: 0,
+            queries_fresh: false,
+        }
+    }
+
+    pub fn config(&self) -> &PhysicsConfig {
+        &self.config
+    }
+
+    /// Adds a robot of `model` at `pose` (base_link in `map`), at rest.
+    pub fn add_robot(&mut self, model: &RobotModel, pose: Pose2) -> RobotHandle {
+        let index = self.robots.len();
+        let body = RigidBodyBuilder::dynamic()
+            .pose(Pose::new(
+                Vector::new(pose.x as f32, pose.y as f32),
+                pose.yaw as f32,
+            ))
+            .linear_damping(0.0)
+            .angular_damping(0.0);
+        let shape = match model.footprint {
+            Footprint::Rect {
+                offset,
+                size_x,
+                size_y,
+            } => ColliderBuilder::cuboid((size_x / 2.0) as f32, (size_y / 2.0) as f32).position(
+                Pose::new(
+                    Vector::new(offset.x as f32, offset.y as f32),
+                    offset.yaw as f32,
+                ),
+            ),
+            Footprint::Circle { offset, radius } => ColliderBuilder::ball(radius as f32).position(
+                Pose::new(Vector::new(offset.x as f32, offset.y as f32), 0.0),
+            ),
+        };
+        let collider = shape
+            .mass(model.mass as f32)
+            .friction(self.config.friction as f32)
+            .user_data(tag(TAG_ROBOT, index));
+        let (body, collider) = self.rapier.insert(body, collider);
+        self.robots.push(RobotBody {
+            body,
+            collider,
+            drive: model.drive,
+            wheels: WheelState::default(),
+            command: (0.0, 0.0),
+            stats: ContactStats::default(),
+            clearance: f64::INFINITY,
+            min_clearance: f64::INFINITY,
+        });
+        self.queries_fresh = false;
+        RobotHandle(index)
+    }
+
+    pub fn robot_count(&self) -> usize {
+        self.robots.len()
+    }
+
+    /// Sets the (v, ω) command a robot's drive tracks from the next step on.
+    pub fn set_command(&mut self, robot: RobotHandle, v: f64, omega: f64) {
+        self.robots[robot.0].command = (v, omega);
+    }
+
+    /// Simulation time (s): steps × dt.
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// The robot's base_link pose in `map`.
+    pub fn pose(&self, robot: RobotHandle) -> Pose2 {
+        let p = self.rapier.bodies[self.robots[robot.0].body].position();
+        Pose2::new(
+            p.translation.x as f64,
+            p.translation.y as f64,
+            p.rotation.angle() as f64,
+        )
+    }
+
+    /// Moves a robot (teleport), keeping its wheel state.
+    pub fn set_pose(&mut self, robot: RobotHandle, pose: Pose2) {
+        let b = &mut self.rapier.bodies[self.robots[robot.0].body];
+        b.set_position(
+            Pose::new(Vector::new(pose.x as f32, pose.y as f32), pose.yaw as f32),
+            true,
+        );
+        self.queries_fresh = false;
+    }
+
+    /// The body's actual velocity `(v along heading, ω)` after the last step (differs from the
+    /// wheel velocity when a contact holds the robot back).
+    pub fn velocity(&self, robot: RobotHandle) -> (f64, f64) {
+        let b = &self.rapier.bodies[self.robots[robot.0].body];
+        let yaw = b.rotation().angle();
+        let lv = b.linvel();
+        (
+            (lv.x * yaw.cos() + lv.y * yaw.sin()) as f64,
+            b.angvel() as f64,
+        )
+    }
+
+    /// The drive's wheel rim speeds.
+    pub fn wheels(&self, robot: RobotHandle) -> WheelState {
+        self.robots[robot.0].wheels
+    }
+
+    pub fn contact_stats(&self, robot: RobotHandle) -> ContactStats {
+        self.robots[robot.0].stats
+    }
+
+    /// Contact starts since the last call, in detection order.
+    pub fn drain_contact_events(&mut self) -> Vec<ContactEvent> {
+        std::mem::take(&mut self.events)
+    }
+
+    /// Distance from the robot's footprint to the nearest shelf, obstacle, wall or robot after
+    /// the last step (capped at `clearance_range`; 0 when touching or overlapping).
+    pub fn clearance(&self, robot: RobotHandle) -> f64 {
+        self.robots[robot.0].clearance
+    }
+
+    /// Smallest [`Self::clearance`] seen over all steps so far.
+    pub fn min_clearance(&self, robot: RobotHandle) -> f64 {
+        self.robots[robot.0].min_clearance
+    }
+
+    /// The rigid body of a robot (to exclude it from its own sensor rays).
+    pub fn body(&self, robot: RobotHandle) -> RigidBodyHandle {
+        self.robots[robot.0].body
+    }
+
+    /// Brings the scene-query structures up to the current poses. Stepping leaves the broad
+    /// phase at the poses from the start of the step; sensors call this before casting.
+    pub fn sync_queries(&mut self) {
+        if !self.queries_fresh {
+            self.rapier.detect_collisions(&(), &());
+            self.queries_fresh = true;
+        }
+    }
+
+    /// A scene query that sees everything but `robot` itself. Call [`Self::sync_queries`]
+    /// first for exact results against moving robots.
+    pub fn query_excluding(&self, robot: RobotHandle) -> QueryPipeline<'_> {
+        self.rapier.query_pipeline_with_filter(
+            QueryFilter::default().exclude_rigid_body(self.robots[robot.0].body),
+        )
+    }
+
+    /// Advances by one step of `config.dt`.
+    pub fn step(&mut self) {
+        let dt = self.config.dt;
+        for r in &mut self.robots {
+            let (v, w) = actuate(&r.drive, &mut r.wheels, r.command.0, r.command.1, dt);
+            let b = &mut self.rapier.bodies[r.body];
+            let yaw = b.rotation().angle();
+            b.set_linvel(
+                Vector::new((v * yaw.cos() as f64) as f32, (v * yaw.sin() as f64) as f32),
+                true,
+            );
+            b.set_angvel(w as f32, true);
+        }
+        self.rapier.step();
+        self.steps += 1;
+        self.time = self.steps as f64 * dt;
+        self.queries_fresh = false;
+        self.update_contacts();
+        self.update_clearance();
+    }
+
+    fn update_contacts(&mut self) {
+        let mut now = BTreeSet::new();
+        let eps = self.config.contact_distance as f32;
+        for (i, r) in self.robots.iter().enumerate() {
+            for pair in self.rapier.narrow_phase.contact_pairs_with(r.collider) {
+                let other = if pair.collider1 == r.collider {
+                    pair.collider2
+                } else {
+                    pair.collider1
+                };
+                let Some(co) = self.rapier.colliders.get(other) else {
+                    continue;
+                };
+                let Some(kind) = untag(co.user_data) else {
+                    continue;
+                };
+                let touching = pair
+                    .find_deepest_contact()
+                    .is_some_and(|(_, c)| c.dist <= eps);
+                if touching {
+                    now.insert((i, kind));
+                }
+            }
+        }
+        let mut in_contact = vec![false; self.robots.len()];
+        for &(i, _) in &now {
+            in_contact[i] = true;
+        }
+        for (r, c) in self.robots.iter_mut().zip(in_contact) {
+            r.stats.steps_in_contact += c as u64;
+        }
+        for &(i, other) in now.difference(&self.touching) {
+            let r = &mut self.robots[i].stats;
+            match other {
+                ContactOther::Robot(_) => r.robot_contacts += 1,
+                _ => r.static_contacts += 1,
+            }
+            self.events.push(ContactEvent {
+                time: self.time,
+                robot: i,
+                other,
+            });
+        }
+        self.touching = now;
+    }
+
+    fn update_clearance(&mut self) {
+        let range = self.config.clearance_range as f32;
+        for i in 0..self.robots.len() {
+            let (body, collider) = (self.robots[i].body, self.robots[i].collider);
+            let co = &self.rapier.colliders[collider];
+            let (pos, shape) = (*co.position(), co.shape());
+            let aabb: Aabb = shape.compute_aabb(&pos).loosened(range);
+            let q = self
+                .rapier
+                .query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(body));
+            let mut best = range;
+            for (_, other) in q.intersect_aabb_conservative(aabb) {
+                if let Ok(d) = query::distance(&pos, shape, other.position(), other.shape()) {
+                    best = best.min(d.distance.max(0.0));
+                }
+            }
+            let r = &mut self.robots[i];
+            r.clearance = best as f64;
+            r.min_clearance = r.min_clearance.min(best as f64);
+        }
+    }
+}

@@ -1,0 +1,168 @@
+//! Casting one LiDAR sweep against the physics scene.
+
+use super::{LaserScan, LidarNoise, NoHit};
+use crate::robot::LidarSpec;
+use crate::world::Pose2;
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+use rapier2d::prelude::{QueryPipeline, Ray, Vector};
+
+/// The geometry and timing of a LiDAR (from the URDF's ray sensor, possibly overridden).
+/// Beams are spread over `[angle_min, angle_max]` inclusive, as Gazebo's ray sensor does:
+/// `angle_increment = (angle_max − angle_min)/(samples − 1)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LidarConfig {
+    pub frame_id: String,
+    /// Laser frame pose in base_link.
+    pub mount: Pose2,
+    pub samples: usize,
+    pub angle_min: f64,
+    pub angle_max: f64,
+    pub range_min: f64,
+    pub range_max: f64,
+    /// Sweeps per second (Hz).
+    pub rate_hz: f64,
+}
+
+impl LidarConfig {
+    pub fn from_spec(spec: &LidarSpec) -> Self {
+        LidarConfig {
+            frame_id: spec.frame.clone(),
+            mount: spec.pose,
+            samples: spec.samples,
+            angle_min: spec.min_angle,
+            angle_max: spec.max_angle,
+            range_min: spec.range_min,
+            range_max: spec.range_max,
+            rate_hz: spec.update_rate,
+        }
+    }
+
+    pub fn angle_increment(&self) -> f64 {
+        if self.samples > 1 {
+            (self.angle_max - self.angle_min) / (self.samples - 1) as f64
+        } else {
+            0.0
+        }
+    }
+
+    /// Duration of one sweep (s).
+    pub fn scan_time(&self) -> f64 {
+        1.0 / self.rate_hz
+    }
+}
+
+/// Where the robot was during the sweep that ends now. `base_start` is base_link's pose at
+/// `end_time − scan_time` (the end of the previous sweep), `base_end` its pose at `end_time`.
+/// Without motion distortion only `base_end` is used.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sweep {
+    pub end_time: f64,
+    pub base_start: Pose2,
+    pub base_end: Pose2,
+}
+
+/// Casts one sweep. `query` must exclude the scanning robot's own body (see
+/// `PhysicsSim::query_excluding`); everything else it sees is hit: shelves, obstacles, walls,
+/// other robots (at their current poses). `rng` is the robot's own LiDAR stream; it is drawn
+/// from only when `noise` is random.
+///
+/// With motion distortion beam `i` (of n) is measured at `end_time − scan_time + (i+1)·scan_time/n`
+/// from the laser pose interpolated between the sweep's start and end poses, so the last beam
+/// is measured at `end_time`; the scan is stamped with the first beam's time.
+pub fn scan(
+    cfg: &LidarConfig,
+    noise: &LidarNoise,
+    query: &QueryPipeline<'_>,
+    sweep: &Sweep,
+    rng: &mut impl Rng,
+) -> LaserScan {
+    let n = cfg.samples;
+    let inc = cfg.angle_increment();
+    let scan_time = cfg.scan_time();
+    let laser_end = sweep.base_end.compose(&cfg.mount);
+    let (laser_start, time_increment, stamp) = if noise.motion_distortion {
+        let ti = scan_time / n as f64;
+        let start = sweep.base_start.compose(&cfg.mount);
+        (
+            start.interpolate(&laser_end, 1.0 / n as f64),
+            ti,
+            sweep.end_time - scan_time + ti,
+        )
+    } else {
+        (laser_end, 0.0, sweep.end_time)
+    };
+    let laser_prev = sweep.base_start.compose(&cfg.mount);
+    let random = noise.is_random();
+    let mut ranges = Vec::with_capacity(n);
+    for i in 0..n {
+        let origin = if noise.motion_distortion {
+            laser_prev.interpolate(&laser_end, (i + 1) as f64 / n as f64)
+        } else {
+            laser_end
+        };
+        let (z_ang, u_drop, u_spur, u_spur_r, z_rng): (f64, f64, f64, f64, f64) = if random {
+            (
+                rng.sample(StandardNormal),
+                rng.random(),
+                rng.random(),
+                rng.random(),
+                rng.sample(StandardNormal),
+            )
+        } else {
+            (0.0, 1.0, 1.0, 0.0, 0.0)
+        };
+        let bearing = origin.yaw + cfg.angle_min + i as f64 * inc + noise.angular_sigma * z_ang;
+        let ray = Ray::new(
+            Vector::new(origin.x as f32, origin.y as f32),
+            Vector::new(bearing.cos() as f32, bearing.sin() as f32),
+        );
+        let truth = query
+            .cast_ray(&ray, cfg.range_max as f32, true)
+            .map(|(_, toi)| toi as f64);
+        let mut r = if u_drop < noise.dropout { None } else { truth };
+        if u_spur < noise.spurious {
+            let hi = r.unwrap_or(cfg.range_max);
+            r = Some(cfg.range_min + u_spur_r * (hi - cfg.range_min).max(0.0));
+        } else if let Some(d) = r {
+            let sigma = noise.gaussian_sigma.hypot(noise.proportional * d);
+            r = Some(d + noise.bias + sigma * z_rng);
+        }
+        if let Some(d) = r {
+            if noise.resolution > 0.0 {
+                r = Some((d / noise.resolution).round() * noise.resolution);
+            }
+        }
+        ranges.push(encode(r, cfg, noise.no_hit));
+    }
+    LaserScan {
+        stamp,
+        frame_id: cfg.frame_id.clone(),
+        angle_min: cfg.angle_min,
+        angle_max: cfg.angle_max,
+        angle_increment: inc,
+        time_increment,
+        scan_time,
+        range_min: cfg.range_min,
+        range_max: cfg.range_max,
+        ranges,
+        sensor_pose: laser_start,
+        sensor_pose_end: laser_end,
+    }
+}
+
+fn encode(r: Option<f64>, cfg: &LidarConfig, no_hit: NoHit) -> f32 {
+    match r {
+        Some(d) if d >= cfg.range_min && d <= cfg.range_max => d as f32,
+        Some(d) if d < cfg.range_min => match no_hit {
+            NoHit::Inf => f32::NEG_INFINITY,
+            NoHit::Nan => f32::NAN,
+            NoHit::MaxRange => 0.0,
+        },
+        _ => match no_hit {
+            NoHit::Inf => f32::INFINITY,
+            NoHit::Nan => f32::NAN,
+            NoHit::MaxRange => cfg.range_max as f32,
+        },
+    }
+}

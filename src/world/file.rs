@@ -1,0 +1,355 @@
+//! The TOML world format (see `worlds/*.toml`) and its validation.
+//!
+//! ```toml
+//! name = "warehouse"
+//! walls = true                       # close the bounds with walls (default true)
+//! [bounds]
+//! min = [0.0, 0.0]                   # m
+//! max = [70.0, 60.0]
+//! [[shelves]]                        # one shelf: centre, size along its own x/y, yaw (rad)
+//! center = [10.0, 5.0]
+//! size = [1.8, 2.0]
+//! yaw = 0.0                          # optional, default 0
+//! [[shelf_rows]]                     # `count` equal shelves, centres `origin + k·step`
+//! origin = [5.0, 10.0]
+//! step = [2.0, 0.0]
+//! count = 12
+//! size = [1.8, 2.0]
+//! [[obstacles]]                      # free-standing obstacles: like shelves, not in the prior
+//! center = [30.0, 30.0]
+//! size = [1.2, 1.0]
+//! [[start_areas]]
+//! name = "dock_a"
+//! min = [1.0, 1.0]
+//! max = [6.0, 6.0]
+//! [prior]                            # omitted: the prior equals the truth
+//! mode = "derive"                    # "derive" (seeded perturbation) or "list"
+//! seed = 7
+//! moved = 4
+//! added = 3
+//! removed = 5
+//! max_shift = 2.0                    # m, default 2.0
+//! min_gap = 0.6                      # m, default 0.6
+//! # mode = "list" takes [[prior.shelves]] / [[prior.shelf_rows]] / [[prior.obstacles]]
+//! ```
+
+use super::{perturb, Bounds, Perturbation, Rect, StartArea, World};
+use crate::error::{InputError, InputResult};
+use serde::Deserialize;
+use std::path::Path;
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct WorldFile {
+    name: Option<String>,
+    walls: Option<bool>,
+    bounds: BoundsFile,
+    #[serde(default)]
+    shelves: Vec<RectFile>,
+    #[serde(default)]
+    shelf_rows: Vec<RowFile>,
+    #[serde(default)]
+    obstacles: Vec<RectFile>,
+    #[serde(default)]
+    start_areas: Vec<AreaFile>,
+    prior: Option<PriorFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct BoundsFile {
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RectFile {
+    center: [f64; 2],
+    size: [f64; 2],
+    #[serde(default)]
+    yaw: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RowFile {
+    origin: [f64; 2],
+    step: [f64; 2],
+    count: usize,
+    size: [f64; 2],
+    #[serde(default)]
+    yaw: f64,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct AreaFile {
+    name: String,
+    min: [f64; 2],
+    max: [f64; 2],
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct PriorFile {
+    mode: String,
+    seed: Option<u64>,
+    moved: Option<usize>,
+    added: Option<usize>,
+    removed: Option<usize>,
+    max_shift: Option<f64>,
+    min_gap: Option<f64>,
+    #[serde(default)]
+    shelves: Vec<RectFile>,
+    #[serde(default)]
+    shelf_rows: Vec<RowFile>,
+    #[serde(default)]
+    obstacles: Vec<RectFile>,
+}
+
+/// Turns a TOML parse error into one line naming the file, the line and the offending text.
+pub(crate) fn toml_error(path: &Path, text: &str, err: &toml::de::Error) -> InputError {
+    let msg = err.message().trim().replace('\n', " ");
+    match err.span() {
+        Some(span) => {
+            let line_no = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            let line = text.lines().nth(line_no - 1).unwrap_or("").trim();
+            InputError::new(path, format!("line {line_no} (`{line}`): {msg}"))
+        }
+        None => InputError::new(path, msg),
+    }
+}
+
+/// Reads and validates a world file. Errors name the file and the field, e.g.
+/// `worlds/x.toml: shelves[2].size: must be positive`.
+pub fn load_world(path: &Path) -> InputResult<World> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| InputError::new(path, format!("cannot read world file: {e}")))?;
+    parse_world(path, &text)
+}
+
+impl World {
+    /// Parses a world from TOML text; `path` is used in error messages only.
+    pub fn from_toml(path: &Path, text: &str) -> InputResult<World> {
+        parse_world(path, text)
+    }
+}
+
+fn rect_of(path: &Path, field: &str, r: &RectFile) -> InputResult<Rect> {
+    check_finite(path, &format!("{field}.center"), &r.center)?;
+    check_size(path, &format!("{field}.size"), &r.size)?;
+    if !r.yaw.is_finite() {
+        return Err(InputError::new(
+            path,
+            format!("{field}.yaw: must be a finite number (radians)"),
+        ));
+    }
+    Ok(Rect::new(
+        r.center[0],
+        r.center[1],
+        r.yaw,
+        r.size[0],
+        r.size[1],
+    ))
+}
+
+fn check_finite(path: &Path, field: &str, v: &[f64]) -> InputResult<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(InputError::new(
+            path,
+            format!("{field}: must be finite numbers"),
+        ))
+    }
+}
+
+fn check_size(path: &Path, field: &str, v: &[f64; 2]) -> InputResult<()> {
+    if v.iter().all(|x| x.is_finite() && *x > 0.0) {
+        Ok(())
+    } else {
+        Err(InputError::new(
+            path,
+            format!("{field}: must be positive (metres), got {v:?}"),
+        ))
+    }
+}
+
+fn expand(
+    path: &Path,
+    prefix: &str,
+    singles: &[RectFile],
+    rows: &[RowFile],
+    bounds: &Bounds,
+) -> InputResult<Vec<Rect>> {
+    let mut out = Vec::new();
+    for (i, r) in singles.iter().enumerate() {
+        let field = format!("{prefix}shelves[{i}]");
+        let rect = rect_of(path, &field, r)?;
+        check_inside(path, &field, &rect, bounds)?;
+        out.push(rect);
+    }
+    for (i, row) in rows.iter().enumerate() {
+        let field = format!("{prefix}shelf_rows[{i}]");
+        check_finite(path, &format!("{field}.origin"), &row.origin)?;
+        check_finite(path, &format!("{field}.step"), &row.step)?;
+        check_size(path, &format!("{field}.size"), &row.size)?;
+        if row.count == 0 {
+            return Err(InputError::new(
+                path,
+                format!("{field}.count: must be at least 1"),
+            ));
+        }
+        for k in 0..row.count {
+            let rect = Rect::new(
+                row.origin[0] + k as f64 * row.step[0],
+                row.origin[1] + k as f64 * row.step[1],
+                row.yaw,
+                row.size[0],
+                row.size[1],
+            );
+            check_inside(path, &format!("{field} (shelf {k})"), &rect, bounds)?;
+            out.push(rect);
+        }
+    }
+    Ok(out)
+}
+
+fn check_inside(path: &Path, field: &str, rect: &Rect, b: &Bounds) -> InputResult<()> {
+    let (x0, y0, x1, y1) = rect.aabb();
+    let tol = 1e-9;
+    if x0 < b.min_x - tol || y0 < b.min_y - tol || x1 > b.max_x + tol || y1 > b.max_y + tol {
+        return Err(InputError::new(
+            path,
+            format!("{field}: extends outside the bounds (its box is [{x0:.3}, {y0:.3}]–[{x1:.3}, {y1:.3}])"),
+        ));
+    }
+    Ok(())
+}
+
+fn parse_world(path: &Path, text: &str) -> InputResult<World> {
+    let f: WorldFile = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
+    check_finite(path, "bounds.min", &f.bounds.min)?;
+    check_finite(path, "bounds.max", &f.bounds.max)?;
+    if f.bounds.max[0] <= f.bounds.min[0] || f.bounds.max[1] <= f.bounds.min[1] {
+        return Err(InputError::new(
+            path,
+            "bounds: max must be greater than min on both axes",
+        ));
+    }
+    let bounds = Bounds {
+        min_x: f.bounds.min[0],
+        min_y: f.bounds.min[1],
+        max_x: f.bounds.max[0],
+        max_y: f.bounds.max[1],
+    };
+    let shelves = expand(path, "", &f.shelves, &f.shelf_rows, &bounds)?;
+    let mut obstacles = Vec::new();
+    for (i, r) in f.obstacles.iter().enumerate() {
+        let field = format!("obstacles[{i}]");
+        let rect = rect_of(path, &field, r)?;
+        check_inside(path, &field, &rect, &bounds)?;
+        obstacles.push(rect);
+    }
+    let mut start_areas = Vec::new();
+    for (i, a) in f.start_areas.iter().enumerate() {
+        let field = format!("start_areas[{i}]");
+        check_finite(path, &format!("{field}.min"), &a.min)?;
+        check_finite(path, &format!("{field}.max"), &a.max)?;
+        if a.max[0] <= a.min[0] || a.max[1] <= a.min[1] {
+            return Err(InputError::new(
+                path,
+                format!("{field}: max must be greater than min"),
+            ));
+        }
+        let rect = Rect::from_min_max(a.min[0], a.min[1], a.max[0], a.max[1]);
+        check_inside(path, &field, &rect, &bounds)?;
+        start_areas.push(StartArea {
+            name: a.name.clone(),
+            rect,
+        });
+    }
+    let prior = match &f.prior {
+        None => shelves.clone(),
+        Some(p) => match p.mode.as_str() {
+            "derive" => {
+                if !p.shelves.is_empty() || !p.shelf_rows.is_empty() || !p.obstacles.is_empty() {
+                    return Err(InputError::new(
+                        path,
+                        "prior: mode \"derive\" takes no shelf lists (use mode = \"list\")",
+                    ));
+                }
+                let seed = p.seed.ok_or_else(|| {
+                    InputError::new(path, "prior.seed: required when mode = \"derive\"")
+                })?;
+                let pert = Perturbation {
+                    seed,
+                    moved: p.moved.unwrap_or(0),
+                    added: p.added.unwrap_or(0),
+                    removed: p.removed.unwrap_or(0),
+                    max_shift: p.max_shift.unwrap_or(2.0),
+                    min_gap: p.min_gap.unwrap_or(0.6),
+                };
+                if !(pert.max_shift.is_finite() && pert.max_shift > 0.0) {
+                    return Err(InputError::new(
+                        path,
+                        "prior.max_shift: must be positive (metres)",
+                    ));
+                }
+                if !(pert.min_gap.is_finite() && pert.min_gap >= 0.0) {
+                    return Err(InputError::new(
+                        path,
+                        "prior.min_gap: must be zero or positive (metres)",
+                    ));
+                }
+                if pert.moved + pert.removed > shelves.len() {
+                    return Err(InputError::new(
+                        path,
+                        format!(
+                            "prior: moved + removed = {} exceeds the {} shelves",
+                            pert.moved + pert.removed,
+                            shelves.len()
+                        ),
+                    ));
+                }
+                let keep: Vec<Rect> = start_areas.iter().map(|a| a.rect).collect();
+                perturb(&shelves, &bounds, &keep, &pert).0
+            }
+            "list" => {
+                if p.seed.is_some() || p.moved.is_some() || p.added.is_some() || p.removed.is_some()
+                {
+                    return Err(InputError::new(
+                        path,
+                        "prior: mode \"list\" takes no perturbation counts (use mode = \"derive\")",
+                    ));
+                }
+                let mut v = expand(path, "prior.", &p.shelves, &p.shelf_rows, &bounds)?;
+                for (i, r) in p.obstacles.iter().enumerate() {
+                    v.push(rect_of(path, &format!("prior.obstacles[{i}]"), r)?);
+                }
+                v
+            }
+            other => {
+                return Err(InputError::new(
+                    path,
+                    format!("prior.mode: expected \"derive\" or \"list\", got \"{other}\""),
+                ));
+            }
+        },
+    };
+    let name = f.name.clone().unwrap_or_else(|| {
+        path.file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default()
+    });
+    Ok(World {
+        name,
+        bounds,
+        walls: f.walls.unwrap_or(true),
+        shelves,
+        obstacles,
+        prior,
+        start_areas,
+    })
+}

@@ -1,0 +1,57 @@
+//! A planar pose in SI units (REP-103: x forward, y left, yaw counter-clockwise from +x).
+
+/// A planar pose: position in metres, heading in radians. Used for world-frame (`map`) poses
+/// and for mount offsets relative to `base_link`.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+pub struct Pose2 {
+    pub x: f64,
+    pub y: f64,
+    pub yaw: f64,
+}
+
+impl Pose2 {
+    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
+        Pose2 { x, y, yaw }
+    }
+
+    /// `self ∘ other`: `other` expressed in `self`'s frame, returned in the parent frame.
+    pub fn compose(&self, other: &Pose2) -> Pose2 {
+        let (s, c) = self.yaw.sin_cos();
+        Pose2 {
+            x: self.x + c * other.x - s * other.y,
+            y: self.y + s * other.x + c * other.y,
+            yaw: wrap_angle(self.yaw + other.yaw),
+        }
+    }
+
+    /// A point given in this pose's frame, in the parent frame.
+    pub fn transform_point(&self, x: f64, y: f64) -> (f64, f64) {
+        let (s, c) = self.yaw.sin_cos();
+        (self.x + c * x - s * y, self.y + s * x + c * y)
+    }
+
+    /// Linear interpolation of position and shortest-arc interpolation of heading; `t` in [0, 1].
+    /// Used to place each LiDAR beam along the sweep (motion distortion).
+    pub fn interpolate(&self, other: &Pose2, t: f64) -> Pose2 {
+        Pose2 {
+            x: self.x + (other.x - self.x) * t,
+            y: self.y + (other.y - self.y) * t,
+            yaw: wrap_angle(self.yaw + wrap_angle(other.yaw - self.yaw) * t),
+        }
+    }
+
+    /// Euclidean distance between the positions.
+    pub fn distance(&self, other: &Pose2) -> f64 {
+        (self.x - other.x).hypot(self.y - other.y)
+    }
+}
+
+/// Wraps an angle into (-π, π].
+pub fn wrap_angle(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let mut r = a.rem_euclid(2.0 * PI);
+    if r > PI {
+        r -= 2.0 * PI;
+    }
+    r
+}
