@@ -270,6 +270,7 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
             rect,
         });
     }
+    let mut prior_changes = None;
     let prior = match &f.prior {
         None => shelves.clone(),
         Some(p) => match p.mode.as_str() {
@@ -314,7 +315,9 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
                     ));
                 }
                 let keep: Vec<Rect> = start_areas.iter().map(|a| a.rect).collect();
-                perturb(&shelves, &bounds, &keep, &pert).0
+                let (prior, report) = perturb(&shelves, &bounds, &keep, &pert);
+                prior_changes = Some(report);
+                prior
             }
             "list" => {
                 if p.seed.is_some() || p.moved.is_some() || p.added.is_some() || p.removed.is_some()
@@ -351,5 +354,6 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
         obstacles,
         prior,
         start_areas,
+        prior_changes,
     })
 }

@@ -10,6 +10,7 @@ mod rect;
 mod world;
 
 pub use file::load_world;
+pub(crate) use file::toml_error;
 pub use merge::merge_occupied;
 pub use perturb::{perturb, Perturbation, PerturbationReport};
 pub use pose::{wrap_angle, Pose2};

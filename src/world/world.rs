@@ -1,6 +1,6 @@
 //! The static description of a warehouse: what is really there and what the prior map believes.
 
-use super::{merge_occupied, rasterize, Rect};
+use super::{merge_occupied, rasterize, PerturbationReport, Rect};
 use crate::map::{codes, MapInfo};
 
 /// The rectangular floor area, in metres (world frame `map`).
@@ -50,6 +50,8 @@ pub struct World {
     /// What the prior map believes is there.
     pub prior: Vec<Rect>,
     pub start_areas: Vec<StartArea>,
+    /// What the seeded perturbation did when the prior was derived from the truth.
+    pub prior_changes: Option<PerturbationReport>,
 }
 
 /// Thickness of boundary walls, in metres.
@@ -120,6 +122,7 @@ impl World {
             obstacles: Vec::new(),
             prior: merge_occupied(prior, codes::OCCUPIED),
             start_areas: Vec::new(),
+            prior_changes: None,
         }
     }
 }
