@@ -295,8 +295,16 @@ impl PhysicsSim {
     fn update_contacts(&mut self) {
         let mut now = BTreeSet::new();
         let eps = self.config.contact_distance as f32;
+        // Candidates are the narrow phase's pairs for the robot's collider; a pair touches when
+        // its shapes, at the poses reached by this step, are within `contact_distance`. (The
+        // pair's own contact points describe the poses at the start of the step, before the
+        // solver stopped the approach, so they lag by one step's travel.)
         for (i, r) in self.robots.iter().enumerate() {
+            let me = &self.rapier.colliders[r.collider];
             for pair in self.rapier.narrow_phase.contact_pairs_with(r.collider) {
+                if !pair.has_any_active_contact() {
+                    continue;
+                }
                 let other = if pair.collider1 == r.collider {
                     pair.collider2
                 } else {
@@ -308,9 +316,9 @@ impl PhysicsSim {
                 let Some(kind) = untag(co.user_data) else {
                     continue;
                 };
-                let touching = pair
-                    .find_deepest_contact()
-                    .is_some_and(|(_, c)| c.dist <= eps);
+                let touching =
+                    query::distance(me.position(), me.shape(), co.position(), co.shape())
+                        .map_or(true, |d| d.distance <= eps);
                 if touching {
                     now.insert((i, kind));
                 }
