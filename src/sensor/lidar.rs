@@ -54,7 +54,8 @@ impl LidarConfig {
 
 /// Where the robot was during the sweep that ends now. `base_start` is base_link's pose at
 /// `end_time − scan_time` (the end of the previous sweep), `base_end` its pose at `end_time`.
-/// Without motion distortion only `base_end` is used.
+/// Without motion distortion only `base_end` is used. With it, the laser frame is taken to move
+/// linearly (position) and at a constant turn rate between its poses at the two ends.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sweep {
     pub end_time: f64,
