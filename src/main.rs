@@ -11,20 +11,21 @@ struct Cli {
 }
 
 #[derive(Subcommand)]
-enum Command {}
+enum Command {
+    /// Speed benchmarks (use a release build).
+    Bench {
+        #[command(subcommand)]
+        which: cli::bench::Which,
+    },
+}
 
 fn main() {
     let cli = Cli::parse();
-    let result: anyhow::Result<()> = match cli.command {};
+    let result: anyhow::Result<()> = match cli.command {
+        Command::Bench { which } => cli::bench::run(which),
+    };
     if let Err(err) = result {
-        let code = if err
-            .chain()
-            .any(|e| e.downcast_ref::<InputError>().is_some())
-        {
-            2
-        } else {
-            1
-        };
+        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
         eprintln!("error: {err:#}");
         std::process::exit(code);
     }
