@@ -222,7 +222,7 @@ fn clearance_is_the_distance_to_the_nearest_obstacle() {
     let shelf = Rect::new(2.0, 0.0, 0.0, 1.0, 4.0); // face at x = 1.5
     let mut sim = PhysicsSim::new(&open_world(vec![shelf]), PhysicsConfig::default());
     let a = sim.add_robot(&m, Pose2::new(0.0, 0.0, 0.0));
-    // A second robot 1.2 m to the left: gap 1.2 − 0.26 − 0.18 = 0.76 m.
+    // A second robot 1.2 m to the left: gap 1.2 − 0.26 − 0.18 = 0.76 m (all within the 2 m range).
     let b = sim.add_robot(&indoor(), Pose2::new(0.0, 1.2, 0.0));
     sim.step();
     let want_a = (1.5f64 - 0.31).min(0.76);

@@ -466,3 +466,36 @@ fn moving_robots_are_seen_where_they_are_after_a_step() {
     }
     assert!(n > 3);
 }
+
+#[test]
+fn lidar_unit_schedules_sweeps_and_decodes_beams() {
+    use orion_sim::sensor::{BeamReturn, LidarUnit};
+    let amr = model("amr.urdf");
+    let (mut sim, hs) = setup(
+        vec![Rect::new(5.5, 0.0, 0.0, 1.0, 4.0)],
+        &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))],
+    );
+    let mut cfg = LidarConfig::from_spec(&amr.lidar);
+    cfg.samples = 181;
+    cfg.angle_min = -std::f64::consts::FRAC_PI_2;
+    cfg.angle_max = std::f64::consts::FRAC_PI_2;
+    let mut unit = LidarUnit::new(cfg, LidarNoise::none(), 3, 0, 0.0, sim.pose(hs[0]));
+    let mut scans = Vec::new();
+    for _ in 0..50 {
+        sim.step();
+        if unit.due(sim.time()) {
+            sim.sync_queries();
+            scans.push(unit.scan(&sim, hs[0]));
+        }
+    }
+    assert_eq!(scans.len(), 10, "1 s at 10 Hz");
+    assert!((scans[0].stamp - 0.1).abs() < 1e-9 && (scans[9].stamp - 1.0).abs() < 1e-9);
+    let s = &scans[9];
+    assert_eq!(s.beam(90), BeamReturn::Hit(s.ranges[90] as f64));
+    let (x, y) = s.point(90, s.ranges[90] as f64);
+    assert!(
+        (x - 5.0).abs() < 1e-4 && y.abs() < 1e-4,
+        "hit point on the face: ({x}, {y})"
+    );
+    assert_eq!(s.beam(0), BeamReturn::NoReturn);
+}

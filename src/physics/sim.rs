@@ -19,6 +19,7 @@ pub struct PhysicsConfig {
     /// Two shapes closer than this count as touching (m). Default 0.01.
     pub contact_distance: f64,
     /// Clearance is searched up to this distance; farther is reported as this value (m).
+    /// Default 2 m: enough for near-miss metrics, and it bounds the per-step query cost.
     pub clearance_range: f64,
     /// Friction between robots and everything else.
     pub friction: f64,

@@ -29,7 +29,42 @@ pub struct LaserScan {
     pub sensor_pose_end: Pose2,
 }
 
+/// What one range value means, decoded from any [`crate::sensor::NoHit`] encoding.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum BeamReturn {
+    /// An obstacle at this range (m).
+    Hit(f64),
+    /// Nothing within `range_max`: the beam saw free space up to `range_max`.
+    NoReturn,
+    /// Something closer than `range_min`.
+    TooClose,
+    /// Unknown (NaN): the beam tells nothing.
+    Invalid,
+}
+
 impl LaserScan {
+    /// Decodes beam `i`. With the `MaxRange` encoding, `range_max` reads as no return and `0`
+    /// as too close; with `Nan`, NaN is [`BeamReturn::Invalid`].
+    pub fn beam(&self, i: usize) -> BeamReturn {
+        let r = self.ranges[i];
+        if r.is_nan() {
+            BeamReturn::Invalid
+        } else if r == f32::INFINITY || r as f64 >= self.range_max {
+            BeamReturn::NoReturn
+        } else if r == f32::NEG_INFINITY || (r as f64) < self.range_min {
+            BeamReturn::TooClose
+        } else {
+            BeamReturn::Hit(r as f64)
+        }
+    }
+
+    /// The point in `map` at `range` along beam `i` (from the beam's own origin).
+    pub fn point(&self, i: usize, range: f64) -> (f64, f64) {
+        let o = self.beam_origin(i);
+        let th = o.yaw + self.angle(i);
+        (o.x + range * th.cos(), o.y + range * th.sin())
+    }
+
     /// The nominal bearing of beam `i` in the laser frame.
     pub fn angle(&self, i: usize) -> f64 {
         self.angle_min + i as f64 * self.angle_increment

@@ -4,8 +4,10 @@ mod laser_scan;
 mod lidar;
 mod noise;
 mod rng;
+mod unit;
 
-pub use laser_scan::LaserScan;
+pub use laser_scan::{BeamReturn, LaserScan};
 pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
+pub use unit::LidarUnit;

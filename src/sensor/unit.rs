@@ -1,0 +1,69 @@
+//! One robot's LiDAR during a run: its settings, its random stream and its sweep timing.
+
+use super::{scan, LaserScan, LidarConfig, LidarNoise, Sweep};
+use crate::physics::{PhysicsSim, RobotHandle};
+use crate::world::Pose2;
+use rand_chacha::ChaCha8Rng;
+
+/// The dynamic state of one mounted LiDAR: when the next sweep ends, where the robot was when
+/// the last one ended, and the robot's own noise stream (`stream_rng(seed, index, "lidar")`).
+#[derive(Clone, Debug)]
+pub struct LidarUnit {
+    pub config: LidarConfig,
+    pub noise: LidarNoise,
+    rng: ChaCha8Rng,
+    last_pose: Pose2,
+    next_time: f64,
+}
+
+impl LidarUnit {
+    /// A LiDAR whose first sweep starts at `start_time` with the robot at `start_pose`.
+    pub fn new(
+        config: LidarConfig,
+        noise: LidarNoise,
+        seed: u64,
+        robot_index: usize,
+        start_time: f64,
+        start_pose: Pose2,
+    ) -> Self {
+        let next_time = start_time + config.scan_time();
+        LidarUnit {
+            rng: super::stream_rng(seed, robot_index as u64, "lidar"),
+            config,
+            noise,
+            last_pose: start_pose,
+            next_time,
+        }
+    }
+
+    /// Whether the current sweep has ended by `time` (s).
+    pub fn due(&self, time: f64) -> bool {
+        time + 1e-9 >= self.next_time
+    }
+
+    /// Sim time at which the current sweep ends.
+    pub fn next_time(&self) -> f64 {
+        self.next_time
+    }
+
+    /// Casts the sweep that ends now (`sim.time()`) and schedules the next one. Call
+    /// `sim.sync_queries()` once before scanning a batch of robots.
+    pub fn scan(&mut self, sim: &PhysicsSim, robot: RobotHandle) -> LaserScan {
+        let now = sim.pose(robot);
+        let sweep = Sweep {
+            end_time: sim.time(),
+            base_start: self.last_pose,
+            base_end: now,
+        };
+        let s = scan(
+            &self.config,
+            &self.noise,
+            &sim.query_excluding(robot),
+            &sweep,
+            &mut self.rng,
+        );
+        self.last_pose = now;
+        self.next_time += self.config.scan_time();
+        s
+    }
+}
