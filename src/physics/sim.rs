@@ -30,7 +30,7 @@ impl Default for PhysicsConfig {
         PhysicsConfig {
             dt: 1.0 / 50.0,
             contact_distance: 0.01,
-            clearance_range: 5.0,
+            clearance_range: 2.0,
             friction: 0.3,
         }
     }
