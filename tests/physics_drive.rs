@@ -246,3 +246,31 @@ fn clearance_is_the_distance_to_the_nearest_obstacle() {
     );
     assert!(sim.min_clearance(a) <= sim.clearance(a));
 }
+
+#[test]
+fn same_inputs_give_identical_trajectories() {
+    let run = || {
+        let shelf = Rect::new(3.0, 0.5, 0.4, 1.0, 2.0);
+        let mut sim = PhysicsSim::new(&open_world(vec![shelf]), PhysicsConfig::default());
+        let a = sim.add_robot(&amr(), Pose2::new(0.0, 0.0, 0.0));
+        let b = sim.add_robot(&indoor(), Pose2::new(1.5, -1.5, 1.2));
+        let c = sim.add_robot(&amr(), Pose2::new(5.0, 0.0, 3.0));
+        let mut out = Vec::new();
+        for k in 0..300 {
+            let w = ((k / 50) % 3) as f64 - 1.0;
+            sim.set_command(a, 1.2, 0.3 * w);
+            sim.set_command(b, 0.5, -0.2 * w);
+            sim.set_command(c, 1.0, 0.1);
+            sim.step();
+            for h in [a, b, c] {
+                let p = sim.pose(h);
+                out.push((p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()));
+            }
+        }
+        (out, sim.drain_contact_events().len())
+    };
+    let (x, ex) = run();
+    let (y, ey) = run();
+    assert_eq!(x, y);
+    assert_eq!(ex, ey);
+}
