@@ -14,6 +14,7 @@ pub enum ContactOther {
 }
 
 /// The start of a contact (the two shapes came within the contact distance after being apart).
+/// A robot–robot contact is reported once for each of the two robots.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ContactEvent {
     /// Simulation time at the end of the step that detected it (s).
