@@ -163,13 +163,10 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
     };
     let wheel_radius_of = |j: &urdf_rs::Joint| -> Option<f64> {
         let link = robot.links.iter().find(|l| l.name == j.child.link)?;
-        link.collision
-            .iter()
-            .chain(std::iter::empty())
-            .find_map(|c| match c.geometry {
-                Geometry::Cylinder { radius, .. } => Some(radius),
-                _ => None,
-            })
+        link.collision.iter().find_map(|c| match c.geometry {
+            Geometry::Cylinder { radius, .. } => Some(radius),
+            _ => None,
+        })
     };
     let wheel_separation = match pnum(&["wheel_separation", "wheelSeparation"])? {
         Some(s) => s,
