@@ -88,12 +88,15 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
         args.physics_hz,
         args.seconds
     );
+    println!("RTF = simulated s / wall s; RTF_cpu = simulated s / CPU s of the bench thread (robust on a shared machine); phys_RTF, step_us, scanset_ms and Mrays/s are wall-time splits");
     println!(
-        "{:>6} {:>8} {:>9} {:>8} {:>9} {:>10} {:>11} {:>9} {:>9} {:>9}",
+        "{:>6} {:>8} {:>9} {:>8} {:>8} {:>8} {:>9} {:>10} {:>11} {:>9} {:>9} {:>9}",
         "robots",
         "steps",
         "wall_s",
         "RTF",
+        "cpu_s",
+        "RTF_cpu",
         "phys_RTF",
         "step_us",
         "scanset_ms",
@@ -104,11 +107,14 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
     for &n in &args.robots {
         let r = run_one(&world, &model, &args, n);
         println!(
-            "{:>6} {:>8} {:>9.3} {:>8.1} {:>9.1} {:>10.1} {:>11.3} {:>9.2} {:>9} {:>9}",
+            "{:>6} {:>8} {:>9.3} {:>8.1} {:>8} {:>8} {:>9.1} {:>10.1} {:>11.3} {:>9.2} {:>9} {:>9}",
             n,
             r.steps,
             r.wall,
             args.seconds / r.wall,
+            r.cpu.map_or("-".into(), |c| format!("{c:.3}")),
+            r.cpu
+                .map_or("-".into(), |c| format!("{:.1}", args.seconds / c)),
             args.seconds / r.physics_wall,
             r.physics_wall / r.steps as f64 * 1e6,
             r.lidar_wall / r.scan_sets as f64 * 1e3,
@@ -120,11 +126,20 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// CPU time of the calling thread (s), from `/proc/thread-self/schedstat` (Linux); `None`
+/// elsewhere. On a shared machine wall time overstates the cost; CPU time does not.
+fn thread_cpu_time() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
 struct BenchResult {
     steps: u64,
     scan_sets: u64,
     rays: u64,
     wall: f64,
+    cpu: Option<f64>,
     physics_wall: f64,
     lidar_wall: f64,
     contacts: u64,
@@ -175,6 +190,7 @@ fn run_one(
     let (mut physics_wall, mut lidar_wall) = (0.0, 0.0);
     let (mut scan_sets, mut rays, mut arrivals) = (0u64, 0u64, 0u64);
     let mut checksum = 0.0f64;
+    let cpu0 = thread_cpu_time();
     let t0 = Instant::now();
     for _ in 0..total_steps {
         let tp = Instant::now();
@@ -219,6 +235,7 @@ fn run_one(
         }
     }
     let wall = t0.elapsed().as_secs_f64();
+    let cpu = thread_cpu_time().zip(cpu0).map(|(a, b)| a - b);
     std::hint::black_box(checksum);
     let contacts = handles.iter().map(|&h| sim.contact_stats(h).total()).sum();
     BenchResult {
@@ -226,6 +243,7 @@ fn run_one(
         scan_sets,
         rays,
         wall,
+        cpu,
         physics_wall,
         lidar_wall,
         contacts,
