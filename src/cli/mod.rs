@@ -4,6 +4,8 @@
 
 pub mod bench;
 pub mod bench_graph;
+pub mod bench_nn;
+pub mod bench_physics;
 pub mod common;
 pub mod eval;
 pub mod map;

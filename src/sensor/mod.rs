@@ -1,1 +1,13 @@
-//! sensor
+//! LiDAR: rays cast against the physics scene (shelves and other robots), noise models, LaserScan output.
+
+mod laser_scan;
+mod lidar;
+mod noise;
+mod rng;
+mod unit;
+
+pub use laser_scan::{BeamReturn, LaserScan};
+pub use lidar::{scan, LidarConfig, Sweep};
+pub use noise::{LidarNoise, NoHit};
+pub use rng::stream_rng;
+pub use unit::LidarUnit;
