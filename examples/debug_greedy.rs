@@ -13,15 +13,15 @@ fn main() {
     let mut ep = GraphEpisode::new(&p, 3, EpisodeConfig::default()).unwrap();
     let r = ep.run(&mut GreedyPlanner).unwrap();
     println!("success {}", r.success);
-    let order = ep.combined.ordered();
+    let order = ep.belief.combined.ordered();
     for a in 0..3 {
-        let t = ep.targets[a];
-        let d = dijkstra(&order, ep.positions[a], |k| ep.combined.neighbors(k));
+        let t = ep.belief.targets[a];
+        let d = dijkstra(&order, ep.positions[a], |k| ep.belief.combined.neighbors(k));
         println!(
             "agent {a} at {:?} target {:?} in graph {} dist {} done {}",
             node_coords(ep.positions[a]),
             node_coords(t),
-            ep.combined.contains(t),
+            ep.belief.combined.contains(t),
             d.dist_to(t),
             ep.done[a]
         );

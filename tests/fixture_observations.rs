@@ -192,8 +192,8 @@ fn check_case(case: &str) {
     // Maps cell for cell.
     let dir = shared().join("fixtures/orion-reference");
     for (png, grid) in [
-        (format!("{case}_current.png"), &ep.maps.current),
-        (format!("{case}_combined.png"), &ep.maps.combined),
+        (format!("{case}_current.png"), &ep.belief.maps.current),
+        (format!("{case}_combined.png"), &ep.belief.maps.combined),
     ] {
         let (w, h, px) = read_grey_png(&dir.join(&png)).unwrap();
         assert_eq!((w, h), (grid.width, grid.height), "{png} shape");
@@ -201,7 +201,7 @@ fn check_case(case: &str) {
         assert_eq!(diff, 0, "{png}: {diff} cells differ");
     }
     assert_eq!(
-        ep.combined.len() as u64,
+        ep.belief.combined.len() as u64,
         maps_j["n_nodes"].as_u64().unwrap(),
         "combined node count"
     );

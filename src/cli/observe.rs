@@ -92,9 +92,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             "n_agents": args.agents,
             "prior_map": rel_name(&args.prior),
             "ground_truth_map": rel_name(&args.truth),
-            "map_shape_rows_cols": [ep.maps.height(), ep.maps.width()],
-            "cell_size": ep.maps.cell_size,
-            "origin": [ep.maps.origin_x, ep.maps.origin_y],
+            "map_shape_rows_cols": [ep.belief.maps.height(), ep.belief.maps.width()],
+            "cell_size": ep.belief.maps.cell_size,
+            "origin": [ep.belief.maps.origin_x, ep.belief.maps.origin_y],
         });
         if let Some(a) = agent {
             v["agent_id"] = json!(a);
@@ -116,11 +116,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let mut v = common(Some(a));
         let extra = json!({
             "agent_positions": ep.position_coords(),
-            "targets": ep.targets.iter().map(|&t| [node_coords(t).0, node_coords(t).1]).collect::<Vec<_>>(),
+            "targets": ep.belief.targets.iter().map(|&t| [node_coords(t).0, node_coords(t).1]).collect::<Vec<_>>(),
             "target_positions_raw": ep.target_raw.iter().map(|p| [p.0, p.1]).collect::<Vec<_>>(),
             "target_cells": pair.target_cells[..args.agents].iter().map(|c| [c.0, c.1]).collect::<Vec<_>>(),
-            "collaboration_list": ep.collaboration[a],
-            "finding_target": ep.finding.iter().map(|&b| b as u8).collect::<Vec<_>>(),
+            "collaboration_list": ep.belief.collaboration[a],
+            "finding_target": ep.belief.finding.iter().map(|&b| b as u8).collect::<Vec<_>>(),
             "reach_target": ep.reached.iter().map(|&b| b as u8).collect::<Vec<_>>(),
             "explore_over": ep.done.iter().map(|&b| b as u8).collect::<Vec<_>>(),
             "rapid_convergence_flag": ep.rapid[a],
@@ -148,20 +148,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let cur_png = format!("{case}_current.png");
     let comb_png = format!("{case}_combined.png");
-    write_grey_png(&args.out.join(&cur_png), &ep.maps.current)?;
-    write_grey_png(&args.out.join(&comb_png), &ep.maps.combined)?;
+    write_grey_png(&args.out.join(&cur_png), &ep.belief.maps.current)?;
+    write_grey_png(&args.out.join(&comb_png), &ep.belief.maps.combined)?;
     let mut m = common(None);
     let extra = json!({
         "explored_rate": ep.explored_rate,
-        "explored_rate_computed": ep.maps.explored_rate(),
+        "explored_rate_computed": ep.belief.maps.explored_rate(),
         "current_png": cur_png,
         "combined_png": comb_png,
-        "current_counts": counts(&ep.maps.current.data),
-        "combined_counts": counts(&ep.maps.combined.data),
-        "ground_truth_free_cells": ep.maps.truth.count(codes::FREE),
-        "n_nodes": ep.combined.len(),
-        "n_current_nodes": ep.current.len(),
-        "n_free_current_nodes": ep.current.free_nodes().len(),
+        "current_counts": counts(&ep.belief.maps.current.data),
+        "combined_counts": counts(&ep.belief.maps.combined.data),
+        "ground_truth_free_cells": ep.belief.maps.truth.count(codes::FREE),
+        "n_nodes": ep.belief.combined.len(),
+        "n_current_nodes": ep.belief.current.len(),
+        "n_free_current_nodes": ep.belief.current.free_nodes().len(),
     });
     for (k, val) in extra.as_object().unwrap() {
         m[k] = val.clone();

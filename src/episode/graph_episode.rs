@@ -1,17 +1,15 @@
+use super::belief::{approximate_target, TeamBelief};
 use super::conflicts::{resolve, ConflictRules, Request};
 use crate::error::{InputError, InputResult};
-use crate::graph::{
-    global_frontiers, key_of_coords, los_clear, node_cell, node_coords, window_frontiers, Blocks,
-    CombinedGraph, CurrentGraph, GtGraph, NodeKey, Window,
-};
-use crate::map::{codes, OrionPair};
+use crate::graph::{key_of_coords, los_clear, node_cell, node_coords, Blocks, GtGraph, NodeKey};
+use crate::map::OrionPair;
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
-use crate::observe::{build_observation, BuiltObservation, ObsInput, Observation};
+use crate::observe::{BuiltObservation, Observation};
 use crate::planner::{Decision, Planner, StageRules, TeamView};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use serde::Serialize;
-use std::collections::{HashSet, VecDeque};
+use std::collections::VecDeque;
 
 /// Sensing positions per move (the reference's NUM_SIM_STEPS).
 const SENSING_POINTS_PER_MOVE: usize = 10;
@@ -84,18 +82,13 @@ pub struct EpisodeResult {
 pub struct GraphEpisode {
     pub name: String,
     pub config: EpisodeConfig,
-    pub maps: TeamMaps,
-    pub combined: CombinedGraph,
-    pub current: CurrentGraph,
+    /// The shared belief (maps, graphs, targets, verification), as in physics mode.
+    pub belief: TeamBelief,
     gt: GtGraph,
-    /// Approximate targets (nodes), raw target positions and the approximate-target cells.
-    pub targets: Vec<NodeKey>,
+    /// Raw target positions (the marker cells' coordinates).
     pub target_raw: Vec<(f64, f64)>,
-    target_cells: Vec<(i64, i64)>,
-    pub collaboration: Vec<Vec<usize>>,
     pub positions: Vec<NodeKey>,
     cells: Vec<(i64, i64)>,
-    pub finding: Vec<bool>,
     pub reached: Vec<bool>,
     pub done: Vec<bool>,
     pub prev_option: Vec<u8>,
@@ -111,27 +104,10 @@ pub struct GraphEpisode {
     pub records: Vec<StepRecord>,
     conflicts_resolved: usize,
     rng: rand_chacha::ChaCha8Rng,
-    range_cells: i64,
 }
 
 fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
     ((a.0 - b.0).powi(2) + (a.1 - b.1).powi(2)).sqrt()
-}
-
-/// The 3 targets nearest to agent i's target (own first), fixed for the episode.
-fn collaboration_lists(targets: &[NodeKey]) -> Vec<Vec<usize>> {
-    targets
-        .iter()
-        .map(|&t| {
-            let tc = node_coords(t);
-            let mut idx: Vec<usize> = (0..targets.len()).collect();
-            idx.sort_by(|&a, &b| {
-                dist(node_coords(targets[a]), tc).total_cmp(&dist(node_coords(targets[b]), tc))
-            });
-            idx.truncate(3);
-            idx
-        })
-        .collect()
 }
 
 impl GraphEpisode {
@@ -166,10 +142,10 @@ impl GraphEpisode {
             pair.cell_size,
         );
         let range_cells = (SENSOR_RANGE_M / maps.cell_size).round_ties_even() as i64;
-        let mut combined = CombinedGraph::from_prior(&maps);
-        let mut current = CurrentGraph::initial(&maps, (0.0, 0.0));
-        let gt = GtGraph::new(&maps);
-        let prior_order = combined.ordered();
+        let mut belief = TeamBelief::new(maps, (0.0, 0.0), range_cells);
+        let gt = GtGraph::new(&belief.maps);
+        let prior_order = belief.combined.ordered();
+        let (maps, combined) = (&mut belief.maps, &belief.combined);
 
         // Starts: agent 0 at (0, 0); others at the first marker cell that is a node of both the
         // initial prior graph and the ground-truth graph.
@@ -198,7 +174,7 @@ impl GraphEpisode {
                 "agent 0's start (marker 208) is not free in both maps",
             ));
         }
-        let cells: Vec<(i64, i64)> = positions.iter().map(|&k| node_cell(&maps, k)).collect();
+        let cells: Vec<(i64, i64)> = positions.iter().map(|&k| node_cell(maps, k)).collect();
         for &c in &cells {
             maps.sense_reference(c, range_cells);
         }
@@ -210,42 +186,25 @@ impl GraphEpisode {
         for i in 0..n_agents {
             let (c, r) = pair.target_cells[i];
             let raw = maps.coords_of(c, r);
-            let mut cands: Vec<(f64, usize)> = prior_order
-                .iter()
-                .enumerate()
-                .map(|(j, &k)| (dist(node_coords(k), raw), j))
-                .collect();
-            cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let Some(&(_, j)) = cands.iter().find(|(_, j)| gt.contains(prior_order[*j])) else {
+            let Some(t) = approximate_target(&prior_order, &gt, raw) else {
                 return Err(InputError::new(
                     &pair.truth_path,
                     format!("no ground-truth node for target of agent {i}"),
                 ));
             };
-            targets.push(prior_order[j]);
+            targets.push(t);
             target_raw.push(raw);
         }
-        combined.set_targets_confident(&targets);
-        let target_cells = targets.iter().map(|&t| node_cell(&maps, t)).collect();
+        belief.set_targets(targets);
+        belief.delete_changed();
 
-        let changed: HashSet<u32> = maps.take_changed().into_iter().collect();
-        combined.delete_changed(&maps, &changed);
-        current.delete_changed(&maps, &changed);
-
-        let collaboration = collaboration_lists(&targets);
         let mut ep = GraphEpisode {
             name: pair.name(),
             config,
-            maps,
-            combined,
-            current,
+            belief,
             gt,
-            targets,
             target_raw,
-            target_cells,
-            collaboration,
             cells,
-            finding: vec![false; n_agents],
             reached: vec![false; n_agents],
             done: vec![false; n_agents],
             prev_option: vec![0; n_agents],
@@ -261,7 +220,6 @@ impl GraphEpisode {
             records: Vec::new(),
             conflicts_resolved: 0,
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
-            range_cells,
             positions,
         };
         ep.update_graphs();
@@ -284,65 +242,42 @@ impl GraphEpisode {
         self.done.iter().all(|&d| d) || self.step_index >= self.config.max_steps
     }
 
-    /// Every agent's graph update (update_posteriori_graph, update_current_graph, visited).
     fn update_graphs(&mut self) {
-        let global = global_frontiers(&self.maps);
-        for a in 0..self.n_agents() {
-            let loc = node_coords(self.positions[a]);
-            let window = Window::around(&self.maps, loc);
-            let frontiers = window_frontiers(&self.maps, &window);
-            self.combined
-                .update_window(&self.maps, loc, &window, &frontiers, &global);
-            self.current.update_window(&self.maps, loc, &window);
-            self.combined.set_visited(self.positions[a], a);
-        }
+        self.belief.update_graphs(&self.positions);
     }
 
     /// The observation agent `a` reads at the current decision step.
     pub fn observe(&self, a: usize) -> BuiltObservation {
-        build_observation(&ObsInput {
-            maps: &self.maps,
-            combined: &self.combined,
-            current: &self.current,
-            positions: &self.positions,
-            targets: &self.targets,
-            finding: &self.finding,
-            collaboration: &self.collaboration[a],
-            agent: a,
-            prev_option: self.prev_option[a],
-        })
+        self.belief.observe(&self.positions, a, self.prev_option[a])
     }
 
     /// Moves agent `a` to `next`, sensing at the 10 intermediate cells.
     fn move_agent(&mut self, a: usize, next: NodeKey) {
         let cur = self.cells[a];
-        let nc = node_cell(&self.maps, next);
+        let nc = node_cell(&self.belief.maps, next);
         for q in 1..=SENSING_POINTS_PER_MOVE {
             let t = q as f64 / SENSING_POINTS_PER_MOVE as f64;
             let c = (
                 (cur.0 as f64 + (nc.0 - cur.0) as f64 * t).round_ties_even() as i64,
                 (cur.1 as f64 + (nc.1 - cur.1) as f64 * t).round_ties_even() as i64,
             );
-            self.maps.sense_reference(c, self.range_cells);
+            self.belief.maps.sense_reference(c, self.belief.range_cells);
         }
         self.positions[a] = next;
         self.cells[a] = nc;
-        for (i, &(c, r)) in self.target_cells.iter().enumerate() {
-            if !self.finding[i] && self.maps.current.get(c as usize, r as usize) == codes::FREE {
-                self.finding[i] = true;
-            }
-        }
+        self.belief.update_finding();
     }
 
     /// Own target within sensor range and visible both ways on the current map.
     fn target_in_sight(&self, a: usize) -> bool {
-        let (p, t) = (node_coords(self.positions[a]), node_coords(self.targets[a]));
+        let (p, t) = (node_coords(self.positions[a]), node_coords(self.belief.targets[a]));
         if dist(p, t) >= SENSOR_RANGE_M {
             return false;
         }
-        let (pc, tc) = (self.cells[a], node_cell(&self.maps, self.targets[a]));
-        los_clear(&self.maps.current, pc, tc, Blocks::OccupiedUnknown)
-            && los_clear(&self.maps.current, tc, pc, Blocks::OccupiedUnknown)
+        let maps = &self.belief.maps;
+        let (pc, tc) = (self.cells[a], node_cell(maps, self.belief.targets[a]));
+        los_clear(&maps.current, pc, tc, Blocks::OccupiedUnknown)
+            && los_clear(&maps.current, tc, pc, Blocks::OccupiedUnknown)
     }
 
     /// One decision step: decisions, conflict resolution, moves, map and graph updates.
@@ -350,8 +285,7 @@ impl GraphEpisode {
         let n = self.n_agents();
         let rules = planner.rules();
         let dual = rules == StageRules::ReferenceDualStage;
-        let last_collab = self.collaboration[n - 1].clone();
-        let found_signal = last_collab.iter().all(|&j| self.finding[j]);
+        let found_signal = self.belief.collaboration[n - 1].iter().all(|&j| self.belief.finding[j]);
 
         // Which agents the planner decides for.
         let mut kinds = vec![DecisionKind::Policy; n];
@@ -380,11 +314,11 @@ impl GraphEpisode {
             Vec::new()
         } else {
             let view = TeamView {
-                maps: &self.maps,
-                combined: &self.combined,
-                current: &self.current,
+                maps: &self.belief.maps,
+                combined: &self.belief.combined,
+                current: &self.belief.current,
                 positions: &self.positions,
-                targets: &self.targets,
+                targets: &self.belief.targets,
                 reached: &self.reached,
                 done: &self.done,
                 observations: &observations,
@@ -437,24 +371,24 @@ impl GraphEpisode {
             let nc = node_coords(next);
             requests[a] = nc;
             let onto_target_counts_zero = kinds[a] != DecisionKind::Policy || self.reached[a];
-            dists[a] = if next == self.targets[a] && onto_target_counts_zero {
+            dists[a] = if next == self.belief.targets[a] && onto_target_counts_zero {
                 0.0
             } else {
                 dist(nc, here)
             };
             if dual && self.reached[a] && !self.done[a] {
-                if self.finding.iter().all(|&f| f) {
+                if self.belief.finding.iter().all(|&f| f) {
                     self.back_trick[a] = true;
                 }
                 if self.back_trick[a] && self.back_path[a].is_empty() {
-                    self.back_path[a] = self.gt.path(next, self.targets[a]).into();
+                    self.back_path[a] = self.gt.path(next, self.belief.targets[a]).into();
                 }
             }
         }
 
-        let order = self.combined.ordered();
+        let order = self.belief.combined.ordered();
         let (resolved, changed) = resolve(
-            &self.combined,
+            &self.belief.combined,
             &order,
             &self.positions,
             &requests,
@@ -485,20 +419,20 @@ impl GraphEpisode {
             self.move_agent(a, next);
             if !self.reached[a] {
                 if dual && !self.rapid[a] && self.target_in_sight(a) {
-                    let path = self.gt.path(self.positions[a], self.targets[a]);
+                    let path = self.gt.path(self.positions[a], self.belief.targets[a]);
                     if !path.is_empty() {
                         self.rapid[a] = true;
                         self.rapid_path[a] = path.into();
                     }
                 }
-                if next == self.targets[a] {
+                if next == self.belief.targets[a] {
                     self.reached[a] = true;
                     arrive_list.push(a);
                     if !dual {
                         self.done[a] = true;
                     }
                 }
-            } else if next == self.targets[a] {
+            } else if next == self.belief.targets[a] {
                 self.done[a] = true;
             }
         }
@@ -508,12 +442,8 @@ impl GraphEpisode {
             }
         }
 
-        self.maps
-            .update_combined(&self.cells.clone(), self.range_cells);
-        let changed: HashSet<u32> = self.maps.take_changed().into_iter().collect();
-        self.combined.delete_changed(&self.maps, &changed);
-        self.current.delete_changed(&self.maps, &changed);
-        self.explored_rate = self.maps.explored_rate();
+        self.belief.absorb_observations(&self.cells);
+        self.explored_rate = self.belief.maps.explored_rate();
         self.update_graphs();
 
         self.records.push(StepRecord {
