@@ -1,4 +1,6 @@
 //! URDF + Gazebo-tag parsing: values read back from the shipped robots, clear errors otherwise.
+// The expected values are the literal numbers written in the URDFs (3.141593, 1.5708).
+#![allow(clippy::approx_constant)]
 
 use orion_sim::robot::{
     load_robot, parse_robot, Footprint, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL,

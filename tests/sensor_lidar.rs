@@ -146,7 +146,7 @@ fn exact_ranges_to_a_shelf_face_and_another_robot() {
     let cfg2 = LidarConfig::from_spec(&indoor.lidar);
     let s2 = take(&sim, hs[1], &cfg2, &LidarNoise::none(), 1);
     assert!(
-        s2.ranges.iter().all(|r| !(*r < 0.12)),
+        s2.ranges.iter().all(|r| *r >= 0.12),
         "no too-close returns from its own body"
     );
     assert!(s2.ranges.iter().filter(|r| r.is_finite()).count() > 5);

@@ -337,5 +337,5 @@ fn rasteriser_marks_overlapped_cells_including_rotated_and_thin_rects() {
         }
     }
     let n = m.grid.count(codes::OCCUPIED);
-    assert!(n >= 9 && n <= 16, "{n} cells for a 1 m² diamond");
+    assert!((9..=16).contains(&n), "{n} cells for a 1 m² diamond");
 }

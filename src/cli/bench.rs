@@ -204,7 +204,7 @@ fn run_one(
         }
         sim.step();
         physics_wall += tp.elapsed().as_secs_f64();
-        if sim.steps() % steps_per_scan == 0 {
+        if sim.steps().is_multiple_of(steps_per_scan) {
             let tl = Instant::now();
             sim.sync_queries();
             for (i, &h) in handles.iter().enumerate() {

@@ -204,8 +204,14 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
                 "gazebo/plugin/max_wheel_acceleration: must not be negative".into(),
             ))
         }
-        Some(a) if a == 0.0 => f64::INFINITY,
-        Some(a) => a,
+        // 0 means "no limit" in gazebo_ros_diff_drive.
+        Some(a) => {
+            if a == 0.0 {
+                f64::INFINITY
+            } else {
+                a
+            }
+        }
         None => DEFAULT_MAX_WHEEL_ACCEL,
     };
     let max_wheel_torque = pnum(&["max_wheel_torque", "wheelTorque"])?;
@@ -341,7 +347,7 @@ fn parse_lidar(
     }
     let range_resolution = num(&["ray", "range", "resolution"], false)?.unwrap_or(0.0);
     let update_rate = num(&["update_rate"], false)?.unwrap_or(10.0);
-    if !(update_rate > 0.0) {
+    if update_rate.is_nan() || update_rate <= 0.0 {
         return Err(err(format!(
             "{here}/update_rate: must be positive, got {update_rate}"
         )));
