@@ -333,6 +333,11 @@ fn parse_lidar(
     }
     let min_angle = num(&["ray", "scan", "horizontal", "min_angle"], true)?.unwrap();
     let max_angle = num(&["ray", "scan", "horizontal", "max_angle"], true)?.unwrap();
+    if !(min_angle.is_finite() && max_angle.is_finite()) {
+        return Err(err(format!(
+            "{here}/ray/scan/horizontal: min_angle and max_angle must be finite numbers"
+        )));
+    }
     if max_angle < min_angle {
         return Err(err(format!(
             "{here}/ray/scan/horizontal: max_angle ({max_angle}) is below min_angle ({min_angle})"
