@@ -88,9 +88,9 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
         args.physics_hz,
         args.seconds
     );
-    println!("RTF = simulated s / wall s; RTF_cpu = simulated s / CPU s of the bench thread (robust on a shared machine); phys_RTF, step_us, scanset_ms and Mrays/s are wall-time splits");
+    println!("RTF = simulated s / wall s; RTF_cpu = simulated s / CPU s of the bench thread (robust on a shared machine); phys_RTF, step_us, scanset_ms (incl. sync_ms, the scene-query refresh) and Mrays/s are wall-time splits");
     println!(
-        "{:>6} {:>8} {:>9} {:>8} {:>8} {:>8} {:>9} {:>10} {:>11} {:>9} {:>9} {:>9}",
+        "{:>6} {:>8} {:>9} {:>8} {:>8} {:>8} {:>9} {:>10} {:>11} {:>8} {:>9} {:>9} {:>9}",
         "robots",
         "steps",
         "wall_s",
@@ -100,6 +100,7 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
         "phys_RTF",
         "step_us",
         "scanset_ms",
+        "sync_ms",
         "Mrays/s",
         "contacts",
         "arrivals"
@@ -107,7 +108,7 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
     for &n in &args.robots {
         let r = run_one(&world, &model, &args, n);
         println!(
-            "{:>6} {:>8} {:>9.3} {:>8.1} {:>8} {:>8} {:>9.1} {:>10.1} {:>11.3} {:>9.2} {:>9} {:>9}",
+            "{:>6} {:>8} {:>9.3} {:>8.1} {:>8} {:>8} {:>9.1} {:>10.1} {:>11.3} {:>8.3} {:>9.2} {:>9} {:>9}",
             n,
             r.steps,
             r.wall,
@@ -118,7 +119,8 @@ fn physics(args: PhysicsArgs) -> anyhow::Result<()> {
             args.seconds / r.physics_wall,
             r.physics_wall / r.steps as f64 * 1e6,
             r.lidar_wall / r.scan_sets as f64 * 1e3,
-            r.rays as f64 / r.lidar_wall / 1e6,
+            r.sync_wall / r.scan_sets as f64 * 1e3,
+            r.rays as f64 / (r.lidar_wall - r.sync_wall) / 1e6,
             r.contacts,
             r.arrivals
         );
@@ -142,6 +144,7 @@ struct BenchResult {
     cpu: Option<f64>,
     physics_wall: f64,
     lidar_wall: f64,
+    sync_wall: f64,
     contacts: u64,
     arrivals: u64,
 }
@@ -187,7 +190,7 @@ fn run_one(
     let mut last_scan_pose: Vec<Pose2> = starts.clone();
     let steps_per_scan = (args.physics_hz / args.lidar_hz).round().max(1.0) as u64;
     let total_steps = (args.seconds * args.physics_hz).round() as u64;
-    let (mut physics_wall, mut lidar_wall) = (0.0, 0.0);
+    let (mut physics_wall, mut lidar_wall, mut sync_wall) = (0.0, 0.0, 0.0);
     let (mut scan_sets, mut rays, mut arrivals) = (0u64, 0u64, 0u64);
     let mut checksum = 0.0f64;
     let cpu0 = thread_cpu_time();
@@ -207,6 +210,7 @@ fn run_one(
         if sim.steps().is_multiple_of(steps_per_scan) {
             let tl = Instant::now();
             sim.sync_queries();
+            sync_wall += tl.elapsed().as_secs_f64();
             for (i, &h) in handles.iter().enumerate() {
                 let now = sim.pose(h);
                 let sweep = Sweep {
@@ -246,6 +250,7 @@ fn run_one(
         cpu,
         physics_wall,
         lidar_wall,
+        sync_wall,
         contacts,
         arrivals,
     }
