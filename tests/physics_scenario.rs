@@ -89,10 +89,10 @@ fn run(seconds: f64) -> Outcome {
             }
         }
     }
-    for i in 0..n {
-        out.contacts[i] = sim.contact_stats(handles[i]).total();
-        out.min_clearance[i] = sim.min_clearance(handles[i]);
-        let p = sim.pose(handles[i]);
+    for (i, &h) in handles.iter().enumerate() {
+        out.contacts[i] = sim.contact_stats(h).total();
+        out.min_clearance[i] = sim.min_clearance(h);
+        let p = sim.pose(h);
         out.trace
             .extend([p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()]);
     }
