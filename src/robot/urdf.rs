@@ -204,8 +204,14 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
                 "gazebo/plugin/max_wheel_acceleration: must not be negative".into(),
             ))
         }
-        Some(a) if a == 0.0 => f64::INFINITY,
-        Some(a) => a,
+        // 0 means "no limit" in gazebo_ros_diff_drive.
+        Some(a) => {
+            if a == 0.0 {
+                f64::INFINITY
+            } else {
+                a
+            }
+        }
         None => DEFAULT_MAX_WHEEL_ACCEL,
     };
     let max_wheel_torque = pnum(&["max_wheel_torque", "wheelTorque"])?;
@@ -327,6 +333,11 @@ fn parse_lidar(
     }
     let min_angle = num(&["ray", "scan", "horizontal", "min_angle"], true)?.unwrap();
     let max_angle = num(&["ray", "scan", "horizontal", "max_angle"], true)?.unwrap();
+    if !(min_angle.is_finite() && max_angle.is_finite()) {
+        return Err(err(format!(
+            "{here}/ray/scan/horizontal: min_angle and max_angle must be finite numbers"
+        )));
+    }
     if max_angle < min_angle {
         return Err(err(format!(
             "{here}/ray/scan/horizontal: max_angle ({max_angle}) is below min_angle ({min_angle})"
@@ -341,7 +352,7 @@ fn parse_lidar(
     }
     let range_resolution = num(&["ray", "range", "resolution"], false)?.unwrap_or(0.0);
     let update_rate = num(&["update_rate"], false)?.unwrap_or(10.0);
-    if !(update_rate > 0.0) {
+    if update_rate.is_nan() || update_rate <= 0.0 {
         return Err(err(format!(
             "{here}/update_rate: must be positive, got {update_rate}"
         )));
