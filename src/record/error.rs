@@ -6,7 +6,7 @@ use crate::error::InputError;
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
     /// The output path cannot be created (bad user input: exit code 2).
-    #[error(transparent)]
+    #[error("cannot create the recording")]
     Create(#[from] InputError),
     #[error("writing the recording: {0}")]
     Io(#[from] std::io::Error),
@@ -17,24 +17,11 @@ pub enum RecordError {
     #[error("robot index {robot} out of range (the recording has {count} robots)")]
     NoSuchRobot { robot: usize, count: usize },
     #[error("robot {robot}: scan has {got} ranges, its LiDAR has {expected} beams")]
-    ScanLength {
-        robot: usize,
-        got: usize,
-        expected: usize,
-    },
+    ScanLength { robot: usize, got: usize, expected: usize },
     #[error("robot {robot}: scan has {got} intensities; expected 0 or {expected}")]
-    IntensityLength {
-        robot: usize,
-        got: usize,
-        expected: usize,
-    },
+    IntensityLength { robot: usize, got: usize, expected: usize },
     #[error("{topic}: grid is {width}x{height} but has {len} cells")]
-    GridSize {
-        topic: &'static str,
-        width: u32,
-        height: u32,
-        len: usize,
-    },
+    GridSize { topic: &'static str, width: u32, height: u32, len: usize },
     #[error("tf for {got} robots; the recording has {expected}")]
     TfCount { got: usize, expected: usize },
 }

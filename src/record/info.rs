@@ -65,9 +65,7 @@ pub(crate) fn bag_metadata_yaml(
     let mut y = String::new();
     y.push_str("version: 9\nstorage_identifier: mcap\n");
     y.push_str(&format!("duration:\n  nanoseconds: {duration}\n"));
-    y.push_str(&format!(
-        "starting_time:\n  nanoseconds_since_epoch: {start}\n"
-    ));
+    y.push_str(&format!("starting_time:\n  nanoseconds_since_epoch: {start}\n"));
     y.push_str(&format!("message_count: {total}\n"));
     y.push_str("topics_with_message_count:\n");
     for t in topics {
@@ -82,28 +80,16 @@ pub(crate) fn bag_metadata_yaml(
         ));
     }
     y.push_str("compression_format: \"\"\ncompression_mode: \"\"\n");
-    y.push_str(&format!(
-        "relative_file_paths:\n  - {}\n",
-        quoted(file_name)
-    ));
+    y.push_str(&format!("relative_file_paths:\n  - {}\n", quoted(file_name)));
     y.push_str(&format!(
         "files:\n  - path: {}\n    starting_time:\n      nanoseconds_since_epoch: {start}\n    \
          duration:\n      nanoseconds: {duration}\n    message_count: {total}\n",
         quoted(file_name)
     ));
     y.push_str("custom_data:\n");
-    y.push_str(&format!(
-        "  orion_sim.seed: {}\n",
-        quoted(&info.seed.to_string())
-    ));
-    y.push_str(&format!(
-        "  orion_sim.world_hash: {}\n",
-        quoted(&info.world_hash)
-    ));
-    y.push_str(&format!(
-        "  orion_sim.crate_version: {}\n",
-        quoted(&info.crate_version)
-    ));
+    y.push_str(&format!("  orion_sim.seed: {}\n", quoted(&info.seed.to_string())));
+    y.push_str(&format!("  orion_sim.world_hash: {}\n", quoted(&info.world_hash)));
+    y.push_str(&format!("  orion_sim.crate_version: {}\n", quoted(&info.crate_version)));
     y.push_str("ros_distro: jazzy\n");
     let pad = " ".repeat(indent);
     y.lines().map(|l| format!("{pad}{l}\n")).collect()

@@ -39,9 +39,6 @@ impl Qos {
              avoid_ros_namespace_conventions: false"
         );
         let pad = " ".repeat(indent);
-        text.lines()
-            .map(|l| format!("{pad}{l}"))
-            .collect::<Vec<_>>()
-            .join("\n")
+        text.lines().map(|l| format!("{pad}{l}")).collect::<Vec<_>>().join("\n")
     }
 }

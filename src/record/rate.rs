@@ -14,20 +14,12 @@ pub struct RateLimiter {
 impl RateLimiter {
     /// At most one publication per `period_ns` nanoseconds of sim time (0: every change).
     pub fn new(period_ns: u64) -> Self {
-        RateLimiter {
-            period_ns,
-            last_ns: None,
-            pending: false,
-        }
+        RateLimiter { period_ns, last_ns: None, pending: false }
     }
 
     /// At most `hz` publications per second of sim time.
     pub fn from_hz(hz: f64) -> Self {
-        let period = if hz > 0.0 {
-            (1e9 / hz).round() as u64
-        } else {
-            0
-        };
+        let period = if hz > 0.0 { (1e9 / hz).round() as u64 } else { 0 };
         RateLimiter::new(period)
     }
 
@@ -67,10 +59,7 @@ mod tests {
         assert!(!r.should_publish(500, true), "inside the period");
         assert!(r.is_pending());
         assert!(!r.should_publish(900, false), "still inside the period");
-        assert!(
-            r.should_publish(1_010, false),
-            "pending change goes out after the period"
-        );
+        assert!(r.should_publish(1_010, false), "pending change goes out after the period");
         assert!(!r.should_publish(5_000, false), "nothing left");
     }
 

@@ -42,10 +42,7 @@ pub struct RecorderOptions {
 
 impl Default for RecorderOptions {
     fn default() -> Self {
-        RecorderOptions {
-            chunk_size: 512 * 1024,
-            zstd_level: 0,
-        }
+        RecorderOptions { chunk_size: 512 * 1024, zstd_level: 0 }
     }
 }
 
@@ -97,16 +94,8 @@ impl Sink {
         )?;
         let mut metadata = std::collections::BTreeMap::new();
         metadata.insert("offered_qos_profiles".to_string(), qos.yaml(0));
-        let id = self
-            .writer
-            .add_channel(schema_id, &topic, "cdr", &metadata)?;
-        self.channels.push(Channel {
-            id,
-            topic,
-            type_name: M::TYPE,
-            qos,
-            sequence: 0,
-        });
+        let id = self.writer.add_channel(schema_id, &topic, "cdr", &metadata)?;
+        self.channels.push(Channel { id, topic, type_name: M::TYPE, qos, sequence: 0 });
         self.counts.push(0);
         Ok(self.channels.len() - 1)
     }
@@ -194,21 +183,15 @@ impl Recorder {
         let (mcap_path, bag_dir) = if is_file {
             (path.to_path_buf(), None)
         } else {
-            std::fs::create_dir_all(path).map_err(|e| {
-                InputError::new(path, format!("cannot create the bag directory: {e}"))
-            })?;
+            std::fs::create_dir_all(path).map_err(|e| InputError::new(path, e.to_string()))?;
             let name = path
                 .file_name()
                 .map(|n| n.to_string_lossy().into_owned())
                 .unwrap_or_else(|| "recording".to_string());
-            (
-                path.join(format!("{name}_0.mcap")),
-                Some(path.to_path_buf()),
-            )
+            (path.join(format!("{name}_0.mcap")), Some(path.to_path_buf()))
         };
-        let file = File::create(&mcap_path).map_err(|e| {
-            InputError::new(&mcap_path, format!("cannot create the recording: {e}"))
-        })?;
+        let file =
+            File::create(&mcap_path).map_err(|e| InputError::new(&mcap_path, e.to_string()))?;
         let writer = WriteOptions::new()
             .profile("ros2")
             .library(LIBRARY)
@@ -278,18 +261,9 @@ impl Recorder {
             };
             states.push(RobotState {
                 streams: r.clone(),
-                truth: PoseStamped {
-                    header: Header::new(0, MAP_FRAME),
-                    ..Default::default()
-                },
-                way_point: PointStamped {
-                    header: Header::new(0, MAP_FRAME),
-                    ..Default::default()
-                },
-                plan: PathMsg {
-                    header: Header::new(0, MAP_FRAME),
-                    poses: Vec::new(),
-                },
+                truth: PoseStamped { header: Header::new(0, MAP_FRAME), ..Default::default() },
+                way_point: PointStamped { header: Header::new(0, MAP_FRAME), ..Default::default() },
+                plan: PathMsg { header: Header::new(0, MAP_FRAME), poses: Vec::new() },
                 odom_frame,
                 base_frame,
                 laser_frame,
@@ -334,16 +308,12 @@ impl Recorder {
 
     fn robot(&mut self, robot: usize) -> Result<&mut RobotState, RecordError> {
         let count = self.robots.len();
-        self.robots
-            .get_mut(robot)
-            .ok_or(RecordError::NoSuchRobot { robot, count })
+        self.robots.get_mut(robot).ok_or(RecordError::NoSuchRobot { robot, count })
     }
 
     /// `/clock` at `t_ns`.
     pub fn clock(&mut self, t_ns: u64) -> Result<(), RecordError> {
-        let msg = Clock {
-            clock: Time::from_ns(t_ns),
-        };
+        let msg = Clock { clock: Time::from_ns(t_ns) };
         self.sink.write(self.clock_ch, t_ns, &msg)
     }
 
@@ -359,18 +329,10 @@ impl Recorder {
         let r = self.robot(robot)?;
         let expected = r.streams.lidar.beams;
         if ranges.len() != expected {
-            return Err(RecordError::ScanLength {
-                robot,
-                got: ranges.len(),
-                expected,
-            });
+            return Err(RecordError::ScanLength { robot, got: ranges.len(), expected });
         }
         if !intensities.is_empty() && intensities.len() != expected {
-            return Err(RecordError::IntensityLength {
-                robot,
-                got: intensities.len(),
-                expected,
-            });
+            return Err(RecordError::IntensityLength { robot, got: intensities.len(), expected });
         }
         r.scan.header.stamp = Time::from_ns(t_ns);
         r.scan.ranges.clear();
@@ -390,16 +352,8 @@ impl Recorder {
         m.pose.covariance =
             Covariance::diagonal([s.pose_var[0], s.pose_var[1], 0.0, 0.0, 0.0, s.pose_var[2]]);
         m.twist.twist = Twist {
-            linear: Vector3 {
-                x: s.v,
-                y: 0.0,
-                z: 0.0,
-            },
-            angular: Vector3 {
-                x: 0.0,
-                y: 0.0,
-                z: s.w,
-            },
+            linear: Vector3 { x: s.v, y: 0.0, z: 0.0 },
+            angular: Vector3 { x: 0.0, y: 0.0, z: s.w },
         };
         m.twist.covariance =
             Covariance::diagonal([s.twist_var[0], 0.0, 0.0, 0.0, 0.0, s.twist_var[1]]);
@@ -456,10 +410,7 @@ impl Recorder {
                 }
             }
             r.plan.poses.push(PoseStamped {
-                header: Header {
-                    stamp,
-                    frame_id: MAP_FRAME.to_string(),
-                },
+                header: Header { stamp, frame_id: MAP_FRAME.to_string() },
                 pose: Pose::planar(x, y, yaw),
             });
         }
@@ -470,25 +421,18 @@ impl Recorder {
     /// `/tf`: for every robot (in order) `map → NAME/odom` and `NAME/odom → NAME/base_link`.
     pub fn tf(&mut self, t_ns: u64, links: &[RobotTf]) -> Result<(), RecordError> {
         if links.len() != self.robots.len() {
-            return Err(RecordError::TfCount {
-                got: links.len(),
-                expected: self.robots.len(),
-            });
+            return Err(RecordError::TfCount { got: links.len(), expected: self.robots.len() });
         }
         let stamp = Time::from_ns(t_ns);
         let need = 2 * links.len();
         if self.tf.transforms.len() != need {
             self.tf.transforms.clear();
             for r in &self.robots {
-                for (parent, child) in [
-                    (MAP_FRAME, &r.odom_frame),
-                    (r.odom_frame.as_str(), &r.base_frame),
-                ] {
+                for (parent, child) in
+                    [(MAP_FRAME, &r.odom_frame), (r.odom_frame.as_str(), &r.base_frame)]
+                {
                     self.tf.transforms.push(TransformStamped {
-                        header: Header {
-                            stamp,
-                            frame_id: parent.to_string(),
-                        },
+                        header: Header { stamp, frame_id: parent.to_string() },
                         child_frame_id: child.clone(),
                         transform: Transform::default(),
                     });
@@ -516,10 +460,7 @@ impl Recorder {
                 .map(|r| {
                     let m = r.streams.laser_mount;
                     TransformStamped {
-                        header: Header {
-                            stamp,
-                            frame_id: r.base_frame.clone(),
-                        },
+                        header: Header { stamp, frame_id: r.base_frame.clone() },
                         child_frame_id: r.laser_frame.clone(),
                         transform: Transform::planar(m.x, m.y, m.yaw),
                     }
@@ -588,10 +529,7 @@ impl Recorder {
     }
 
     fn set_map_info(&mut self, t_ns: u64, width: u32, height: u32, res: f32, ox: f64, oy: f64) {
-        self.map.header = Header {
-            stamp: Time::from_ns(t_ns),
-            frame_id: MAP_FRAME.to_string(),
-        };
+        self.map.header = Header { stamp: Time::from_ns(t_ns), frame_id: MAP_FRAME.to_string() };
         self.map.info = MapMetaData {
             map_load_time: Time::from_ns(t_ns),
             resolution: res,
@@ -604,10 +542,7 @@ impl Recorder {
     /// `/shelves`: a DELETEALL marker (so removed or moved shelves disappear), then one CUBE
     /// per shelf (namespace `shelves`, id = index, standing on the floor).
     pub fn shelves(&mut self, t_ns: u64, shelves: &[ShelfBox]) -> Result<(), RecordError> {
-        let header = Header {
-            stamp: Time::from_ns(t_ns),
-            frame_id: MAP_FRAME.to_string(),
-        };
+        let header = Header { stamp: Time::from_ns(t_ns), frame_id: MAP_FRAME.to_string() };
         let markers = &mut self.shelves.markers;
         markers.clear();
         markers.push(Marker {
@@ -626,17 +561,8 @@ impl Recorder {
                 r#type: Marker::CUBE,
                 action: Marker::ADD,
                 pose,
-                scale: Vector3 {
-                    x: s.size_x,
-                    y: s.size_y,
-                    z: s.height,
-                },
-                color: ColorRGBA {
-                    r: 0.55,
-                    g: 0.35,
-                    b: 0.15,
-                    a: 1.0,
-                },
+                scale: Vector3 { x: s.size_x, y: s.size_y, z: s.height },
+                color: ColorRGBA { r: 0.55, g: 0.35, b: 0.15, a: 1.0 },
                 ..Default::default()
             });
         }
@@ -670,18 +596,13 @@ impl Recorder {
             .collect();
         let inner = bag_metadata_yaml(&file_name, self.sink.bounds, &topics, &self.info, 0);
         let nested = bag_metadata_yaml(&file_name, self.sink.bounds, &topics, &self.info, 2);
-        let summary_topics: Vec<(String, u64)> = topics
-            .iter()
-            .map(|t| (t.topic.to_string(), t.count))
-            .collect();
+        let summary_topics: Vec<(String, u64)> =
+            topics.iter().map(|t| (t.topic.to_string(), t.count)).collect();
         drop(topics);
         let mut rosbag2 = std::collections::BTreeMap::new();
         rosbag2.insert("serialized_metadata".to_string(), inner);
         rosbag2.insert("ROS_DISTRO".to_string(), "jazzy".to_string());
-        self.sink.writer.write_metadata(&Metadata {
-            name: "rosbag2".into(),
-            metadata: rosbag2,
-        })?;
+        self.sink.writer.write_metadata(&Metadata { name: "rosbag2".into(), metadata: rosbag2 })?;
         let summary = self.sink.writer.finish()?;
         let stats = summary.stats.unwrap_or_default();
         let metadata_yaml = match &self.bag_dir {

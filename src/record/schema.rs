@@ -89,10 +89,8 @@ mod tests {
     fn every_type_resolves_and_lists_each_dependency_once() {
         for ty in ALL_TYPES {
             let full = full_definition(ty);
-            let mut names: Vec<&str> = full
-                .lines()
-                .filter_map(|l| l.strip_prefix("MSG: "))
-                .collect();
+            let mut names: Vec<&str> =
+                full.lines().filter_map(|l| l.strip_prefix("MSG: ")).collect();
             let n = names.len();
             names.sort();
             names.dedup();
@@ -117,10 +115,7 @@ mod tests {
     #[test]
     fn odometry_dependencies_in_depth_first_sorted_order() {
         let full = full_definition("nav_msgs/Odometry");
-        let names: Vec<&str> = full
-            .lines()
-            .filter_map(|l| l.strip_prefix("MSG: "))
-            .collect();
+        let names: Vec<&str> = full.lines().filter_map(|l| l.strip_prefix("MSG: ")).collect();
         assert_eq!(
             names,
             [
@@ -139,9 +134,6 @@ mod tests {
 
     #[test]
     fn schema_names_have_msg_namespace() {
-        assert_eq!(
-            schema_name("sensor_msgs/LaserScan"),
-            "sensor_msgs/msg/LaserScan"
-        );
+        assert_eq!(schema_name("sensor_msgs/LaserScan"), "sensor_msgs/msg/LaserScan");
     }
 }

@@ -113,8 +113,7 @@ impl SyntheticLoad {
             crate_version: env!("CARGO_PKG_VERSION").into(),
             ..Default::default()
         };
-        info.extra
-            .insert("generator".into(), "record::synthetic".into());
+        info.extra.insert("generator".into(), "record::synthetic".into());
         info
     }
 
@@ -174,10 +173,7 @@ impl SyntheticLoad {
             for (i, link) in links.iter_mut().enumerate() {
                 let p = Self::odom_pose(i, k);
                 let d = Self::map_to_odom(i);
-                *link = RobotTf {
-                    map_to_odom: d,
-                    odom_to_base: p,
-                };
+                *link = RobotTf { map_to_odom: d, odom_to_base: p };
                 let sample = OdomSample {
                     pose: p,
                     v: 0.5,
@@ -215,11 +211,7 @@ impl SyntheticLoad {
                 }
                 for i in 0..self.robots {
                     let p = Self::odom_pose(i, k);
-                    rec.plan(
-                        i,
-                        t,
-                        &[(p.x, p.y), (p.x + 1.0, p.y), (p.x + 1.0, p.y + 1.0)],
-                    )?;
+                    rec.plan(i, t, &[(p.x, p.y), (p.x + 1.0, p.y), (p.x + 1.0, p.y + 1.0)])?;
                 }
             }
             on_tick(k);
@@ -279,9 +271,5 @@ pub fn bench(
     let start = Instant::now();
     let summary = load.record(path, options)?;
     let wall_seconds = start.elapsed().as_secs_f64();
-    Ok(BenchReport {
-        summary,
-        sim_seconds: load.ticks as f64 / load.odom_hz,
-        wall_seconds,
-    })
+    Ok(BenchReport { summary, sim_seconds: load.ticks as f64 / load.odom_hz, wall_seconds })
 }

@@ -17,10 +17,7 @@ impl Time {
     /// an `i32` of seconds for 68 years of simulated time; beyond that the seconds saturate.
     pub fn from_ns(ns: u64) -> Self {
         let sec = (ns / 1_000_000_000).min(i32::MAX as u64) as i32;
-        Time {
-            sec,
-            nanosec: (ns % 1_000_000_000) as u32,
-        }
+        Time { sec, nanosec: (ns % 1_000_000_000) as u32 }
     }
 
     /// The inverse of [`Time::from_ns`] (negative seconds clamp to zero).

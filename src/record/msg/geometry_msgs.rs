@@ -44,12 +44,7 @@ pub struct Quaternion {
 
 impl Default for Quaternion {
     fn default() -> Self {
-        Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: 0.0,
-            w: 1.0,
-        }
+        Quaternion { x: 0.0, y: 0.0, z: 0.0, w: 1.0 }
     }
 }
 
@@ -60,12 +55,7 @@ impl Quaternion {
     /// The rotation by `yaw` radians about +z (REP-103: counter-clockwise seen from above).
     pub fn from_yaw(yaw: f64) -> Self {
         let (s, c) = (0.5 * yaw).sin_cos();
-        Quaternion {
-            x: 0.0,
-            y: 0.0,
-            z: s,
-            w: c,
-        }
+        Quaternion { x: 0.0, y: 0.0, z: s, w: c }
     }
 
     /// The yaw of a rotation about z (the inverse of [`Quaternion::from_yaw`]).
@@ -88,10 +78,7 @@ impl Pose {
 
     /// A planar pose: position (x, y, 0), heading `yaw` about +z.
     pub fn planar(x: f64, y: f64, yaw: f64) -> Self {
-        Pose {
-            position: Point { x, y, z: 0.0 },
-            orientation: Quaternion::from_yaw(yaw),
-        }
+        Pose { position: Point { x, y, z: 0.0 }, orientation: Quaternion::from_yaw(yaw) }
     }
 }
 
@@ -151,9 +138,8 @@ impl<'de> Deserialize<'de> for Covariance {
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Covariance, A::Error> {
                 let mut c = [0.0; 36];
                 for (i, slot) in c.iter_mut().enumerate() {
-                    *slot = seq
-                        .next_element()?
-                        .ok_or_else(|| A::Error::invalid_length(i, &self))?;
+                    *slot =
+                        seq.next_element()?.ok_or_else(|| A::Error::invalid_length(i, &self))?;
                 }
                 Ok(Covariance(c))
             }
@@ -223,10 +209,7 @@ impl Transform {
 
     /// A planar transform: translation (x, y, 0), rotation `yaw` about +z.
     pub fn planar(x: f64, y: f64, yaw: f64) -> Self {
-        Transform {
-            translation: Vector3 { x, y, z: 0.0 },
-            rotation: Quaternion::from_yaw(yaw),
-        }
+        Transform { translation: Vector3 { x, y, z: 0.0 }, rotation: Quaternion::from_yaw(yaw) }
     }
 }
 

@@ -16,10 +16,7 @@ impl Header {
     pub const DEFINITION: &'static str = "builtin_interfaces/Time stamp\nstring frame_id\n";
 
     pub fn new(stamp_ns: u64, frame_id: impl Into<String>) -> Self {
-        Header {
-            stamp: Time::from_ns(stamp_ns),
-            frame_id: frame_id.into(),
-        }
+        Header { stamp: Time::from_ns(stamp_ns), frame_id: frame_id.into() }
     }
 }
 
