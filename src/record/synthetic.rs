@@ -232,6 +232,37 @@ impl SyntheticLoad {
     }
 }
 
+/// Writes the reader-test set into `dir` (which must exist): `demo.mcap` (single file),
+/// `demo_bag/` (bag directory) and `demo.json` (the parameters the readers recompute the
+/// values from). Returns the parameters.
+pub fn write_demo_set(dir: &Path) -> Result<serde_json::Value, RecordError> {
+    let load = SyntheticLoad::small();
+    let opts = RecorderOptions::default();
+    let file = load.record(&dir.join("demo.mcap"), &opts)?;
+    load.record(&dir.join("demo_bag"), &opts)?;
+    let info = load.info();
+    let params = serde_json::json!({
+        "robots": load.robots,
+        "ticks": load.ticks,
+        "beams": load.beams,
+        "odom_hz": load.odom_hz,
+        "tick_ns": load.tick_ns(),
+        "scan_every": load.scan_every,
+        "map_every": load.map_every,
+        "map_width": load.map_width,
+        "map_height": load.map_height,
+        "shelves": load.shelves,
+        "seed": info.seed,
+        "world_hash": info.world_hash,
+        "crate_version": info.crate_version,
+        "message_count": file.message_count,
+        "topics": file.topics,
+    });
+    let text = serde_json::to_string_pretty(&params).unwrap_or_default();
+    std::fs::write(dir.join("demo.json"), text)?;
+    Ok(params)
+}
+
 /// Throughput of one recorded run.
 #[derive(Clone, Debug)]
 pub struct BenchReport {
