@@ -466,3 +466,54 @@ fn misuse_is_an_error_not_a_panic() {
     assert!(shown.contains("no/such/dir/x.mcap"), "{shown}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn reference_code_maps_become_ros_occupancy() {
+    use orion_sim::map::{codes, Grid, MapInfo};
+    use orion_sim::record::MapTopic;
+    let dir = tmp_dir("codes");
+    let path = dir.join("codes.mcap");
+    let mut rec =
+        Recorder::create(&path, &one_robot(), &RecordInfo::default(), &RecorderOptions::default())
+            .unwrap();
+    let mut grid = Grid::filled(3, 2, codes::FREE);
+    grid.set(1, 0, codes::OCCUPIED);
+    grid.set(2, 0, codes::UNKNOWN);
+    grid.set(0, 1, codes::FALSE_POSITIVE);
+    grid.set(1, 1, codes::FALSE_NEGATIVE);
+    grid.set(2, 1, 17); // not a reference code
+    let map = MapInfo { grid, origin_x: 0.5, origin_y: -1.5, cell_size: 0.25 };
+    rec.map_codes(MapTopic::Combined, 2_500_000_000, &map).unwrap();
+    let bad = MapInfo { grid: Grid { width: 3, height: 2, data: vec![0; 5] }, ..map.clone() };
+    assert!(matches!(
+        rec.map_codes(MapTopic::Current, 0, &bad),
+        Err(RecordError::GridSize { len: 5, .. })
+    ));
+    rec.finish().unwrap();
+    let d = decode_all(&read(&path));
+    let grids: Vec<(u64, OccupancyGrid)> = d.msgs("/map/combined");
+    assert_eq!(grids.len(), 1);
+    let (t, g) = &grids[0];
+    assert_eq!(*t, 2_500_000_000);
+    assert_eq!(g.header.stamp, Time { sec: 2, nanosec: 500_000_000 });
+    assert_eq!((g.info.width, g.info.height, g.info.resolution), (3, 2, 0.25));
+    assert_eq!((g.info.origin.position.x, g.info.origin.position.y), (0.5, -1.5));
+    assert_eq!(g.data, vec![0, 100, -1, 25, 75, -1]);
+    assert!(!d.by_topic.contains_key("/map/current"));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn quaternion_yaw_and_time_conversions_invert() {
+    for yaw in [-3.1, -1.0, 0.0, 0.5, 3.1] {
+        assert!((Quaternion::from_yaw(yaw).yaw() - yaw).abs() < 1e-12);
+    }
+    let q = Quaternion::from_yaw(std::f64::consts::FRAC_PI_2);
+    assert!((q.z - 0.5f64.sqrt()).abs() < 1e-15 && (q.w - 0.5f64.sqrt()).abs() < 1e-15);
+    for ns in [0u64, 1, 999_999_999, 1_000_000_000, 123_456_789_012] {
+        assert_eq!(Time::from_ns(ns).to_ns(), ns);
+    }
+    assert_eq!(Time::from_ns(1_500_000_000), Time { sec: 1, nanosec: 500_000_000 });
+    assert_eq!(orion_sim::record::secs_to_ns(1.25), 1_250_000_000);
+    assert_eq!(orion_sim::record::secs_to_ns(-1.0), 0);
+}
