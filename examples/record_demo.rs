@@ -39,6 +39,9 @@ enum Cmd {
         seconds: f64,
         #[arg(long, default_value_t = 512 * 1024)]
         chunk_size: u64,
+        /// Width (m) of uniform noise on the ranges (0: exact closed forms, very compressible).
+        #[arg(long, default_value_t = 0.02)]
+        noise: f32,
     },
 }
 
@@ -60,17 +63,19 @@ fn main() -> anyhow::Result<()> {
                 }
             })?;
         }
-        Cmd::Bench { out, seconds, chunk_size } => {
+        Cmd::Bench { out, seconds, chunk_size, noise } => {
             let mut load = SyntheticLoad::typical();
+            load.range_noise = noise;
             load.ticks = (seconds * load.odom_hz).round() as u64;
             let out = out.unwrap_or_else(|| std::env::temp_dir().join("orion_record_bench.mcap"));
             let opts = RecorderOptions { chunk_size, ..Default::default() };
             let r = bench(&load, &out, &opts)?;
             println!(
-                "recorder, typical load ({} robots, {} beams): {:.1} sim s in {:.3} wall s \
-                 ({:.0}x real time)",
+                "recorder, typical load ({} robots, {} beams, range noise {} m): {:.1} sim s in \
+                 {:.3} wall s ({:.0}x real time)",
                 load.robots,
                 load.beams,
+                load.range_noise,
                 r.sim_seconds,
                 r.wall_seconds,
                 r.real_time_factor()

@@ -24,6 +24,9 @@ use std::f64::consts::PI;
 use std::path::Path;
 use std::time::Instant;
 
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use super::{
     GridView, LidarParams, MapTopic, OdomSample, Pose2, RecordError, RecordInfo, RecordSummary,
     Recorder, RecorderOptions, RobotStreams, RobotTf, ShelfBox,
@@ -42,6 +45,10 @@ pub struct SyntheticLoad {
     pub map_width: u32,
     pub map_height: u32,
     pub shelves: usize,
+    /// Uniform noise of this width (m) added to every finite range, from a ChaCha8 stream
+    /// seeded with 42. Zero in the test loads (whose values are exact closed forms); the
+    /// benchmark uses it to make scans as hard to compress as real ones.
+    pub range_noise: f32,
 }
 
 impl SyntheticLoad {
@@ -58,6 +65,7 @@ impl SyntheticLoad {
             map_width: 400,
             map_height: 250,
             shelves: 40,
+            range_noise: 0.0,
         }
     }
 
@@ -73,6 +81,7 @@ impl SyntheticLoad {
             map_width: 40,
             map_height: 25,
             shelves: 4,
+            range_noise: 0.0,
         }
     }
 
@@ -163,6 +172,7 @@ impl SyntheticLoad {
         let cells = self.map_width as usize * self.map_height as usize;
         let mut grid = vec![0i8; cells];
         let mut links = vec![RobotTf::default(); self.robots];
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
         let mut k = 0u64;
         while k < self.ticks {
             let t = k * tick_ns;
@@ -187,6 +197,9 @@ impl SyntheticLoad {
                     let s = k / self.scan_every;
                     for (j, r) in ranges.iter_mut().enumerate() {
                         *r = Self::range(i, s, j);
+                        if self.range_noise > 0.0 && r.is_finite() {
+                            *r += self.range_noise * (rng.random::<f32>() - 0.5);
+                        }
                     }
                     rec.scan(i, t, &ranges, &[])?;
                     rec.way_point(i, t, p.x + 1.0, p.y)?;
