@@ -402,9 +402,7 @@ fn bag_directory_layout_has_metadata_yaml_and_numbered_file() {
     assert!(yaml.contains("  relative_file_paths:\n    - \"runbag_0.mcap\"\n"));
     assert!(yaml.contains(&format!("  message_count: {}\n", summary.message_count)));
     let scan_count = summary.topics.iter().find(|(t, _)| t == "/robot_0/scan").unwrap().1;
-    assert!(yaml.contains(&format!(
-        "name: \"/robot_0/scan\"\n        type: \"sensor_msgs/msg/LaserScan\"\n"
-    )));
+    assert!(yaml.contains("name: \"/robot_0/scan\"\n        type: \"sensor_msgs/msg/LaserScan\"\n"));
     assert_eq!(scan_count, 20);
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -139,7 +139,7 @@ impl SyntheticLoad {
     }
 
     pub fn range(i: usize, s: u64, j: usize) -> f32 {
-        if (j as u64 + s + i as u64) % 7 == 0 {
+        if (j as u64 + s + i as u64).is_multiple_of(7) {
             f32::INFINITY
         } else {
             (0.5 + 0.01 * j as f64 + 0.1 * i as f64 + 0.001 * (s % 100) as f64) as f32
@@ -193,7 +193,7 @@ impl SyntheticLoad {
                 };
                 rec.odom(i, t, &sample)?;
                 rec.ground_truth(i, t, Pose2::new(p.x + d.x, p.y + d.y, p.yaw))?;
-                if k % self.scan_every == 0 {
+                if k.is_multiple_of(self.scan_every) {
                     let s = k / self.scan_every;
                     for (j, r) in ranges.iter_mut().enumerate() {
                         *r = Self::range(i, s, j);
@@ -206,7 +206,7 @@ impl SyntheticLoad {
                 }
             }
             rec.tf(t, &links)?;
-            if k % self.map_every == 0 {
+            if k.is_multiple_of(self.map_every) {
                 let m = k / self.map_every;
                 for (n, topic) in MapTopic::ALL.into_iter().enumerate() {
                     for (c, v) in grid.iter_mut().enumerate() {
