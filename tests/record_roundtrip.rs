@@ -447,6 +447,20 @@ fn misuse_is_an_error_not_a_panic() {
     let s = rec.finish().unwrap();
     assert_eq!(s.message_count, 2, "tf_static + one scan");
 
+    let mut two = one_robot();
+    two.push(two[0].clone());
+    let opts = RecorderOptions::default();
+    let info = RecordInfo::default();
+    assert!(matches!(
+        Recorder::create(&dir.join("y.mcap"), &two, &info, &opts),
+        Err(RecordError::RobotName { why: "used twice", .. })
+    ));
+    two[1].name = "robot 1".into();
+    assert!(matches!(
+        Recorder::create(&dir.join("y.mcap"), &two, &info, &opts),
+        Err(RecordError::RobotName { why: "not a ROS name token", .. })
+    ));
+
     // An output path in a missing directory is bad input: the error chain holds InputError.
     let bad = dir.join("no/such/dir/x.mcap");
     let err = match Recorder::create(

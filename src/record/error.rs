@@ -22,6 +22,8 @@ pub enum RecordError {
     IntensityLength { robot: usize, got: usize, expected: usize },
     #[error("{topic}: grid is {width}x{height} but has {len} cells")]
     GridSize { topic: &'static str, width: u32, height: u32, len: usize },
+    #[error("robot name {name:?}: {why} (letters, digits and '_', starting with a letter)")]
+    RobotName { name: String, why: &'static str },
     #[error("tf for {got} robots; the recording has {expected}")]
     TfCount { got: usize, expected: usize },
 }

@@ -166,6 +166,25 @@ pub struct Recorder {
     shelves: MarkerArray,
 }
 
+/// Robot names become topic namespaces and frame prefixes: each must be a ROS name token
+/// (a letter, then letters, digits or underscores) and unique, or two robots would share
+/// channels.
+fn validate_names(robots: &[RobotStreams]) -> Result<(), RecordError> {
+    let mut seen = std::collections::HashSet::new();
+    for r in robots {
+        let n = &r.name;
+        let valid = n.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
+        if !valid {
+            return Err(RecordError::RobotName { name: n.clone(), why: "not a ROS name token" });
+        }
+        if !seen.insert(n.as_str()) {
+            return Err(RecordError::RobotName { name: n.clone(), why: "used twice" });
+        }
+    }
+    Ok(())
+}
+
 fn pose_of(p: Pose2) -> Pose {
     Pose::planar(p.x, p.y, p.yaw)
 }
@@ -179,6 +198,7 @@ impl Recorder {
         info: &RecordInfo,
         options: &RecorderOptions,
     ) -> Result<Recorder, RecordError> {
+        validate_names(robots)?;
         let is_file = path.extension().is_some_and(|e| e == "mcap");
         let (mcap_path, bag_dir) = if is_file {
             (path.to_path_buf(), None)
@@ -569,7 +589,7 @@ impl Recorder {
         self.sink.write(self.shelves_ch, t_ns, &self.shelves)
     }
 
-    /// Messages written so far, per channel in id order.
+    /// Messages written so far (all channels).
     pub fn message_count(&self) -> u64 {
         self.sink.counts.iter().sum()
     }
