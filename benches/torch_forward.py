@@ -120,13 +120,16 @@ def tensors(obs_list):
 
 
 def bench(fn, iters):
+    """Per-call ms after one warm-up: wall mean and min, process CPU mean (over the loop)."""
     fn()
-    ts = []
+    wall = []
+    c0 = time.process_time()
     for _ in range(iters):
         t0 = time.perf_counter()
         fn()
-        ts.append((time.perf_counter() - t0) * 1e3)
-    return sum(ts) / len(ts), min(ts)
+        wall.append((time.perf_counter() - t0) * 1e3)
+    cpu = (time.process_time() - c0) * 1e3 / iters
+    return {"wall_mean_ms": sum(wall) / len(wall), "wall_min_ms": min(wall), "cpu_mean_ms": cpu}
 
 
 def main():
@@ -148,12 +151,12 @@ def main():
             dev = (logp[0].double() - ref)[ok].abs().max().item()
             print(f"parity vs fixture output: max |logp diff| {dev:.2e}, "
                   f"|logit diff| {abs(t[0].item() - obs[0]['output']['termination_logit']):.2e}")
-        mean, mn = bench(lambda: policy_forward(w, *one), a.iters)
-        print("RESULT " + json.dumps({"engine": "dense", "batch": 1, "mean_ms": mean, "min_ms": mn}))
+        r = bench(lambda: policy_forward(w, *one), a.iters)
+        print("RESULT " + json.dumps({"engine": "dense", "batch": 1, **r}))
         if len(obs) > 1:
             team = tensors(obs)
-            mean, mn = bench(lambda: policy_forward(w, *team), a.iters)
-            print("RESULT " + json.dumps({"engine": "dense", "batch": len(obs), "mean_ms": mean, "min_ms": mn}))
+            r = bench(lambda: policy_forward(w, *team), a.iters)
+            print("RESULT " + json.dumps({"engine": "dense", "batch": len(obs), **r}))
 
 
 if __name__ == "__main__":

@@ -204,7 +204,7 @@ fn full_attention_kernel_equals_dense_softmax() {
             .collect::<Vec<f32>>()
     };
     let (q, k, v) = (r(nq * d), r(nk * d), r(nk * d));
-    let fast = orion_sim::nn::full_attention(&q, &k, &v, nq, nk, heads, 0.25);
+    let fast = orion_sim::nn::full_attention(&q, &k, &v, nq, nk, heads, 0.25, None);
     let dense = dense_reference(&q, &k, &v, &vec![0u8; nq * nk], nq, nk, heads, 0.25);
     let worst: f32 = fast
         .iter()
@@ -237,4 +237,82 @@ fn lane_reductions() {
     let v: Vec<f32> = (0..37).map(|i| (i as f32 - 20.0) * 0.5).collect();
     assert_eq!(orion_sim::nn::lane_max(&v), 8.0);
     assert!((orion_sim::nn::lane_sum(&v) - v.iter().sum::<f32>()).abs() < 1e-5);
+}
+
+/// Merging the isolated identical navi nodes changes nothing: the 6-layer current-graph
+/// encoder on the merged rows equals the encoder on all rows, node by node, and the fusion
+/// layer over the weighted merged memory equals the one over the full memory.
+#[test]
+fn compressed_navi_graph_is_exact() {
+    use orion_sim::nn::{read_state_dict, CompressedGraph, DecoderLayer, Encoder, KeyMask, Linear};
+    let obs: Observation = serde_json::from_str(
+        &std::fs::read_to_string(fixtures().join("img_0_3agents_step3_agent2.json")).unwrap(),
+    )
+    .unwrap();
+    let n = obs.node_inputs.len();
+    let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
+    assert!(
+        comp.rows() < n / 5,
+        "expected most UNKNOWN nodes to merge: {} rows",
+        comp.rows()
+    );
+    assert_eq!(comp.counts.iter().sum::<f32>() as usize, n);
+    let sd = read_state_dict(&fixtures().join("policy_random_seed1155.safetensors"), None).unwrap();
+    let lin = Linear::load(&sd, "initial_embedding").unwrap();
+    let enc = Encoder::load(&sd, "update_graph_encoder", 6).unwrap();
+    let dev = Device::Cpu;
+    let feats = |rows: &[[f32; 9]]| {
+        let v: Vec<f32> = rows.iter().flatten().copied().collect();
+        lin.forward(&Tensor::from_vec(v, (rows.len(), 9), &dev).unwrap())
+            .unwrap()
+    };
+    let full_csr = Csr::from_lists(&obs.navi_adj, n).unwrap();
+    let full = enc
+        .forward(&feats(&obs.navi_node_inputs), KeyMask::Sparse(&full_csr))
+        .unwrap();
+    let reps: Vec<[f32; 9]> = comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
+    let small = enc
+        .forward(&feats(&reps), KeyMask::Sparse(&comp.adj))
+        .unwrap();
+    let full_v = full.to_vec2::<f32>().unwrap();
+    let small_v = small.to_vec2::<f32>().unwrap();
+    let mut worst = 0f32;
+    for i in 0..n {
+        for (a, b) in full_v[i].iter().zip(&small_v[comp.class_of[i] as usize]) {
+            worst = worst.max((a - b).abs());
+        }
+    }
+    assert!(worst <= 1e-5, "merged vs full encoder: max |diff| {worst}");
+
+    let fuse = DecoderLayer::load(&sd, "feature_combine.layers.0").unwrap();
+    let tgt = feats(&obs.node_inputs);
+    let a = fuse.forward(&tgt, &full, KeyMask::All).unwrap();
+    let b = fuse
+        .forward(&tgt, &small, KeyMask::Weighted(&comp.counts))
+        .unwrap();
+    let d = (a - b)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .flatten_all()
+        .unwrap()
+        .max(0)
+        .unwrap();
+    let d = d.to_scalar::<f32>().unwrap();
+    assert!(d <= 1e-5, "weighted vs full fusion: max |diff| {d}");
+}
+
+#[test]
+fn compression_keeps_connected_and_distinct_rows() {
+    use orion_sim::nn::CompressedGraph;
+    let f = |x: f32| [x, 0., 0., 0., 0., 0., 0., 0., 0.];
+    let feats = vec![f(1.0), f(0.0), f(0.0), f(2.0), f(0.0), f(1.0)];
+    let lists = vec![vec![0, 5], vec![], vec![], vec![], vec![], vec![0, 5]];
+    let c = CompressedGraph::build(&feats, &lists);
+    // rows: node0, {1,2,4} merged, node3 (distinct features), node5
+    assert_eq!(c.reps, vec![0, 1, 3, 5]);
+    assert_eq!(c.class_of, vec![0, 1, 1, 2, 1, 3]);
+    assert_eq!(c.counts, vec![1.0, 3.0, 1.0, 1.0]);
+    assert_eq!(c.adj.row(0), &[0, 3]);
+    assert!(c.adj.row(1).is_empty());
 }

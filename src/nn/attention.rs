@@ -14,6 +14,8 @@ pub const MASK_FILL: f32 = -1e8;
 pub enum KeyMask<'a> {
     /// Every key (the reference's all-zero key_padding_mask).
     All,
+    /// Every key, key j counted `counts[j]` times (keys that stand for merged identical nodes).
+    Weighted(&'a [f32]),
     /// Dense rows × cols u8 tensor, 1 = masked.
     Dense(&'a Tensor),
     /// Neighbour lists of the unmasked keys.
@@ -107,18 +109,15 @@ impl MultiHeadAttention {
                 );
                 Tensor::from_vec(o, (nq, d), &Device::Cpu)?
             }
-            KeyMask::All => {
+            KeyMask::All | KeyMask::Weighted(_) => {
                 let (nq, d) = q.dims2()?;
                 let nk = k.dim(0)?;
-                let o = full_attention(
-                    &to_vec(q)?,
-                    &to_vec(k)?,
-                    &to_vec(v)?,
-                    nq,
-                    nk,
-                    self.heads,
-                    self.scale(),
-                );
+                let counts = match mask {
+                    KeyMask::Weighted(c) => Some(c),
+                    _ => None,
+                };
+                let (qv, kv, vv) = (to_vec(q)?, to_vec(k)?, to_vec(v)?);
+                let o = full_attention(&qv, &kv, &vv, nq, nk, self.heads, self.scale(), counts);
                 Tensor::from_vec(o, (nq, d), &Device::Cpu)?
             }
             KeyMask::Dense(m) => self.dense_heads(q, k, v, Some(m))?,

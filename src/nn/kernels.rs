@@ -26,7 +26,10 @@ pub fn fast_exp(x: f32) -> f32 {
     let p = p * r + 1.666_666_5e-1;
     let p = p * r + 5.000_000_1e-1;
     let er = p * r * r + r + 1.0;
-    let bits = ((k as i32 + 127) as u32) << 23;
+    // SAFETY: k is integral and within [−126, 127] after the clamp, so the conversion is exact
+    // (the checked `as` conversion would stop the loop from vectorising).
+    let ki: i32 = unsafe { k.to_int_unchecked() };
+    let bits = ((ki + 127) as u32) << 23;
     er * f32::from_bits(bits)
 }
 
@@ -37,6 +40,10 @@ pub fn fast_exp(x: f32) -> f32 {
 /// nk contiguous floats and the weighted sum is nk FMAs of one hd-wide row: both vectorise,
 /// and the working set (2·nk·hd floats) stays in L2. Reductions use 16 fixed lanes, so the
 /// result does not depend on the SIMD width the CPU offers.
+///
+/// `key_counts`, when given, is the multiplicity of each key (a row standing for several
+/// identical nodes): its softmax term is counted that many times.
+#[allow(clippy::too_many_arguments)]
 pub fn full_attention(
     q: &[f32],
     k: &[f32],
@@ -45,19 +52,21 @@ pub fn full_attention(
     nk: usize,
     heads: usize,
     scale: f32,
+    key_counts: Option<&[f32]>,
 ) -> Vec<f32> {
     #[cfg(target_arch = "x86_64")]
     {
         if std::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above).
-            return unsafe { full_attention_avx2(q, k, v, nq, nk, heads, scale) };
+            return unsafe { full_attention_avx2(q, k, v, nq, nk, heads, scale, key_counts) };
         }
     }
-    full_attention_generic(q, k, v, nq, nk, heads, scale)
+    full_attention_generic(q, k, v, nq, nk, heads, scale, key_counts)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
+#[allow(clippy::too_many_arguments)]
 unsafe fn full_attention_avx2(
     q: &[f32],
     k: &[f32],
@@ -66,8 +75,9 @@ unsafe fn full_attention_avx2(
     nk: usize,
     heads: usize,
     scale: f32,
+    key_counts: Option<&[f32]>,
 ) -> Vec<f32> {
-    full_attention_generic(q, k, v, nq, nk, heads, scale)
+    full_attention_generic(q, k, v, nq, nk, heads, scale, key_counts)
 }
 
 const LANES: usize = 16;
@@ -114,6 +124,7 @@ pub fn lane_max(x: &[f32]) -> f32 {
 }
 
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn full_attention_generic(
     q: &[f32],
     k: &[f32],
@@ -122,37 +133,46 @@ fn full_attention_generic(
     nk: usize,
     heads: usize,
     scale: f32,
+    key_counts: Option<&[f32]>,
 ) -> Vec<f32> {
     let d = q.len() / nq.max(1);
     let hd = d / heads;
     let mut out = vec![0f32; nq * d];
-    let mut kt = vec![0f32; hd * nk];
+    // Kᵀ rows padded to a multiple of the score block; padded lanes are never read back.
+    let nkp = nk.div_ceil(SCORE_BLOCK) * SCORE_BLOCK;
+    let mut kt = vec![0f32; hd * nkp];
     let mut vh = vec![0f32; nk * hd];
-    let mut s = vec![0f32; nk];
+    let mut s = vec![0f32; nkp];
+    let mut qs = vec![0f32; hd];
     for h in 0..heads {
         for j in 0..nk {
             for t in 0..hd {
-                kt[t * nk + j] = k[j * d + h * hd + t];
+                kt[t * nkp + j] = k[j * d + h * hd + t];
                 vh[j * hd + t] = v[j * d + h * hd + t];
             }
         }
         for i in 0..nq {
-            let qi = &q[i * d + h * hd..i * d + (h + 1) * hd];
-            s.fill(0.0);
             for t in 0..hd {
-                let c = qi[t] * scale;
-                let row = &kt[t * nk..(t + 1) * nk];
-                for (a, b) in s.iter_mut().zip(row) {
-                    *a += c * *b;
+                qs[t] = q[i * d + h * hd + t] * scale;
+            }
+            scores_block(&qs, &kt, nkp, &mut s);
+            let s = &mut s[..nk];
+            let m = lane_max(s);
+            match key_counts {
+                None => {
+                    for a in s.iter_mut() {
+                        *a = fast_exp(*a - m);
+                    }
+                }
+                Some(c) => {
+                    for (a, &c) in s.iter_mut().zip(c) {
+                        *a = c * fast_exp(*a - m);
+                    }
                 }
             }
-            let m = lane_max(&s);
-            for a in s.iter_mut() {
-                *a = fast_exp(*a - m);
-            }
-            let sum = lane_sum(&s);
+            let sum = lane_sum(s);
             let o = &mut out[i * d + h * hd..i * d + (h + 1) * hd];
-            weighted_rows(&s, &vh, hd, o);
+            weighted_rows(s, &vh, hd, o);
             let inv = 1.0 / sum;
             for a in o.iter_mut() {
                 *a *= inv;
@@ -160,6 +180,24 @@ fn full_attention_generic(
         }
     }
     out
+}
+
+const SCORE_BLOCK: usize = 32;
+
+/// s[j] = Σ_t qs[t]·kt[t][j] for all (padded) j, 32 keys at a time so that the partial sums
+/// stay in registers while the hd rows of Kᵀ stream through.
+#[inline(always)]
+fn scores_block(qs: &[f32], kt: &[f32], nkp: usize, s: &mut [f32]) {
+    for c in (0..nkp).step_by(SCORE_BLOCK) {
+        let mut acc = [0f32; SCORE_BLOCK];
+        for (t, &qt) in qs.iter().enumerate() {
+            let row = &kt[t * nkp + c..t * nkp + c + SCORE_BLOCK];
+            for l in 0..SCORE_BLOCK {
+                acc[l] += qt * row[l];
+            }
+        }
+        s[c..c + SCORE_BLOCK].copy_from_slice(&acc);
+    }
 }
 
 /// o = Σ_j p[j]·rows[j] for rows of width hd (≤ 32), with 4 independent accumulators so that
@@ -201,6 +239,7 @@ fn weighted_rows(p: &[f32], rows: &[f32], hd: usize, o: &mut [f32]) {
 }
 
 /// FLOPs of [`full_attention`] (scores and weighted sum; multiply-add = 2).
+#[allow(dead_code)]
 pub fn full_attention_flops(nq: usize, nk: usize, d: usize) -> u64 {
     4 * nq as u64 * nk as u64 * d as u64
 }

@@ -1,6 +1,7 @@
 //! The ORION policy and critic networks (candle, CPU inference) and their checkpoint I/O.
 
 mod attention;
+mod compress;
 mod decoder;
 mod encoder;
 mod error;
@@ -12,6 +13,7 @@ mod sparse;
 mod weights;
 
 pub use attention::{log_softmax, KeyMask, MultiHeadAttention, Pointer, MASK_FILL};
+pub use compress::CompressedGraph;
 pub use decoder::DecoderLayer;
 pub use encoder::{Encoder, EncoderLayer};
 pub use error::NnError;

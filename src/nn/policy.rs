@@ -5,6 +5,7 @@ use std::path::Path;
 use candle_core::{Device, Tensor};
 
 use super::attention::{KeyMask, Pointer};
+use super::compress::CompressedGraph;
 use super::decoder::DecoderLayer;
 use super::encoder::Encoder;
 use super::error::NnError;
@@ -197,32 +198,38 @@ impl PolicyNet {
         let feats = |f: &[[f32; FEATURE_DIM]]| {
             Tensor::from_vec(
                 f.iter().flatten().copied().collect::<Vec<f32>>(),
-                (n, FEATURE_DIM),
+                (f.len(), FEATURE_DIM),
                 &dev,
             )
         };
         let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
-        let en = self
-            .initial_embedding
-            .forward(&feats(&obs.navi_node_inputs)?)?;
-
-        let (s, sn) = match self.mode {
-            AttentionMode::Sparse => (
-                self.encoder.forward(&e, KeyMask::Sparse(edge))?,
-                self.update_graph_encoder
-                    .forward(&en, KeyMask::Sparse(navi))?,
-            ),
+        let g = match self.mode {
+            AttentionMode::Sparse => {
+                let s = self.encoder.forward(&e, KeyMask::Sparse(edge))?;
+                // The current graph's isolated identical (UNKNOWN) nodes are computed once.
+                let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
+                let xn: Vec<[f32; FEATURE_DIM]> =
+                    comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
+                let en = self.initial_embedding.forward(&feats(&xn)?)?;
+                let sn = self
+                    .update_graph_encoder
+                    .forward(&en, KeyMask::Sparse(&comp.adj))?;
+                self.feature_combine
+                    .forward(&s, &sn, KeyMask::Weighted(&comp.counts))?
+            }
             AttentionMode::Dense => {
+                let en = self
+                    .initial_embedding
+                    .forward(&feats(&obs.navi_node_inputs)?)?;
                 let m1 = Tensor::from_vec(edge.dense_mask(), (n, n), &dev)?;
                 let m2 = Tensor::from_vec(navi.dense_mask(), (n, n), &dev)?;
-                (
-                    self.encoder.forward(&e, KeyMask::Dense(&m1))?,
-                    self.update_graph_encoder
-                        .forward(&en, KeyMask::Dense(&m2))?,
-                )
+                let s = self.encoder.forward(&e, KeyMask::Dense(&m1))?;
+                let sn = self
+                    .update_graph_encoder
+                    .forward(&en, KeyMask::Dense(&m2))?;
+                self.feature_combine.forward(&s, &sn, KeyMask::All)?
             }
         };
-        let g = self.feature_combine.forward(&s, &sn, KeyMask::All)?;
 
         let cur = g.narrow(0, obs.current_index, 1)?;
         let prev = obs.prev_option as usize;
@@ -270,17 +277,35 @@ impl PolicyNet {
         let (edge, navi) = validate(obs)?;
         let n = obs.node_inputs.len() as u64;
         let d = EMBED as u64;
-        let ff = 4 * n * d * FF_HIDDEN as u64;
-        let attn = |adj: &Csr| match mode {
-            AttentionMode::Sparse => sparse_attention_flops(adj, EMBED),
-            AttentionMode::Dense => 4 * n * n * d,
+        let layer = |rows: u64, attn: u64| {
+            2 * rows * d * 3 * d + attn + 2 * rows * d * d + 4 * rows * d * FF_HIDDEN as u64
         };
-        let mut f = 2 * 2 * n * FEATURE_DIM as u64 * d;
-        for adj in [&edge, &navi] {
-            f += ENCODER_LAYERS as u64 * (2 * n * d * 3 * d + attn(adj) + 2 * n * d * d + ff);
-        }
-        // feature_combine: q, kv, dense attention, out, FF
-        f += 2 * n * d * d + 2 * n * d * 2 * d + 4 * n * n * d + 2 * n * d * d + ff;
+        let layers = ENCODER_LAYERS as u64;
+        let mut f = 2 * n * FEATURE_DIM as u64 * d;
+        // memory rows seen by the fusion layer
+        let m = match mode {
+            AttentionMode::Sparse => {
+                let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
+                let m = comp.rows() as u64;
+                f += 2 * m * FEATURE_DIM as u64 * d;
+                f += layers
+                    * (layer(n, sparse_attention_flops(&edge, EMBED))
+                        + layer(m, sparse_attention_flops(&comp.adj, EMBED)));
+                m
+            }
+            AttentionMode::Dense => {
+                f += 2 * n * FEATURE_DIM as u64 * d;
+                f += 2 * layers * layer(n, 4 * n * n * d);
+                let _ = &navi;
+                n
+            }
+        };
+        // feature_combine: q (n rows), kv (m rows), attention n×m, out, FF
+        f += 2 * n * d * d
+            + 2 * m * d * 2 * d
+            + 4 * n * m * d
+            + 2 * n * d * d
+            + 4 * n * d * FF_HIDDEN as u64;
         // decoder: kv projection of all nodes, one query
         f += 2 * n * d * 2 * d + 4 * n * d;
         Ok(f)

@@ -8,7 +8,7 @@
 //! that case is handled by the mean of V over every key.
 
 /// A row-compressed list of the unmasked (query, key) pairs.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Csr {
     /// `offsets[i]..offsets[i+1]` indexes `indices` for row i (len = rows + 1).
     pub offsets: Vec<u32>,
@@ -16,6 +16,10 @@ pub struct Csr {
     pub indices: Vec<u32>,
     /// Number of key columns.
     pub cols: usize,
+    /// Multiplicity of each key column when the columns stand for groups of identical nodes
+    /// (see [`super::compress::CompressedGraph`]); `None` = every column counts once. Only the
+    /// uniform fallback of fully masked rows reads it: listed neighbours are already repeated.
+    pub key_weights: Option<Vec<f32>>,
 }
 
 impl Csr {
@@ -37,6 +41,7 @@ impl Csr {
             offsets.push(indices.len() as u32);
         }
         Ok(Csr {
+            key_weights: None,
             offsets,
             indices,
             cols,
@@ -92,7 +97,8 @@ pub fn sparse_attention(
         let nb = adj.row(i);
         let o = &mut out[i * d..(i + 1) * d];
         if nb.is_empty() {
-            let m = vmean.get_or_insert_with(|| column_mean(v, adj.cols, d));
+            let m = vmean
+                .get_or_insert_with(|| column_mean(v, adj.cols, d, adj.key_weights.as_deref()));
             o.copy_from_slice(m);
             continue;
         }
@@ -142,16 +148,19 @@ pub fn sparse_attention(
     out
 }
 
-/// Mean of every row of `v`, accumulated in f64: a long f32 running sum over ~650 rows drifts
-/// by ~1e-5, more than the dense softmax-then-GEMM formulation does.
-fn column_mean(v: &[f32], rows: usize, d: usize) -> Vec<f32> {
+/// (Weighted) mean of the rows of `v`, accumulated in f64: a long f32 running sum over ~650
+/// rows drifts by ~1e-5, more than the dense softmax-then-GEMM formulation does.
+fn column_mean(v: &[f32], rows: usize, d: usize, weights: Option<&[f32]>) -> Vec<f32> {
     let mut m = vec![0f64; d];
+    let mut total = 0f64;
     for r in 0..rows {
+        let w = weights.map_or(1.0, |w| w[r] as f64);
+        total += w;
         for (a, b) in m.iter_mut().zip(&v[r * d..(r + 1) * d]) {
-            *a += *b as f64;
+            *a += w * *b as f64;
         }
     }
-    m.iter().map(|x| (x / rows as f64) as f32).collect()
+    m.iter().map(|x| (x / total) as f32).collect()
 }
 
 /// Multiply-adds of [`sparse_attention`] (scores and weighted sum), for FLOP reports.
