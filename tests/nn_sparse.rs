@@ -143,6 +143,11 @@ fn sparse_kernel_equals_dense_on_random_graph_with_empty_rows() {
     };
     let (q, k, v) = (r(n * d), r(n * d), r(n * d));
     let sparse = sparse_attention(&q, &k, &v, &adj, heads, 0.25);
+    let generic = orion_sim::nn::sparse_generic(&q, &k, &v, &adj, heads, 0.25);
+    assert_eq!(
+        sparse, generic,
+        "the specialised 8×16 kernel must equal the generic loop exactly"
+    );
     let dense = dense_reference(&q, &k, &v, &adj.dense_mask(), n, n, heads, 0.25);
     let exact = f64_reference(&q, &k, &v, &lists, n, heads, 0.25);
     let worst: f32 = sparse

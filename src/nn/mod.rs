@@ -21,5 +21,5 @@ pub use kernels::{fast_exp, full_attention, lane_max, lane_sum};
 pub use layers::{FeedForward, LayerNorm, Linear};
 pub use policy::{AttentionMode, PolicyNet, PolicyOutput, EMBED, ENCODER_LAYERS, FF_HIDDEN, HEADS};
 pub use qnet::{QNet, QNetInput};
-pub use sparse::{sparse_attention, Csr};
+pub use sparse::{sparse_attention, sparse_generic, Csr};
 pub use weights::{detect_format, read_state_dict, CheckpointFormat, StateDict, TensorSpec};

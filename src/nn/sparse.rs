@@ -84,6 +84,111 @@ pub fn sparse_attention(
     heads: usize,
     scale: f32,
 ) -> Vec<f32> {
+    let d = q.len() / adj.rows().max(1);
+    if heads == 8 && d == 128 {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2 (checked just above).
+                return unsafe { sparse_8x16_avx2(q, k, v, adj, scale) };
+            }
+        }
+        return sparse_8x16(q, k, v, adj, scale);
+    }
+    sparse_generic(q, k, v, adj, heads, scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn sparse_8x16_avx2(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, scale: f32) -> Vec<f32> {
+    sparse_8x16(q, k, v, adj, scale)
+}
+
+/// The 8-head × 16 case with keys re-laid "t-major" (index t·8 + h), so that the 8 head
+/// scores of one (query, key) pair are 16 eight-wide multiply-adds. The per-head sums run over
+/// t in the same order as the generic code, so both give identical results.
+#[inline(always)]
+fn sparse_8x16(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, scale: f32) -> Vec<f32> {
+    const H: usize = 8;
+    const T: usize = 16;
+    const D: usize = H * T;
+    let rows = adj.rows();
+    let cols = adj.cols;
+    let mut kp = vec![0f32; cols * D];
+    for j in 0..cols {
+        for h in 0..H {
+            for t in 0..T {
+                kp[j * D + t * H + h] = k[j * D + h * T + t];
+            }
+        }
+    }
+    let mut out = vec![0f32; rows * D];
+    let mut vmean: Option<Vec<f32>> = None;
+    let max_deg = (0..rows).map(|i| adj.row(i).len()).max().unwrap_or(0);
+    let mut scores = vec![[0f32; H]; max_deg];
+    for i in 0..rows {
+        let nb = adj.row(i);
+        let o = &mut out[i * D..(i + 1) * D];
+        if nb.is_empty() {
+            let m =
+                vmean.get_or_insert_with(|| column_mean(v, cols, D, adj.key_weights.as_deref()));
+            o.copy_from_slice(m);
+            continue;
+        }
+        let mut qp = [0f32; D];
+        for h in 0..H {
+            for t in 0..T {
+                qp[t * H + h] = q[i * D + h * T + t];
+            }
+        }
+        let mut maxs = [f32::NEG_INFINITY; H];
+        for (jj, &j) in nb.iter().enumerate() {
+            let kj = &kp[j as usize * D..(j as usize + 1) * D];
+            let mut s = [0f32; H];
+            for t in 0..T {
+                for h in 0..H {
+                    s[h] += qp[t * H + h] * kj[t * H + h];
+                }
+            }
+            for h in 0..H {
+                s[h] *= scale;
+                maxs[h] = if s[h] > maxs[h] { s[h] } else { maxs[h] };
+            }
+            scores[jj] = s;
+        }
+        let mut sums = [0f32; H];
+        for s in scores[..nb.len()].iter_mut() {
+            for h in 0..H {
+                s[h] = super::kernels::fast_exp(s[h] - maxs[h]);
+                sums[h] += s[h];
+            }
+        }
+        let mut inv = [0f32; H];
+        for h in 0..H {
+            inv[h] = 1.0 / sums[h];
+        }
+        for (jj, &j) in nb.iter().enumerate() {
+            let vj = &v[j as usize * D..(j as usize + 1) * D];
+            for h in 0..H {
+                let w = scores[jj][h] * inv[h];
+                for t in 0..T {
+                    o[h * T + t] += w * vj[h * T + t];
+                }
+            }
+        }
+    }
+    out
+}
+
+/// [`sparse_attention`] for any head count: the plain loop the specialised kernel must match.
+pub fn sparse_generic(
+    q: &[f32],
+    k: &[f32],
+    v: &[f32],
+    adj: &Csr,
+    heads: usize,
+    scale: f32,
+) -> Vec<f32> {
     let rows = adj.rows();
     let d = q.len() / rows.max(1);
     let hd = d / heads;
@@ -125,7 +230,7 @@ pub fn sparse_attention(
         sums.fill(0.0);
         for row in sc.chunks_exact_mut(heads) {
             for h in 0..heads {
-                let e = (row[h] - maxs[h]).exp();
+                let e = super::kernels::fast_exp(row[h] - maxs[h]);
                 row[h] = e;
                 sums[h] += e;
             }
