@@ -167,3 +167,21 @@ fn non_float_tensor_is_rejected() {
     save(&t, &p);
     assert!(load_err(&p).contains("dtype"));
 }
+
+/// `tests/data/nn_bare_state_dict.pth` is a bare state_dict written by
+/// `torch.save({'initial_embedding.weight': randn(128, 9), 'initial_embedding.bias':
+/// arange(128.), 'option_embedding1.weight': ones(2, 128)}, path)` (torch 2.15).
+#[test]
+fn bare_pth_state_dict_is_read_without_entry() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/nn_bare_state_dict.pth");
+    let sd = read_state_dict(&p, Some("policy_model")).unwrap();
+    assert_eq!(sd.entry, None);
+    assert_eq!(sd.tensors.len(), 3);
+    assert_eq!(sd.tensors["initial_embedding.weight"].dims(), &[128, 9]);
+    let bias = sd.tensors["initial_embedding.bias"]
+        .to_vec1::<f32>()
+        .unwrap();
+    assert_eq!(bias[5], 5.0);
+    let msg = load_err(&p);
+    assert!(msg.contains("missing"), "{msg}");
+}

@@ -15,28 +15,37 @@ pub struct Args {
     pub entry: String,
 }
 
+/// Append one formatted line to the report buffer.
+macro_rules! outln {
+    ($buf:expr, $($arg:tt)*) => {{
+        $buf.push_str(&format!($($arg)*));
+        $buf.push('\n');
+    }};
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut out = String::new();
     let sd = read_state_dict(&args.file, Some(&args.entry))?;
-    println!("file: {}", args.file.display());
-    println!("format: {:?}", sd.format);
+    outln!(out, "file: {}", args.file.display());
+    outln!(out, "format: {:?}", sd.format);
     match &sd.entry {
-        Some(e) => println!("entry: {e}"),
-        None => println!("entry: (bare state_dict)"),
+        Some(e) => outln!(out, "entry: {e}"),
+        None => outln!(out, "entry: (bare state_dict)"),
     }
-    println!("tensors: {}", sd.tensors.len());
-    println!("parameters: {}", sd.parameter_count());
+    outln!(out, "tensors: {}", sd.tensors.len());
+    outln!(out, "parameters: {}", sd.parameter_count());
     let groups: Vec<String> = sd
         .groups()
         .iter()
         .map(|(k, n)| format!("{k} ({n})"))
         .collect();
-    println!("modules: {}", groups.join(", "));
+    outln!(out, "modules: {}", groups.join(", "));
     let policy = PolicyNet::from_state_dict(&sd, &args.file);
     let qnet = QNet::from_state_dict(&sd, &args.file);
     match (&policy, &qnet) {
-        (Ok(_), _) => println!("architecture: PolicyNet(9,128)"),
-        (_, Ok(_)) => println!("architecture: QNet(9,128)"),
-        (Err(p), Err(_)) => println!("architecture: unknown ({})", p.message),
+        (Ok(_), _) => outln!(out, "architecture: PolicyNet(9,128)"),
+        (_, Ok(_)) => outln!(out, "architecture: QNet(9,128)"),
+        (Err(p), Err(_)) => outln!(out, "architecture: unknown ({})", p.message),
     }
     let mut names: Vec<&String> = sd
         .tensors
@@ -56,7 +65,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 ))
             })
             .collect::<anyhow::Result<_>>()?;
-        println!("{name} row norms: [{}]", norms.join(", "));
+        outln!(out, "{name} row norms: [{}]", norms.join(", "));
     }
-    Ok(())
+    // A closed pipe (`| head`) is not an error worth a panic.
+    use std::io::Write;
+    match std::io::stdout().lock().write_all(out.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }
