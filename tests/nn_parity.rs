@@ -179,3 +179,19 @@ fn inconsistent_observation_is_an_error_not_a_panic() {
         .to_string()
         .contains("navi_adj"));
 }
+
+#[test]
+fn concurrent_forwards_from_several_threads_agree() {
+    let net = pth();
+    let obs: Vec<&Observation> = cases().iter().take(3).map(|(_, f)| &f.obs).collect();
+    let expected: Vec<PolicyOutput> = obs.iter().map(|o| net.forward(o)).collect();
+    std::thread::scope(|s| {
+        let handles: Vec<_> = obs
+            .iter()
+            .map(|o| s.spawn(move || net.forward(o)))
+            .collect();
+        for (h, e) in handles.into_iter().zip(&expected) {
+            assert_eq!(&h.join().unwrap(), e);
+        }
+    });
+}
