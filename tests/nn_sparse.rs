@@ -11,6 +11,7 @@ use rand_chacha::ChaCha8Rng;
 mod nn_common;
 use nn_common::fixtures;
 
+#[allow(clippy::too_many_arguments)]
 /// Dense reference: per head, scores = q·kᵀ·scale, masked → −1e8, softmax over all keys.
 fn dense_reference(
     q: &[f32],

@@ -15,6 +15,7 @@ pub fn fast_exp(x: f32) -> f32 {
     const LN2_LO: f32 = -2.121_944_4e-4;
     // round to nearest via the 1.5·2^23 trick: vectorises on every x86 level (no roundps)
     const SHIFT: f32 = 12_582_912.0;
+    #[allow(clippy::manual_clamp)] // max/min: NaN-tolerant and branch-free, unlike clamp's check
     let x = x.max(-87.0).min(88.0);
     let k = (x * LOG2E + SHIFT) - SHIFT;
     let r = x - k * LN2_HI - k * LN2_LO;
@@ -24,7 +25,7 @@ pub fn fast_exp(x: f32) -> f32 {
     let p = p * r + 8.333_452e-3;
     let p = p * r + 4.166_579_6e-2;
     let p = p * r + 1.666_666_5e-1;
-    let p = p * r + 5.000_000_1e-1;
+    let p = p * r + 0.5;
     let er = p * r * r + r + 1.0;
     // SAFETY: k is integral and within [−126, 127] after the clamp, so the conversion is exact
     // (the checked `as` conversion would stop the loop from vectorising).

@@ -235,8 +235,8 @@ pub fn sparse_generic(
                 sums[h] += e;
             }
         }
-        for h in 0..heads {
-            sums[h] = 1.0 / sums[h];
+        for s in sums.iter_mut() {
+            *s = 1.0 / *s;
         }
         for (jj, &j) in nb.iter().enumerate() {
             let vj = &v[j as usize * d..(j as usize + 1) * d];
