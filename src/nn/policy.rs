@@ -29,7 +29,9 @@ pub const ENCODER_LAYERS: usize = 6;
 pub const IGNORED_PREFIXES: &[&str] = &["option_selector."];
 
 /// How the two graph encoders evaluate their masked attention. Both give the same result
-/// (within float32 summation-order noise, tested); `Sparse` is much faster.
+/// (within float32 summation-order noise, tested); `Sparse` is much faster: it gathers the
+/// listed neighbours only and, for the current graph, computes the isolated identical
+/// (UNKNOWN) nodes once ([`super::CompressedGraph`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum AttentionMode {
     /// Gathered attention over the adjacency lists.
@@ -60,8 +62,12 @@ pub struct PolicyOutput {
 /// one instance can serve episodes running on several threads.
 ///
 /// Threading: every matrix product goes through candle's CPU GEMM, which splits work over
-/// `RAYON_NUM_THREADS` threads (default: all cores). When episodes already run in parallel,
-/// set `RAYON_NUM_THREADS=1` so that each forward stays on its own thread.
+/// `RAYON_NUM_THREADS` threads (default: all cores), and candle's element-wise ops use a pool
+/// of `CANDLE_NUM_THREADS` (default: the same). The attention kernels of this module always
+/// run on the calling thread. When episodes already run in parallel, set
+/// `RAYON_NUM_THREADS=1` (which both read) so that each forward stays on its own thread.
+/// Results are deterministic on a given machine (candle's GEMM picks its SIMD kernel at run
+/// time, so another CPU may differ in the last bits).
 #[derive(Clone, Debug)]
 pub struct PolicyNet {
     initial_embedding: Linear,
