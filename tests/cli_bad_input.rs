@@ -41,13 +41,7 @@ fn missing_map_file() {
     let d = tmp("missing");
     let p = d.join("nope.png");
     expect_input_error(
-        bin()
-            .args(["observe", "--agents", "3", "--out"])
-            .arg(&d)
-            .arg("--prior")
-            .arg(&p)
-            .arg("--truth")
-            .arg(&p),
+        bin().args(["observe", "--agents", "3", "--out"]).arg(&d).arg("--prior").arg(&p).arg("--truth").arg(&p),
         &["nope.png", "cannot open"],
     );
 }
@@ -58,13 +52,7 @@ fn non_png_file() {
     let p = d.join("text.png");
     std::fs::write(&p, "this is not an image").unwrap();
     expect_input_error(
-        bin()
-            .args(["observe", "--agents", "1", "--out"])
-            .arg(&d)
-            .arg("--prior")
-            .arg(&p)
-            .arg("--truth")
-            .arg(&p),
+        bin().args(["observe", "--agents", "1", "--out"]).arg(&d).arg("--prior").arg(&p).arg("--truth").arg(&p),
         &["text.png", "PNG"],
     );
 }
@@ -75,13 +63,7 @@ fn map_without_markers() {
     let p = d.join("blank.png");
     write_png(&p, 50, 40, &vec![255u8; 2000]);
     expect_input_error(
-        bin()
-            .args(["observe", "--agents", "1", "--out"])
-            .arg(&d)
-            .arg("--prior")
-            .arg(&p)
-            .arg("--truth")
-            .arg(&p),
+        bin().args(["observe", "--agents", "1", "--out"]).arg(&d).arg("--prior").arg(&p).arg("--truth").arg(&p),
         &["blank.png", "markers"],
     );
 }
@@ -92,13 +74,7 @@ fn more_agents_than_markers() {
     let truth = shared().join("maps_GT_test_new_3/img_0.png");
     let d = tmp("toomany");
     expect_input_error(
-        bin()
-            .args(["observe", "--agents", "5", "--out"])
-            .arg(&d)
-            .arg("--prior")
-            .arg(&prior)
-            .arg("--truth")
-            .arg(&truth),
+        bin().args(["observe", "--agents", "5", "--out"]).arg(&d).arg("--prior").arg(&prior).arg("--truth").arg(&truth),
         &["img_0.png", "markers for 3 agents", "5 requested"],
     );
 }
@@ -108,11 +84,8 @@ fn yaml_with_missing_field() {
     let d = tmp("yaml");
     std::fs::write(d.join("m.pgm"), b"P5\n2 2\n255\n\x00\xff\xff\x00").unwrap();
     let y = d.join("m.yaml");
-    std::fs::write(
-        &y,
-        "image: m.pgm\nresolution: 0.05\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
-    )
-    .unwrap();
+    std::fs::write(&y, "image: m.pgm\nresolution: 0.05\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n")
+        .unwrap();
     expect_input_error(bin().arg("map").arg(&y), &["m.yaml", "origin"]);
 }
 
@@ -124,16 +97,7 @@ fn good_yaml_is_read() {
     let y = d.join("m.yaml");
     std::fs::write(&y, "image: m.pgm\nresolution: 0.05\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n").unwrap();
     let m = orion_sim::map::load_map_server(&y).unwrap();
-    assert_eq!(
-        (
-            m.grid.width,
-            m.grid.height,
-            m.cell_size,
-            m.origin_x,
-            m.origin_y
-        ),
-        (2, 2, 0.05, -1.0, 2.0)
-    );
+    assert_eq!((m.grid.width, m.grid.height, m.cell_size, m.origin_x, m.origin_y), (2, 2, 0.05, -1.0, 2.0));
     // Row index grows with y: the PGM's first row is row 1.
     assert_eq!(m.grid.get(0, 1), orion_sim::map::codes::OCCUPIED);
     assert_eq!(m.grid.get(1, 1), orion_sim::map::codes::FREE);
@@ -147,16 +111,7 @@ fn unknown_planner() {
     let truth = shared().join("maps_GT_test_new_3");
     expect_input_error(
         bin()
-            .args([
-                "eval",
-                "--agents",
-                "3",
-                "--maps",
-                "img_0",
-                "--planner",
-                "teleport",
-                "--prior-dir",
-            ])
+            .args(["eval", "--agents", "3", "--maps", "img_0", "--planner", "teleport", "--prior-dir"])
             .arg(&prior)
             .arg("--truth-dir")
             .arg(&truth),

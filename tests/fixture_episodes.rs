@@ -17,9 +17,7 @@ fn shared() -> PathBuf {
 }
 
 fn replay(m: usize) {
-    let f = shared().join(format!(
-        "fixtures/orion-reference/episode_img_{m}_3agents.json"
-    ));
+    let f = shared().join(format!("fixtures/orion-reference/episode_img_{m}_3agents.json"));
     let refj: Value = serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap();
     let maps = shared().join("data/orion-maps");
     let pair = load_orion_pair(
@@ -30,18 +28,11 @@ fn replay(m: usize) {
     .unwrap();
     let w = shared().join("fixtures/orion-reference/policy_random_seed1155.safetensors");
     let mut planner = planner_by_name("orion", Some(&w)).unwrap();
-    let cfg = EpisodeConfig {
-        conflicts: ConflictRules::reference(),
-        ..EpisodeConfig::default()
-    };
+    let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), ..EpisodeConfig::default() };
     let mut ep = GraphEpisode::new(&pair, 3, cfg).unwrap();
     let r = ep.run(planner.as_mut()).unwrap();
     let positions: Vec<Vec<[f64; 2]>> = serde_json::from_value(refj["positions"].clone()).unwrap();
-    assert_eq!(
-        r.trajectory.len(),
-        positions.len(),
-        "img_{m}: number of recorded positions"
-    );
+    assert_eq!(r.trajectory.len(), positions.len(), "img_{m}: number of recorded positions");
     for (k, (ours, theirs)) in r.trajectory.iter().zip(&positions).enumerate() {
         assert_eq!(ours, theirs, "img_{m}: positions after {k} steps");
     }
@@ -53,21 +44,10 @@ fn replay(m: usize) {
         ("explored_rate", r.explored_rate),
     ] {
         let want = met[name].as_f64().unwrap();
-        assert!(
-            (ours - want).abs() < 1e-6,
-            "img_{m}: {name} ours {ours} reference {want}"
-        );
+        assert!((ours - want).abs() < 1e-6, "img_{m}: {name} ours {ours} reference {want}");
     }
-    assert_eq!(
-        r.steps as u64,
-        met["total_step"].as_u64().unwrap(),
-        "img_{m}: total_step"
-    );
-    assert_eq!(
-        r.success,
-        met["success"].as_bool().unwrap(),
-        "img_{m}: success"
-    );
+    assert_eq!(r.steps as u64, met["total_step"].as_u64().unwrap(), "img_{m}: total_step");
+    assert_eq!(r.success, met["success"].as_bool().unwrap(), "img_{m}: success");
     // The options and termination logits of every decision.
     let steps = refj["steps"].as_array().unwrap();
     for (k, rec) in ep.records.iter().enumerate() {
@@ -78,15 +58,8 @@ fn replay(m: usize) {
             let a: usize = a.parse().unwrap();
             let want = d["termination_logit"].as_f64().unwrap();
             let got = rec.termination_logit[a].expect("network decision") as f64;
-            assert!(
-                (got - want).abs() < 1e-4,
-                "img_{m} step {k} agent {a}: termination logit {got} vs {want}"
-            );
-            assert_eq!(
-                rec.option[a] as u64,
-                d["option"].as_u64().unwrap(),
-                "img_{m} step {k} agent {a}: option"
-            );
+            assert!((got - want).abs() < 1e-4, "img_{m} step {k} agent {a}: termination logit {got} vs {want}");
+            assert_eq!(rec.option[a] as u64, d["option"].as_u64().unwrap(), "img_{m} step {k} agent {a}: option");
         }
     }
 }

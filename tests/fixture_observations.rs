@@ -24,10 +24,7 @@ fn episode_for(case: &Value) -> GraphEpisode {
     let truth = maps.join(case["ground_truth_map"].as_str().unwrap());
     let n = case["n_agents"].as_u64().unwrap() as usize;
     let pair = load_orion_pair(&prior, &truth, n).unwrap();
-    let cfg = EpisodeConfig {
-        conflicts: ConflictRules::reference(),
-        ..EpisodeConfig::default()
-    };
+    let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), ..EpisodeConfig::default() };
     GraphEpisode::new(&pair, n, cfg).unwrap()
 }
 
@@ -37,12 +34,7 @@ fn key(p: &[f64]) -> Key {
 }
 
 /// Compares one observation; returns (mismatch messages, number of guidepost tie cases).
-fn compare(
-    ours: &Observation,
-    refj: &Value,
-    ep: &GraphEpisode,
-    agent: usize,
-) -> (Vec<String>, usize) {
+fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) -> (Vec<String>, usize) {
     let mut errs = Vec::new();
     let ref_nodes: Vec<Key> = refj["nodes"]
         .as_array()
@@ -56,11 +48,7 @@ fn compare(
     let mut b = our_nodes.clone();
     b.sort();
     if a != b {
-        errs.push(format!(
-            "node sets differ: ref {} ours {}",
-            a.len(),
-            b.len()
-        ));
+        errs.push(format!("node sets differ: ref {} ours {}", a.len(), b.len()));
         return (errs, 0);
     }
     let our_idx: HashMap<Key, usize> = our_nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
@@ -79,10 +67,7 @@ fn compare(
                     if c == 7 || c == 8 {
                         guidepost_diff[c - 7] = true;
                     } else {
-                        errs.push(format!(
-                            "{name}[{:?}][{c}]: ref {refv} ours {ourv}",
-                            ref_nodes[ri]
-                        ));
+                        errs.push(format!("{name}[{:?}][{c}]: ref {refv} ours {ourv}", ref_nodes[ri]));
                     }
                 }
             }
@@ -93,16 +78,10 @@ fn compare(
         for (ri, list) in r.iter().enumerate() {
             let mut want: Vec<Key> = list.iter().map(|&j| ref_nodes[j]).collect();
             want.sort();
-            let mut got: Vec<Key> = ours_adj[map_ref(ri)]
-                .iter()
-                .map(|&j| our_nodes[j as usize])
-                .collect();
+            let mut got: Vec<Key> = ours_adj[map_ref(ri)].iter().map(|&j| our_nodes[j as usize]).collect();
             got.sort();
             if want != got {
-                errs.push(format!(
-                    "{field}[{:?}]: ref {want:?} ours {got:?}",
-                    ref_nodes[ri]
-                ));
+                errs.push(format!("{field}[{:?}]: ref {want:?} ours {got:?}", ref_nodes[ri]));
             }
         }
     }
@@ -110,12 +89,8 @@ fn compare(
     if ref_nodes[rc] != our_nodes[ours.current_index] {
         errs.push("current_index differs".into());
     }
-    let rce: Vec<Key> = refj["current_edge"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|j| ref_nodes[j.as_u64().unwrap() as usize])
-        .collect();
+    let rce: Vec<Key> =
+        refj["current_edge"].as_array().unwrap().iter().map(|j| ref_nodes[j.as_u64().unwrap() as usize]).collect();
     let oce: Vec<Key> = ours.current_edge.iter().map(|&j| our_nodes[j]).collect();
     let (mut s1, mut s2) = (rce.clone(), oce.clone());
     s1.sort();
@@ -124,18 +99,8 @@ fn compare(
         errs.push(format!("current_edge: ref {rce:?} ours {oce:?}"));
     }
     let rpm: Vec<u8> = serde_json::from_value(refj["edge_padding_mask"].clone()).unwrap();
-    let rpad: Vec<Key> = rce
-        .iter()
-        .zip(&rpm)
-        .filter(|(_, &m)| m == 1)
-        .map(|(k, _)| *k)
-        .collect();
-    let opad: Vec<Key> = oce
-        .iter()
-        .zip(&ours.edge_padding_mask)
-        .filter(|(_, &m)| m == 1)
-        .map(|(k, _)| *k)
-        .collect();
+    let rpad: Vec<Key> = rce.iter().zip(&rpm).filter(|(_, &m)| m == 1).map(|(k, _)| *k).collect();
+    let opad: Vec<Key> = oce.iter().zip(&ours.edge_padding_mask).filter(|(_, &m)| m == 1).map(|(k, _)| *k).collect();
     if rpad != opad {
         errs.push("edge_padding_mask differs".into());
     }
@@ -146,32 +111,17 @@ fn compare(
             continue;
         }
         let col = 7 + gi;
-        let rset: Vec<Key> = ni
-            .iter()
-            .enumerate()
-            .filter(|(_, f)| f[col] > 0.5)
-            .map(|(i, _)| ref_nodes[i])
-            .collect();
-        let oset: Vec<Key> = (0..our_nodes.len())
-            .filter(|&i| ours.node_inputs[i][col] > 0.5)
-            .map(|i| our_nodes[i])
-            .collect();
+        let rset: Vec<Key> = ni.iter().enumerate().filter(|(_, f)| f[col] > 0.5).map(|(i, _)| ref_nodes[i]).collect();
+        let oset: Vec<Key> =
+            (0..our_nodes.len()).filter(|&i| ours.node_inputs[i][col] > 0.5).map(|i| our_nodes[i]).collect();
         let built = ep.observe(agent);
-        let path = if gi == 0 {
-            &built.navi_path
-        } else {
-            &built.explore_path
-        };
-        let end = path
-            .last()
-            .map(|k| key(&[k.0 as f64 * 4.0, k.1 as f64 * 4.0]));
+        let path = if gi == 0 { &built.navi_path } else { &built.explore_path };
+        let end = path.last().map(|k| key(&[k.0 as f64 * 4.0, k.1 as f64 * 4.0]));
         let ok = end.is_some_and(|e| rset.contains(&e)) && rset.len() == oset.len();
         if ok {
             ties += 1;
         } else {
-            errs.push(format!(
-                "guidepost column {col}: ref {rset:?} ours {oset:?}"
-            ));
+            errs.push(format!("guidepost column {col}: ref {rset:?} ours {oset:?}"));
         }
     }
     (errs, ties)
@@ -200,11 +150,7 @@ fn check_case(case: &str) {
         let diff = px.iter().zip(&grid.data).filter(|(a, b)| a != b).count();
         assert_eq!(diff, 0, "{png}: {diff} cells differ");
     }
-    assert_eq!(
-        ep.belief.combined.len() as u64,
-        maps_j["n_nodes"].as_u64().unwrap(),
-        "combined node count"
-    );
+    assert_eq!(ep.belief.combined.len() as u64, maps_j["n_nodes"].as_u64().unwrap(), "combined node count");
     let mut total_ties = 0;
     let mut all_errs = Vec::new();
     for agent in 0..a0["n_agents"].as_u64().unwrap() as usize {
@@ -219,12 +165,7 @@ fn check_case(case: &str) {
         all_errs.is_empty(),
         "{} mismatches:\n{}",
         all_errs.len(),
-        all_errs
-            .iter()
-            .take(40)
-            .cloned()
-            .collect::<Vec<_>>()
-            .join("\n")
+        all_errs.iter().take(40).cloned().collect::<Vec<_>>().join("\n")
     );
 }
 

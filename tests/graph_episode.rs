@@ -28,16 +28,10 @@ fn greedy_episode_is_deterministic_and_conflict_free() {
             // Vertex conflicts: no two unfinished agents share a node.
             for a in 0..3 {
                 for b in a + 1..3 {
-                    assert_ne!(
-                        ep.positions[a], ep.positions[b],
-                        "vertex conflict at step {}",
-                        ep.step_index
-                    );
+                    assert_ne!(ep.positions[a], ep.positions[b], "vertex conflict at step {}", ep.step_index);
                     // Swap conflicts are avoided by default.
                     assert!(
-                        !(ep.positions[a] == before[b]
-                            && ep.positions[b] == before[a]
-                            && before[a] != before[b]),
+                        !(ep.positions[a] == before[b] && ep.positions[b] == before[a] && before[a] != before[b]),
                         "swap at step {}",
                         ep.step_index
                     );
@@ -54,17 +48,11 @@ fn greedy_episode_is_deterministic_and_conflict_free() {
     };
     let r1 = run();
     let r2 = run();
-    assert_eq!(
-        serde_json::to_string(&r1).unwrap(),
-        serde_json::to_string(&r2).unwrap()
-    );
+    assert_eq!(serde_json::to_string(&r1).unwrap(), serde_json::to_string(&r2).unwrap());
     // Metric definitions.
     let sum: f64 = r1.dist.iter().sum();
     assert!((r1.mean_dist - sum / 3.0).abs() < 1e-9);
-    assert_eq!(
-        r1.max_dist,
-        r1.dist.iter().cloned().fold(f64::MIN, f64::max)
-    );
+    assert_eq!(r1.max_dist, r1.dist.iter().cloned().fold(f64::MIN, f64::max));
     assert_eq!(r1.trajectory.len(), r1.trajectory.len().min(129));
     if r1.success {
         // Every agent ends on its target; steps is the 0-based index of the last step.
@@ -84,11 +72,7 @@ fn greedy_episode_is_deterministic_and_conflict_free() {
 #[test]
 fn reference_conflict_rules_run() {
     let p = pair(2);
-    let cfg = EpisodeConfig {
-        conflicts: ConflictRules::reference(),
-        max_steps: 20,
-        ..Default::default()
-    };
+    let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), max_steps: 20, ..Default::default() };
     let mut ep = GraphEpisode::new(&p, 3, cfg).unwrap();
     let r = ep.run(&mut GreedyPlanner).unwrap();
     assert!(r.trajectory.len() <= 21);

@@ -35,8 +35,7 @@ fn cases() -> &'static Vec<(String, Fixture)> {
             let p = e.unwrap().path();
             let name = p.file_name().unwrap().to_string_lossy().to_string();
             if name.contains("_agent") && name.ends_with(".json") {
-                let f: Fixture =
-                    serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+                let f: Fixture = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
                 v.push((name, f));
             }
         }
@@ -53,9 +52,7 @@ fn pth() -> &'static PolicyNet {
 
 fn safetensors() -> &'static PolicyNet {
     static N: OnceLock<PolicyNet> = OnceLock::new();
-    N.get_or_init(|| {
-        PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap()
-    })
+    N.get_or_init(|| PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap())
 }
 
 fn check(name: &str, out: &PolicyOutput, r: &RefOutput, masked: &[u8]) {
@@ -77,10 +74,7 @@ fn check(name: &str, out: &PolicyOutput, r: &RefOutput, masked: &[u8]) {
             assert!(b <= -1e7, "{name}: reference masked slot {i} is {b}");
             assert!(a <= -1e7, "{name}: masked slot {i} is {a}, expected ≈ −1e8");
         } else {
-            assert!(
-                (a as f64 - b).abs() <= 1e-4,
-                "{name}: logp[{i}] = {a}, reference {b}"
-            );
+            assert!((a as f64 - b).abs() <= 1e-4, "{name}: logp[{i}] = {a}, reference {b}");
         }
     }
     assert!(
@@ -92,33 +86,20 @@ fn check(name: &str, out: &PolicyOutput, r: &RefOutput, masked: &[u8]) {
     assert_eq!(out.terminate, r.terminate, "{name}: terminate");
     assert_eq!(out.option, r.option, "{name}: option");
     assert_eq!(out.action_index, r.action_index, "{name}: action_index");
-    assert_eq!(
-        out.next_node_index, r.next_node_index,
-        "{name}: next_node_index"
-    );
+    assert_eq!(out.next_node_index, r.next_node_index, "{name}: next_node_index");
 }
 
 #[test]
 fn pth_matches_reference_outputs() {
     for (name, f) in cases() {
-        check(
-            name,
-            &pth().forward(&f.obs),
-            &f.output,
-            &f.obs.edge_padding_mask,
-        );
+        check(name, &pth().forward(&f.obs), &f.output, &f.obs.edge_padding_mask);
     }
 }
 
 #[test]
 fn safetensors_matches_reference_outputs() {
     for (name, f) in cases() {
-        check(
-            name,
-            &safetensors().forward(&f.obs),
-            &f.output,
-            &f.obs.edge_padding_mask,
-        );
+        check(name, &safetensors().forward(&f.obs), &f.output, &f.obs.edge_padding_mask);
     }
 }
 
@@ -126,25 +107,17 @@ fn safetensors_matches_reference_outputs() {
 fn dense_attention_matches_reference_outputs() {
     let dense = pth().clone().with_mode(AttentionMode::Dense);
     // Two observations keep the dense path (n×n scores) cheap in the dev profile.
-    for (name, f) in cases().iter().filter(|(n, _)| {
-        n.contains("step3_agent0") || n.contains("train_img_1_3agents_step0_agent2")
-    }) {
-        check(
-            name,
-            &dense.forward(&f.obs),
-            &f.output,
-            &f.obs.edge_padding_mask,
-        );
+    for (name, f) in
+        cases().iter().filter(|(n, _)| n.contains("step3_agent0") || n.contains("train_img_1_3agents_step0_agent2"))
+    {
+        check(name, &dense.forward(&f.obs), &f.output, &f.obs.edge_padding_mask);
     }
 }
 
 #[test]
 fn forward_batch_equals_single_forwards() {
-    let obs: Vec<&Observation> = cases()
-        .iter()
-        .filter(|(n, _)| n.starts_with("img_0_3agents_step3"))
-        .map(|(_, f)| &f.obs)
-        .collect();
+    let obs: Vec<&Observation> =
+        cases().iter().filter(|(n, _)| n.starts_with("img_0_3agents_step3")).map(|(_, f)| &f.obs).collect();
     assert_eq!(obs.len(), 3);
     let batch = pth().forward_batch(&obs);
     for (o, b) in obs.iter().zip(&batch) {
@@ -166,18 +139,10 @@ fn inconsistent_observation_is_an_error_not_a_panic() {
     assert!(e.contains("current_index"), "{e}");
     let mut obs = cases()[0].1.obs.clone();
     obs.edge_padding_mask.pop();
-    assert!(pth()
-        .try_forward(&obs)
-        .unwrap_err()
-        .to_string()
-        .contains("edge_padding_mask"));
+    assert!(pth().try_forward(&obs).unwrap_err().to_string().contains("edge_padding_mask"));
     let mut obs = cases()[0].1.obs.clone();
     obs.navi_adj[3].push(100_000);
-    assert!(pth()
-        .try_forward(&obs)
-        .unwrap_err()
-        .to_string()
-        .contains("navi_adj"));
+    assert!(pth().try_forward(&obs).unwrap_err().to_string().contains("navi_adj"));
 }
 
 #[test]
@@ -186,10 +151,7 @@ fn concurrent_forwards_from_several_threads_agree() {
     let obs: Vec<&Observation> = cases().iter().take(3).map(|(_, f)| &f.obs).collect();
     let expected: Vec<PolicyOutput> = obs.iter().map(|o| net.forward(o)).collect();
     std::thread::scope(|s| {
-        let handles: Vec<_> = obs
-            .iter()
-            .map(|o| s.spawn(move || net.forward(o)))
-            .collect();
+        let handles: Vec<_> = obs.iter().map(|o| s.spawn(move || net.forward(o))).collect();
         for (h, e) in handles.into_iter().zip(&expected) {
             assert_eq!(&h.join().unwrap(), e);
         }

@@ -27,11 +27,7 @@ fn input() -> QNetInput {
 
 #[test]
 fn qnet_forward_shapes_and_determinism() {
-    let q = QNet::load(
-        fixtures().join("policy_random_seed1155.pth"),
-        "q_net1_model",
-    )
-    .unwrap();
+    let q = QNet::load(fixtures().join("policy_random_seed1155.pth"), "q_net1_model").unwrap();
     let inp = input();
     let a = q.forward(&inp).unwrap();
     assert_eq!(a.len(), 25);
@@ -43,42 +39,22 @@ fn qnet_forward_shapes_and_determinism() {
     let mut moved = inp.clone();
     moved.next_indices[1] += 1;
     assert_ne!(q.forward(&moved).unwrap(), a);
-    let dense = q
-        .clone()
-        .with_mode(AttentionMode::Dense)
-        .forward(&inp)
-        .unwrap();
+    let dense = q.clone().with_mode(AttentionMode::Dense).forward(&inp).unwrap();
     for (x, y) in a.iter().zip(&dense) {
         assert!((x - y).abs() <= 1e-4, "sparse {x} vs dense {y}");
     }
-    let q2 = QNet::load(
-        fixtures().join("policy_random_seed1155.pth"),
-        "q_net2_model",
-    )
-    .unwrap();
-    assert_ne!(
-        q2.forward(&inp).unwrap(),
-        a,
-        "the two critics have different weights"
-    );
+    let q2 = QNet::load(fixtures().join("policy_random_seed1155.pth"), "q_net2_model").unwrap();
+    assert_ne!(q2.forward(&inp).unwrap(), a, "the two critics have different weights");
 }
 
 #[test]
 fn own_token_is_masked_in_the_agent_decoder() {
-    let q = QNet::load(
-        fixtures().join("policy_random_seed1155.pth"),
-        "q_net1_model",
-    )
-    .unwrap();
+    let q = QNet::load(fixtures().join("policy_random_seed1155.pth"), "q_net1_model").unwrap();
     let inp = input();
     let a = q.forward(&inp).unwrap();
     let mut own = inp.clone();
     own.next_indices[0] = inp.current_edge[2];
-    assert_eq!(
-        q.forward(&own).unwrap(),
-        a,
-        "the agent's own token must not be attended"
-    );
+    assert_eq!(q.forward(&own).unwrap(), a, "the agent's own token must not be attended");
     // a single agent masks its only token: uniform fallback, still finite
     let mut alone = inp.clone();
     alone.agent_indices.truncate(1);
@@ -88,11 +64,7 @@ fn own_token_is_masked_in_the_agent_decoder() {
 
 #[test]
 fn qnet_rejects_inconsistent_input() {
-    let q = QNet::load(
-        fixtures().join("policy_random_seed1155.pth"),
-        "q_net1_model",
-    )
-    .unwrap();
+    let q = QNet::load(fixtures().join("policy_random_seed1155.pth"), "q_net1_model").unwrap();
     let mut inp = input();
     inp.next_indices.push(3);
     assert!(matches!(q.forward(&inp), Err(NnError::InvalidInput(m)) if m.contains("next_indices")));

@@ -26,54 +26,20 @@ fn dense_reference(
     let d = q.len() / nq;
     let hd = d / heads;
     let dev = Device::Cpu;
-    let qh = Tensor::from_slice(q, (nq, heads, hd), &dev)
-        .unwrap()
-        .transpose(0, 1)
-        .unwrap()
-        .contiguous()
-        .unwrap();
-    let kt = Tensor::from_slice(k, (nk, heads, hd), &dev)
-        .unwrap()
-        .permute((1, 2, 0))
-        .unwrap()
-        .contiguous()
-        .unwrap();
-    let vh = Tensor::from_slice(v, (nk, heads, hd), &dev)
-        .unwrap()
-        .transpose(0, 1)
-        .unwrap()
-        .contiguous()
-        .unwrap();
+    let qh = Tensor::from_slice(q, (nq, heads, hd), &dev).unwrap().transpose(0, 1).unwrap().contiguous().unwrap();
+    let kt = Tensor::from_slice(k, (nk, heads, hd), &dev).unwrap().permute((1, 2, 0)).unwrap().contiguous().unwrap();
+    let vh = Tensor::from_slice(v, (nk, heads, hd), &dev).unwrap().transpose(0, 1).unwrap().contiguous().unwrap();
     let s = (qh.matmul(&kt).unwrap() * scale as f64).unwrap();
-    let m = Tensor::from_slice(mask, (nq, nk), &dev)
-        .unwrap()
-        .unsqueeze(0)
-        .unwrap()
-        .broadcast_as((heads, nq, nk))
-        .unwrap();
+    let m =
+        Tensor::from_slice(mask, (nq, nk), &dev).unwrap().unsqueeze(0).unwrap().broadcast_as((heads, nq, nk)).unwrap();
     let fill = Tensor::full(MASK_FILL, (heads, nq, nk), &dev).unwrap();
     let s = m.where_cond(&fill, &s).unwrap();
     let a = candle_nn::ops::softmax_last_dim(&s).unwrap();
-    a.matmul(&vh)
-        .unwrap()
-        .transpose(0, 1)
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .to_vec1::<f32>()
-        .unwrap()
+    a.matmul(&vh).unwrap().transpose(0, 1).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap()
 }
 
 /// Exact reference in f64: masked scores → −1e8, softmax over all keys.
-fn f64_reference(
-    q: &[f32],
-    k: &[f32],
-    v: &[f32],
-    lists: &[Vec<u32>],
-    n: usize,
-    heads: usize,
-    scale: f64,
-) -> Vec<f64> {
+fn f64_reference(q: &[f32], k: &[f32], v: &[f32], lists: &[Vec<u32>], n: usize, heads: usize, scale: f64) -> Vec<f64> {
     let d = q.len() / n;
     let hd = d / heads;
     let mut out = vec![0f64; n * d];
@@ -83,10 +49,7 @@ fn f64_reference(
         for h in 0..heads {
             for j in 0..n {
                 s[j] = if allowed.contains(&(j as u32)) {
-                    (0..hd)
-                        .map(|t| q[i * d + h * hd + t] as f64 * k[j * d + h * hd + t] as f64)
-                        .sum::<f64>()
-                        * scale
+                    (0..hd).map(|t| q[i * d + h * hd + t] as f64 * k[j * d + h * hd + t] as f64).sum::<f64>() * scale
                 } else {
                     MASK_FILL as f64
                 };
@@ -105,10 +68,7 @@ fn f64_reference(
 }
 
 fn max_diff(a: &[f32], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(&x, &y)| (x as f64 - y).abs())
-        .fold(0.0, f64::max)
+    a.iter().zip(b).map(|(&x, &y)| (x as f64 - y).abs()).fold(0.0, f64::max)
 }
 
 /// A graph shaped like a current-graph mask: lattice-like rows, fully masked (UNKNOWN) rows,
@@ -137,25 +97,14 @@ fn sparse_kernel_equals_dense_on_random_graph_with_empty_rows() {
     let (n, d, heads) = (650, 128, 8);
     let lists = random_graph(&mut rng, n);
     let adj = Csr::from_lists(&lists, n).unwrap();
-    let mut r = |len: usize| {
-        (0..len)
-            .map(|_| rng.random_range(-3.0f32..3.0))
-            .collect::<Vec<f32>>()
-    };
+    let mut r = |len: usize| (0..len).map(|_| rng.random_range(-3.0f32..3.0)).collect::<Vec<f32>>();
     let (q, k, v) = (r(n * d), r(n * d), r(n * d));
     let sparse = sparse_attention(&q, &k, &v, &adj, heads, 0.25);
     let generic = orion_sim::nn::sparse_generic(&q, &k, &v, &adj, heads, 0.25);
-    assert_eq!(
-        sparse, generic,
-        "the specialised 8×16 kernel must equal the generic loop exactly"
-    );
+    assert_eq!(sparse, generic, "the specialised 8×16 kernel must equal the generic loop exactly");
     let dense = dense_reference(&q, &k, &v, &adj.dense_mask(), n, n, heads, 0.25);
     let exact = f64_reference(&q, &k, &v, &lists, n, heads, 0.25);
-    let worst: f32 = sparse
-        .iter()
-        .zip(&dense)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f32::max);
+    let worst: f32 = sparse.iter().zip(&dense).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
     let (es, ed) = (max_diff(&sparse, &exact), max_diff(&dense, &exact));
     eprintln!("sparse vs dense {worst:.2e}; vs f64: sparse {es:.2e}, dense {ed:.2e}");
     assert!(worst <= 1e-5, "sparse vs dense max |diff| = {worst}");
@@ -204,23 +153,12 @@ fn csr_rejects_out_of_range_indices() {
 fn full_attention_kernel_equals_dense_softmax() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let (nq, nk, d, heads) = (37, 650, 128, 8);
-    let mut r = |len: usize| {
-        (0..len)
-            .map(|_| rng.random_range(-3.0f32..3.0))
-            .collect::<Vec<f32>>()
-    };
+    let mut r = |len: usize| (0..len).map(|_| rng.random_range(-3.0f32..3.0)).collect::<Vec<f32>>();
     let (q, k, v) = (r(nq * d), r(nk * d), r(nk * d));
     let fast = orion_sim::nn::full_attention(&q, &k, &v, nq, nk, heads, 0.25, None);
     let dense = dense_reference(&q, &k, &v, &vec![0u8; nq * nk], nq, nk, heads, 0.25);
-    let worst: f32 = fast
-        .iter()
-        .zip(&dense)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f32::max);
-    assert!(
-        worst <= 1e-5,
-        "full attention vs dense max |diff| = {worst}"
-    );
+    let worst: f32 = fast.iter().zip(&dense).map(|(a, b)| (a - b).abs()).fold(0.0, f32::max);
+    assert!(worst <= 1e-5, "full attention vs dense max |diff| = {worst}");
 }
 
 #[test]
@@ -251,17 +189,12 @@ fn lane_reductions() {
 #[test]
 fn compressed_navi_graph_is_exact() {
     use orion_sim::nn::{read_state_dict, CompressedGraph, DecoderLayer, Encoder, KeyMask, Linear};
-    let obs: Observation = serde_json::from_str(
-        &std::fs::read_to_string(fixtures().join("img_0_3agents_step3_agent2.json")).unwrap(),
-    )
-    .unwrap();
+    let obs: Observation =
+        serde_json::from_str(&std::fs::read_to_string(fixtures().join("img_0_3agents_step3_agent2.json")).unwrap())
+            .unwrap();
     let n = obs.node_inputs.len();
     let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
-    assert!(
-        comp.rows() < n / 5,
-        "expected most UNKNOWN nodes to merge: {} rows",
-        comp.rows()
-    );
+    assert!(comp.rows() < n / 5, "expected most UNKNOWN nodes to merge: {} rows", comp.rows());
     assert_eq!(comp.counts.iter().sum::<f32>() as usize, n);
     let sd = read_state_dict(&fixtures().join("policy_random_seed1155.safetensors"), None).unwrap();
     let lin = Linear::load(&sd, "initial_embedding").unwrap();
@@ -269,17 +202,12 @@ fn compressed_navi_graph_is_exact() {
     let dev = Device::Cpu;
     let feats = |rows: &[[f32; 9]]| {
         let v: Vec<f32> = rows.iter().flatten().copied().collect();
-        lin.forward(&Tensor::from_vec(v, (rows.len(), 9), &dev).unwrap())
-            .unwrap()
+        lin.forward(&Tensor::from_vec(v, (rows.len(), 9), &dev).unwrap()).unwrap()
     };
     let full_csr = Csr::from_lists(&obs.navi_adj, n).unwrap();
-    let full = enc
-        .forward(&feats(&obs.navi_node_inputs), KeyMask::Sparse(&full_csr))
-        .unwrap();
+    let full = enc.forward(&feats(&obs.navi_node_inputs), KeyMask::Sparse(&full_csr)).unwrap();
     let reps: Vec<[f32; 9]> = comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
-    let small = enc
-        .forward(&feats(&reps), KeyMask::Sparse(&comp.adj))
-        .unwrap();
+    let small = enc.forward(&feats(&reps), KeyMask::Sparse(&comp.adj)).unwrap();
     let full_v = full.to_vec2::<f32>().unwrap();
     let small_v = small.to_vec2::<f32>().unwrap();
     let mut worst = 0f32;
@@ -293,17 +221,8 @@ fn compressed_navi_graph_is_exact() {
     let fuse = DecoderLayer::load(&sd, "feature_combine.layers.0").unwrap();
     let tgt = feats(&obs.node_inputs);
     let a = fuse.forward(&tgt, &full, KeyMask::All).unwrap();
-    let b = fuse
-        .forward(&tgt, &small, KeyMask::Weighted(&comp.counts))
-        .unwrap();
-    let d = (a - b)
-        .unwrap()
-        .abs()
-        .unwrap()
-        .flatten_all()
-        .unwrap()
-        .max(0)
-        .unwrap();
+    let b = fuse.forward(&tgt, &small, KeyMask::Weighted(&comp.counts)).unwrap();
+    let d = (a - b).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap();
     let d = d.to_scalar::<f32>().unwrap();
     assert!(d <= 1e-5, "weighted vs full fusion: max |diff| {d}");
 }

@@ -52,16 +52,7 @@ fn both_formats_load_the_same_weights() {
     for (k, t) in &a.tensors {
         let u = &b.tensors[k];
         assert_eq!(t.dims(), u.dims(), "{k}");
-        let d = (t - u)
-            .unwrap()
-            .abs()
-            .unwrap()
-            .flatten_all()
-            .unwrap()
-            .max(0)
-            .unwrap()
-            .to_scalar::<f32>()
-            .unwrap();
+        let d = (t - u).unwrap().abs().unwrap().flatten_all().unwrap().max(0).unwrap().to_scalar::<f32>().unwrap();
         assert_eq!(d, 0.0, "{k} differs between .pth and .safetensors");
     }
 }
@@ -95,10 +86,7 @@ fn qnet_state_dict_is_rejected_as_policy() {
     save(&q.tensors, &p);
     let msg = load_err(&p);
     assert!(msg.contains("not a PolicyNet"), "{msg}");
-    assert!(
-        msg.contains("missing") && msg.contains("unexpected"),
-        "{msg}"
-    );
+    assert!(msg.contains("missing") && msg.contains("unexpected"), "{msg}");
     assert!(msg.contains("agent_decoder"), "{msg}");
 }
 
@@ -118,21 +106,12 @@ fn wrong_shape_and_unexpected_tensors_are_listed_together() {
     let dir = scratch("shape");
     let mut t = policy_tensors();
     let name = "decoder.layers.0.feedForward.0.weight";
-    t.insert(
-        name.into(),
-        Tensor::zeros((512, 64), DType::F32, &Device::Cpu).unwrap(),
-    );
-    t.insert(
-        "extra.head.weight".into(),
-        Tensor::zeros(3, DType::F32, &Device::Cpu).unwrap(),
-    );
+    t.insert(name.into(), Tensor::zeros((512, 64), DType::F32, &Device::Cpu).unwrap());
+    t.insert("extra.head.weight".into(), Tensor::zeros(3, DType::F32, &Device::Cpu).unwrap());
     let p = dir.join("shape.safetensors");
     save(&t, &p);
     let msg = load_err(&p);
-    assert!(
-        msg.contains(&format!("{name} is [512, 64], expected [512, 128]")),
-        "{msg}"
-    );
+    assert!(msg.contains(&format!("{name} is [512, 64], expected [512, 128]")), "{msg}");
     assert!(msg.contains("1 unexpected: extra.head.weight"), "{msg}");
 }
 
@@ -159,10 +138,7 @@ fn qnet_loads_strictly() {
 fn non_float_tensor_is_rejected() {
     let dir = scratch("dtype");
     let mut t = policy_tensors();
-    t.insert(
-        "pointer.w_key".into(),
-        Tensor::zeros((128, 128), DType::U8, &Device::Cpu).unwrap(),
-    );
+    t.insert("pointer.w_key".into(), Tensor::zeros((128, 128), DType::U8, &Device::Cpu).unwrap());
     let p = dir.join("dtype.safetensors");
     save(&t, &p);
     assert!(load_err(&p).contains("dtype"));
@@ -178,9 +154,7 @@ fn bare_pth_state_dict_is_read_without_entry() {
     assert_eq!(sd.entry, None);
     assert_eq!(sd.tensors.len(), 3);
     assert_eq!(sd.tensors["initial_embedding.weight"].dims(), &[128, 9]);
-    let bias = sd.tensors["initial_embedding.bias"]
-        .to_vec1::<f32>()
-        .unwrap();
+    let bias = sd.tensors["initial_embedding.bias"].to_vec1::<f32>().unwrap();
     assert_eq!(bias[5], 5.0);
     let msg = load_err(&p);
     assert!(msg.contains("missing"), "{msg}");

@@ -1,8 +1,6 @@
 //! Diff-drive kinematics under limits, rapier integration, contacts and clearance.
 
-use orion_sim::physics::{
-    actuate, wheel_targets, ContactOther, PhysicsConfig, PhysicsSim, WheelState,
-};
+use orion_sim::physics::{actuate, wheel_targets, ContactOther, PhysicsConfig, PhysicsSim, WheelState};
 use orion_sim::robot::{load_robot, RobotModel};
 use orion_sim::world::{Bounds, Pose2, Rect, World};
 use std::path::Path;
@@ -18,12 +16,7 @@ fn indoor() -> RobotModel {
 fn open_world(shelves: Vec<Rect>) -> World {
     World {
         name: "test".into(),
-        bounds: Bounds {
-            min_x: -50.0,
-            min_y: -50.0,
-            max_x: 50.0,
-            max_y: 50.0,
-        },
+        bounds: Bounds { min_x: -50.0, min_y: -50.0, max_x: 50.0, max_y: 50.0 },
         walls: false,
         prior: shelves.clone(),
         shelves,
@@ -41,16 +34,9 @@ fn wheel_speed_clamp_keeps_curvature() {
     let (l, r) = wheel_targets(&d, 2.0, 2.0);
     assert!((r - 2.0).abs() < 1e-12 && l < r);
     let (v, w) = ((l + r) / 2.0, (r - l) / 0.46);
-    assert!(
-        (w / v - 1.0).abs() < 1e-12,
-        "curvature ω/v stays 1, got {}",
-        w / v
-    );
+    assert!((w / v - 1.0).abs() < 1e-12, "curvature ω/v stays 1, got {}", w / v);
     let (l, r) = wheel_targets(&d, 0.0, 100.0);
-    assert!(
-        (l + 2.0).abs() < 1e-12 && (r - 2.0).abs() < 1e-12,
-        "spin in place at ±2 m/s"
-    );
+    assert!((l + 2.0).abs() < 1e-12 && (r - 2.0).abs() < 1e-12, "spin in place at ±2 m/s");
 }
 
 #[test]
@@ -117,20 +103,12 @@ fn turning_follows_the_wheel_velocities() {
         sim.step();
     }
     let p = sim.pose(r);
-    assert!(
-        (p.x - x).hypot(p.y - y) < 0.02,
-        "sim ({}, {}) vs arcs ({x}, {y})",
-        p.x,
-        p.y
-    );
+    assert!((p.x - x).hypot(p.y - y) < 0.02, "sim ({}, {}) vs arcs ({x}, {y})", p.x, p.y);
     assert!(orion_sim::world::wrap_angle(p.yaw - th).abs() < 1e-3);
     // After the ramp-up the body turns on a 1 m radius (the ramp itself, wheels limited one
     // by one, shifts the circle's centre, so only the curvature is checked).
     let (v, w) = sim.velocity(r);
-    assert!(
-        (v - 0.8).abs() < 1e-3 && (w - 0.8).abs() < 1e-3,
-        "v {v}, ω {w}"
-    );
+    assert!((v - 0.8).abs() < 1e-3 && (w - 0.8).abs() < 1e-3, "v {v}, ω {w}");
 }
 
 #[test]
@@ -145,32 +123,15 @@ fn driving_into_a_shelf_is_counted_and_stopped() {
         sim.step();
     }
     let p = sim.pose(r);
-    assert!(
-        p.x < 3.0 - 0.31 + 0.02,
-        "robot must not pass into the shelf: x = {}",
-        p.x
-    );
-    assert!(
-        p.x > 3.0 - 0.31 - 0.1,
-        "robot reached the shelf: x = {}",
-        p.x
-    );
+    assert!(p.x < 3.0 - 0.31 + 0.02, "robot must not pass into the shelf: x = {}", p.x);
+    assert!(p.x > 3.0 - 0.31 - 0.1, "robot reached the shelf: x = {}", p.x);
     let s = sim.contact_stats(r);
     assert!(s.static_contacts >= 1, "{s:?}");
     assert_eq!(s.robot_contacts, 0);
     assert!(s.steps_in_contact > 50, "{s:?}");
     let ev = sim.drain_contact_events();
-    assert!(
-        !ev.is_empty()
-            && ev
-                .iter()
-                .all(|e| e.robot == 0 && e.other == ContactOther::Shelf(0))
-    );
-    assert!(
-        ev[0].time > 1.0 && ev[0].time < 3.5,
-        "contact at t = {}",
-        ev[0].time
-    );
+    assert!(!ev.is_empty() && ev.iter().all(|e| e.robot == 0 && e.other == ContactOther::Shelf(0)));
+    assert!(ev[0].time > 1.0 && ev[0].time < 3.5, "contact at t = {}", ev[0].time);
     assert!(sim.min_clearance(r) < 0.01);
 }
 
@@ -188,20 +149,13 @@ fn robots_colliding_head_on_count_robot_contacts() {
     assert!(sim.contact_stats(b).robot_contacts >= 1);
     assert_eq!(sim.contact_stats(a).static_contacts, 0);
     let ev = sim.drain_contact_events();
-    assert!(ev
-        .iter()
-        .any(|e| e.robot == 0 && e.other == ContactOther::Robot(1)));
-    assert!(ev
-        .iter()
-        .any(|e| e.robot == 1 && e.other == ContactOther::Robot(0)));
+    assert!(ev.iter().any(|e| e.robot == 0 && e.other == ContactOther::Robot(1)));
+    assert!(ev.iter().any(|e| e.robot == 1 && e.other == ContactOther::Robot(0)));
 }
 
 #[test]
 fn free_space_driving_has_no_contacts() {
-    let shelves = vec![
-        Rect::new(0.0, 10.0, 0.0, 20.0, 1.0),
-        Rect::new(0.0, -10.0, 0.0, 20.0, 1.0),
-    ];
+    let shelves = vec![Rect::new(0.0, 10.0, 0.0, 20.0, 1.0), Rect::new(0.0, -10.0, 0.0, 20.0, 1.0)];
     let mut sim = PhysicsSim::new(&open_world(shelves), PhysicsConfig::default());
     let a = sim.add_robot(&amr(), Pose2::new(-5.0, 0.0, 0.0));
     let b = sim.add_robot(&amr(), Pose2::new(-5.0, 3.0, 0.0));
@@ -226,24 +180,12 @@ fn clearance_is_the_distance_to_the_nearest_obstacle() {
     let b = sim.add_robot(&indoor(), Pose2::new(0.0, 1.2, 0.0));
     sim.step();
     let want_a = (1.5f64 - 0.31).min(0.76);
-    assert!(
-        (sim.clearance(a) - want_a).abs() < 1e-3,
-        "a: {} vs {want_a}",
-        sim.clearance(a)
-    );
-    assert!(
-        (sim.clearance(b) - 0.76).abs() < 1e-3,
-        "b: {}",
-        sim.clearance(b)
-    );
+    assert!((sim.clearance(a) - want_a).abs() < 1e-3, "a: {} vs {want_a}", sim.clearance(a));
+    assert!((sim.clearance(b) - 0.76).abs() < 1e-3, "b: {}", sim.clearance(b));
     // Rotate robot a by 90°: its half-length towards the shelf becomes 0.26.
     sim.set_pose(a, Pose2::new(0.0, -1.0, std::f64::consts::FRAC_PI_2));
     sim.step();
-    assert!(
-        (sim.clearance(a) - (1.5 - 0.26)).abs() < 1e-3,
-        "a rotated: {}",
-        sim.clearance(a)
-    );
+    assert!((sim.clearance(a) - (1.5 - 0.26)).abs() < 1e-3, "a rotated: {}", sim.clearance(a));
     assert!(sim.min_clearance(a) <= sim.clearance(a));
 }
 

@@ -21,12 +21,7 @@ fn run(seconds: f64) -> Outcome {
     let l = Scenario::load_all(&path).unwrap();
     let s = &l.scenario;
     let mut sim = PhysicsSim::new(&l.world, s.physics_config());
-    let handles: Vec<_> = s
-        .robots
-        .iter()
-        .zip(&l.models)
-        .map(|(r, m)| sim.add_robot(m, r.start))
-        .collect();
+    let handles: Vec<_> = s.robots.iter().zip(&l.models).map(|(r, m)| sim.add_robot(m, r.start)).collect();
     let trackers: Vec<_> = l
         .models
         .iter()
@@ -36,16 +31,7 @@ fn run(seconds: f64) -> Outcome {
         .models
         .iter()
         .enumerate()
-        .map(|(i, m)| {
-            LidarUnit::new(
-                s.lidar_config(m),
-                s.lidar_noise(m),
-                s.seed,
-                i,
-                0.0,
-                s.robots[i].start,
-            )
-        })
+        .map(|(i, m)| LidarUnit::new(s.lidar_config(m), s.lidar_noise(m), s.seed, i, 0.0, s.robots[i].start))
         .collect();
     let n = handles.len();
     let mut out = Outcome {
@@ -58,8 +44,7 @@ fn run(seconds: f64) -> Outcome {
     };
     // Robot 1 goes up the cross aisle, passing west of the pallet at (35, 24.5) that the prior
     // map does not show; the others head straight for their targets (there is no planner here).
-    let mut routes: Vec<Vec<(f64, f64)>> =
-        s.robots.iter().map(|r| vec![r.target.unwrap()]).collect();
+    let mut routes: Vec<Vec<(f64, f64)>> = s.robots.iter().map(|r| vec![r.target.unwrap()]).collect();
     routes[1] = vec![(33.0, 10.0), (33.0, 40.0), s.robots[1].target.unwrap()];
     while sim.time() < seconds {
         for i in 0..n {
@@ -79,12 +64,10 @@ fn run(seconds: f64) -> Outcome {
                     let scan = lidars[i].scan(&sim, handles[i]);
                     out.scans[i] += 1;
                     if i == 1 {
-                        out.hits_robot1 += (0..scan.ranges.len())
-                            .filter(|&b| matches!(scan.beam(b), BeamReturn::Hit(_)))
-                            .count();
+                        out.hits_robot1 +=
+                            (0..scan.ranges.len()).filter(|&b| matches!(scan.beam(b), BeamReturn::Hit(_))).count();
                     }
-                    out.trace
-                        .extend(scan.ranges.iter().map(|r| r.to_bits() as u64));
+                    out.trace.extend(scan.ranges.iter().map(|r| r.to_bits() as u64));
                 }
             }
         }
@@ -93,8 +76,7 @@ fn run(seconds: f64) -> Outcome {
         out.contacts[i] = sim.contact_stats(h).total();
         out.min_clearance[i] = sim.min_clearance(h);
         let p = sim.pose(h);
-        out.trace
-            .extend([p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()]);
+        out.trace.extend([p.x.to_bits(), p.y.to_bits(), p.yaw.to_bits()]);
     }
     out
 }
@@ -107,19 +89,12 @@ fn warehouse_scenario_runs_end_to_end_and_replays_exactly() {
     let t1 = a.arrived_at[1].expect("robot 1 reaches its target");
     assert!(t1 > 27.0 && t1 < 40.0, "arrived at {t1}");
     assert_eq!(a.contacts[1], 0);
-    assert!(
-        a.min_clearance[1] > 0.5 && a.min_clearance[1] < 0.9,
-        "{}",
-        a.min_clearance[1]
-    );
+    assert!(a.min_clearance[1] > 0.5 && a.min_clearance[1] < 0.9, "{}", a.min_clearance[1]);
     assert!(a.hits_robot1 > 1000);
     // Robots 0 and 2 head diagonally through the shelf rows (there is no planner here).
     assert!(a.contacts[0] > 0 && a.contacts[2] > 0, "{:?}", a.contacts);
     // 10 Hz scans for 40 s.
     assert!(a.scans.iter().all(|&k| k == 400), "{:?}", a.scans);
     let b = run(40.0);
-    assert!(
-        a.trace == b.trace,
-        "same scenario, same seed: identical poses and ranges"
-    );
+    assert!(a.trace == b.trace, "same scenario, same seed: identical poses and ranges");
 }

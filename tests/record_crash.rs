@@ -21,8 +21,7 @@ fn crash_child() {
     let mut load = SyntheticLoad::small();
     load.ticks = u64::MAX;
     let opts = RecorderOptions { chunk_size: CHUNK, ..Default::default() };
-    let mut rec =
-        Recorder::create(&PathBuf::from(path), &load.robot_streams(), &load.info(), &opts).unwrap();
+    let mut rec = Recorder::create(&PathBuf::from(path), &load.robot_streams(), &load.info(), &opts).unwrap();
     // Throttle a little so that the parent sees the file grow chunk by chunk.
     load.drive(&mut rec, |k| {
         if k % 5 == 0 {
@@ -62,10 +61,7 @@ fn sigkilled_recording_keeps_its_completed_chunks() {
     child.wait().unwrap();
     let bytes = std::fs::read(&path).unwrap();
     assert_ne!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n", "the killed file must lack its footer");
-    assert!(
-        !matches!(mcap::Summary::read(&bytes), Ok(Some(_))),
-        "a killed file has no summary section"
-    );
+    assert!(!matches!(mcap::Summary::read(&bytes), Ok(Some(_))), "a killed file has no summary section");
 
     // The run description was written before any chunk; count the complete chunks and the
     // message-index entries that made it to disk.
@@ -91,9 +87,7 @@ fn sigkilled_recording_keeps_its_completed_chunks() {
     let mut clocks = Vec::new();
     let mut odom0 = Vec::new();
     let mut total = 0usize;
-    let stream =
-        mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into())
-            .unwrap();
+    let stream = mcap::MessageStream::new_with_options(&bytes, mcap::read::Options::IgnoreEndMagic.into()).unwrap();
     for m in stream {
         let Ok(m) = m else { break };
         total += 1;
@@ -107,11 +101,7 @@ fn sigkilled_recording_keeps_its_completed_chunks() {
     assert!(total > 200, "only {total} messages survived");
     assert!(clocks.len() > 20);
     for (k, c) in clocks.iter().enumerate() {
-        assert_eq!(
-            c.clock,
-            Time::from_ns(k as u64 * load.tick_ns()),
-            "clock {k}: no gap, no garbage"
-        );
+        assert_eq!(c.clock, Time::from_ns(k as u64 * load.tick_ns()), "clock {k}: no gap, no garbage");
     }
     for (k, o) in odom0.iter().enumerate() {
         assert_eq!(o.pose.pose.position.x, SyntheticLoad::odom_pose(0, k as u64).x);

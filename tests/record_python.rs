@@ -21,8 +21,7 @@ fn python_crash_child() {
     let mut load = SyntheticLoad::small();
     load.ticks = u64::MAX;
     let opts = RecorderOptions { chunk_size: 16 * 1024, ..Default::default() };
-    let mut rec =
-        Recorder::create(&PathBuf::from(path), &load.robot_streams(), &load.info(), &opts).unwrap();
+    let mut rec = Recorder::create(&PathBuf::from(path), &load.robot_streams(), &load.info(), &opts).unwrap();
     load.drive(&mut rec, |k| {
         if k % 5 == 0 {
             std::thread::sleep(Duration::from_millis(1));
@@ -81,8 +80,7 @@ fn python_readers_open_the_recordings() {
         .env("ORION_RECORD_DEMO_DIR", &dir)
         .output()
         .unwrap();
-    let text =
-        format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
+    let text = format!("{}{}", String::from_utf8_lossy(&out.stdout), String::from_utf8_lossy(&out.stderr));
     eprintln!("{text}");
     assert!(out.status.success(), "Python reader tests failed:\n{text}");
     let _ = std::fs::remove_dir_all(&dir);

@@ -10,8 +10,7 @@ use std::path::PathBuf;
 use orion_sim::record::msg::*;
 use orion_sim::record::synthetic::SyntheticLoad;
 use orion_sim::record::{
-    schema, LidarParams, Pose2, RecordError, RecordInfo, Recorder, RecorderOptions, RobotStreams,
-    METADATA_NAME,
+    schema, LidarParams, Pose2, RecordError, RecordInfo, Recorder, RecorderOptions, RobotStreams, METADATA_NAME,
 };
 use serde::de::DeserializeOwned;
 use serde::Serialize;
@@ -53,11 +52,7 @@ fn marker(id: i32) -> Marker {
         points: vec![Point { x: 1.0, y: 2.0, z: 3.0 }],
         colors: vec![ColorRGBA { r: 1.0, g: 0.0, b: 0.0, a: 0.5 }],
         texture_resource: "t".into(),
-        texture: CompressedImage {
-            header: header(1, "cam"),
-            format: "png".into(),
-            data: vec![1, 2, 3],
-        },
+        texture: CompressedImage { header: header(1, "cam"), format: "png".into(), data: vec![1, 2, 3] },
         uv_coordinates: vec![UVCoordinate { u: 0.25, v: 0.75 }],
         text: "shelf".into(),
         mesh_resource: String::new(),
@@ -80,15 +75,9 @@ fn every_message_type_round_trips_through_cdr() {
     for (i, c) in cov.iter_mut().enumerate() {
         *c = i as f64 * 0.5;
     }
-    let twist = Twist {
-        linear: Vector3 { x: 0.5, y: 0.0, z: 0.0 },
-        angular: Vector3 { x: 0.0, y: 0.0, z: 0.1 },
-    };
+    let twist = Twist { linear: Vector3 { x: 0.5, y: 0.0, z: 0.0 }, angular: Vector3 { x: 0.0, y: 0.0, z: 0.1 } };
     roundtrip(twist);
-    roundtrip(PoseWithCovariance {
-        pose: Pose::planar(1.0, 2.0, 3.0),
-        covariance: Covariance(cov),
-    });
+    roundtrip(PoseWithCovariance { pose: Pose::planar(1.0, 2.0, 3.0), covariance: Covariance(cov) });
     roundtrip(TwistWithCovariance { twist, covariance: Covariance(cov) });
     roundtrip(PoseStamped { header: header(2, "map"), pose: Pose::planar(4.0, 5.0, 6.0) });
     roundtrip(PointStamped { header: header(2, "map"), point: Point { x: 1.0, y: 2.0, z: 0.0 } });
@@ -111,11 +100,7 @@ fn every_message_type_round_trips_through_cdr() {
         ranges: vec![1.0, f32::INFINITY, 2.5, f32::NEG_INFINITY],
         intensities: vec![0.0, 1.0, 2.0, 3.0],
     });
-    roundtrip(CompressedImage {
-        header: header(1, "c"),
-        format: "jpeg".into(),
-        data: vec![0, 255],
-    });
+    roundtrip(CompressedImage { header: header(1, "c"), format: "jpeg".into(), data: vec![0, 255] });
     roundtrip(Odometry {
         header: header(6, "robot_0/odom"),
         child_frame_id: "robot_0/base_link".into(),
@@ -189,10 +174,7 @@ fn decode_all(bytes: &[u8]) -> Decoded {
         let schema = m.channel.schema.as_ref().expect("every channel has a schema");
         assert_eq!(schema.encoding, "ros2msg");
         assert_eq!(m.log_time, m.publish_time);
-        by_topic
-            .entry(m.channel.topic.clone())
-            .or_default()
-            .push((m.log_time, m.data.into_owned()));
+        by_topic.entry(m.channel.topic.clone()).or_default().push((m.log_time, m.data.into_owned()));
     }
     Decoded { by_topic }
 }
@@ -304,12 +286,8 @@ fn synthetic_recording_reads_back_with_the_values_written() {
 
     let tf: Vec<(u64, TFMessage)> = d.msgs("/tf");
     assert_eq!(tf.len() as u64, ticks);
-    let frames: Vec<(&str, &str)> = tf[0]
-        .1
-        .transforms
-        .iter()
-        .map(|t| (t.header.frame_id.as_str(), t.child_frame_id.as_str()))
-        .collect();
+    let frames: Vec<(&str, &str)> =
+        tf[0].1.transforms.iter().map(|t| (t.header.frame_id.as_str(), t.child_frame_id.as_str())).collect();
     assert_eq!(
         frames,
         [
@@ -327,9 +305,7 @@ fn synthetic_recording_reads_back_with_the_values_written() {
     assert_eq!(st[0].1.transforms[2].child_frame_id, "robot_2/laser");
     assert_eq!(st[0].1.transforms[2].transform.translation.x, 0.1);
 
-    for (n, topic) in
-        ["/map/prior", "/map/truth", "/map/current", "/map/combined"].iter().enumerate()
-    {
+    for (n, topic) in ["/map/prior", "/map/truth", "/map/current", "/map/combined"].iter().enumerate() {
         let maps_n: Vec<(u64, OccupancyGrid)> = d.msgs(topic);
         assert_eq!(maps_n.len() as u64, maps);
         for (m, (_, g)) in maps_n.iter().enumerate() {
@@ -361,9 +337,7 @@ fn synthetic_recording_reads_back_with_the_values_written() {
     assert_eq!(wp[1].1.point.x, SyntheticLoad::odom_pose(0, load.scan_every).x + 1.0);
     let plans: Vec<(u64, Path)> = d.msgs("/robot_0/plan");
     assert_eq!(plans[0].1.poses.len(), 3);
-    assert!(
-        (plans[0].1.poses[1].pose.orientation.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12
-    );
+    assert!((plans[0].1.poses[1].pose.orientation.yaw() - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
     let clock: Vec<(u64, Clock)> = d.msgs("/clock");
     assert_eq!(clock[7].1.clock, Time::from_ns(7 * load.tick_ns()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -426,22 +400,12 @@ fn one_robot() -> Vec<RobotStreams> {
 #[test]
 fn misuse_is_an_error_not_a_panic() {
     let dir = tmp_dir("misuse");
-    let mut rec = Recorder::create(
-        &dir.join("x.mcap"),
-        &one_robot(),
-        &RecordInfo::default(),
-        &RecorderOptions::default(),
-    )
-    .unwrap();
-    assert!(matches!(
-        rec.scan(0, 0, &[1.0; 3], &[]),
-        Err(RecordError::ScanLength { got: 3, expected: 4, .. })
-    ));
+    let mut rec =
+        Recorder::create(&dir.join("x.mcap"), &one_robot(), &RecordInfo::default(), &RecorderOptions::default())
+            .unwrap();
+    assert!(matches!(rec.scan(0, 0, &[1.0; 3], &[]), Err(RecordError::ScanLength { got: 3, expected: 4, .. })));
     assert!(matches!(rec.scan(0, 0, &[1.0; 4], &[1.0]), Err(RecordError::IntensityLength { .. })));
-    assert!(matches!(
-        rec.odom(1, 0, &Default::default()),
-        Err(RecordError::NoSuchRobot { robot: 1, count: 1 })
-    ));
+    assert!(matches!(rec.odom(1, 0, &Default::default()), Err(RecordError::NoSuchRobot { robot: 1, count: 1 })));
     assert!(matches!(rec.tf(0, &[]), Err(RecordError::TfCount { got: 0, expected: 1 })));
     rec.scan(0, 5, &[1.0; 4], &[]).unwrap();
     let s = rec.finish().unwrap();
@@ -463,12 +427,7 @@ fn misuse_is_an_error_not_a_panic() {
 
     // An output path in a missing directory is bad input: the error chain holds InputError.
     let bad = dir.join("no/such/dir/x.mcap");
-    let err = match Recorder::create(
-        &bad,
-        &one_robot(),
-        &RecordInfo::default(),
-        &RecorderOptions::default(),
-    ) {
+    let err = match Recorder::create(&bad, &one_robot(), &RecordInfo::default(), &RecorderOptions::default()) {
         Err(e) => e,
         Ok(_) => panic!("created a file in a missing directory"),
     };
@@ -485,9 +444,7 @@ fn reference_code_maps_become_ros_occupancy() {
     use orion_sim::record::MapTopic;
     let dir = tmp_dir("codes");
     let path = dir.join("codes.mcap");
-    let mut rec =
-        Recorder::create(&path, &one_robot(), &RecordInfo::default(), &RecorderOptions::default())
-            .unwrap();
+    let mut rec = Recorder::create(&path, &one_robot(), &RecordInfo::default(), &RecorderOptions::default()).unwrap();
     let mut grid = Grid::filled(3, 2, codes::FREE);
     grid.set(1, 0, codes::OCCUPIED);
     grid.set(2, 0, codes::UNKNOWN);
@@ -497,10 +454,7 @@ fn reference_code_maps_become_ros_occupancy() {
     let map = MapInfo { grid, origin_x: 0.5, origin_y: -1.5, cell_size: 0.25 };
     rec.map_codes(MapTopic::Combined, 2_500_000_000, &map).unwrap();
     let bad = MapInfo { grid: Grid { width: 3, height: 2, data: vec![0; 5] }, ..map.clone() };
-    assert!(matches!(
-        rec.map_codes(MapTopic::Current, 0, &bad),
-        Err(RecordError::GridSize { len: 5, .. })
-    ));
+    assert!(matches!(rec.map_codes(MapTopic::Current, 0, &bad), Err(RecordError::GridSize { len: 5, .. })));
     rec.finish().unwrap();
     let d = decode_all(&read(&path));
     let grids: Vec<(u64, OccupancyGrid)> = d.msgs("/map/combined");

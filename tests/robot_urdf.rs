@@ -2,15 +2,11 @@
 // The expected values are the literal numbers written in the URDFs (3.141593, 1.5708).
 #![allow(clippy::approx_constant)]
 
-use orion_sim::robot::{
-    load_robot, parse_robot, Footprint, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL,
-};
+use orion_sim::robot::{load_robot, parse_robot, Footprint, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL};
 use std::path::{Path, PathBuf};
 
 fn robot_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("robots")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("robots").join(name)
 }
 
 fn close(a: f64, b: f64) -> bool {
@@ -22,11 +18,7 @@ fn amr_values_read_back() {
     let m = load_robot(&robot_path("amr.urdf")).unwrap();
     assert_eq!(m.name, "amr");
     match m.footprint {
-        Footprint::Rect {
-            offset,
-            size_x,
-            size_y,
-        } => {
+        Footprint::Rect { offset, size_x, size_y } => {
             assert!(close(size_x, 0.62) && close(size_y, 0.52));
             assert!(close(offset.x, 0.0) && close(offset.y, 0.0));
         }
@@ -34,11 +26,7 @@ fn amr_values_read_back() {
     }
     assert!(close(m.drive.wheel_separation, 0.46));
     assert!(close(m.drive.wheel_radius, 0.1));
-    assert!(
-        close(m.drive.max_wheel_speed, 2.0),
-        "20 rad/s x 0.1 m = 2 m/s, got {}",
-        m.drive.max_wheel_speed
-    );
+    assert!(close(m.drive.max_wheel_speed, 2.0), "20 rad/s x 0.1 m = 2 m/s, got {}", m.drive.max_wheel_speed);
     assert!(close(m.drive.max_wheel_accel, 2.5));
     assert_eq!(m.drive.max_wheel_torque, Some(30.0));
     assert!(close(m.drive.max_yaw_rate(), 2.0 * 2.0 / 0.46));
@@ -50,9 +38,7 @@ fn amr_values_read_back() {
     assert!(close(l.height, 0.4));
     assert_eq!(l.samples, 720);
     assert!(close(l.min_angle, -3.141593) && close(l.max_angle, 3.141593));
-    assert!(
-        close(l.range_min, 0.10) && close(l.range_max, 20.0) && close(l.range_resolution, 0.01)
-    );
+    assert!(close(l.range_min, 0.10) && close(l.range_max, 20.0) && close(l.range_resolution, 0.01));
     assert!(close(l.update_rate, 10.0));
     assert!(close(l.noise_mean, 0.0) && close(l.noise_stddev, 0.01));
 }
@@ -110,11 +96,7 @@ fn without_plugin_wheels_come_from_joints_and_defaults_apply() {
         Footprint::Rect { offset, .. } => assert!(close(offset.x, 0.05)),
         other => panic!("{other:?}"),
     }
-    assert!(
-        close(m.lidar.pose.x, 0.1)
-            && close(m.lidar.pose.y, 0.02)
-            && close(m.lidar.pose.yaw, 1.5708)
-    );
+    assert!(close(m.lidar.pose.x, 0.1) && close(m.lidar.pose.y, 0.02) && close(m.lidar.pose.yaw, 1.5708));
     assert!(close(m.lidar.update_rate, 5.0));
     assert!(close(m.lidar.noise_stddev, 0.0));
     assert_eq!(m.mass, 1.0, "no inertials: mass falls back to 1 kg");
@@ -133,9 +115,7 @@ fn ros1_plugin_names_are_read() {
 }
 
 fn err_of(text: &str) -> String {
-    parse_robot(Path::new("robots/bad.urdf"), text)
-        .unwrap_err()
-        .to_string()
+    parse_robot(Path::new("robots/bad.urdf"), text).unwrap_err().to_string()
 }
 
 #[test]
@@ -147,26 +127,17 @@ fn malformed_xml_is_a_clear_error() {
 #[test]
 fn missing_lidar_is_a_clear_error() {
     let e = err_of(&urdf("", ""));
-    assert!(
-        e.starts_with("robots/bad.urdf: gazebo: no <gazebo reference="),
-        "{e}"
-    );
+    assert!(e.starts_with("robots/bad.urdf: gazebo: no <gazebo reference="), "{e}");
 }
 
 #[test]
 fn missing_sensor_field_names_the_element() {
     let s = SENSOR.replace("<samples>90</samples>", "");
     let e = err_of(&urdf("", &s));
-    assert_eq!(
-        e,
-        "robots/bad.urdf: gazebo[reference=scan]/sensor/ray/scan/horizontal/samples: missing"
-    );
+    assert_eq!(e, "robots/bad.urdf: gazebo[reference=scan]/sensor/ray/scan/horizontal/samples: missing");
     let s = SENSOR.replace("<max>8.0</max>", "<max>far</max>");
     let e = err_of(&urdf("", &s));
-    assert!(
-        e.contains("ray/range/max: expected a number, got \"far\""),
-        "{e}"
-    );
+    assert!(e.contains("ray/range/max: expected a number, got \"far\""), "{e}");
 }
 
 #[test]
@@ -181,18 +152,13 @@ fn bad_plugin_values_are_errors() {
 
 #[test]
 fn mesh_footprint_is_an_error() {
-    let text = urdf("", SENSOR).replace(
-        r#"<box size="0.4 0.3 0.2"/>"#,
-        r#"<mesh filename="base.stl"/>"#,
-    );
+    let text = urdf("", SENSOR).replace(r#"<box size="0.4 0.3 0.2"/>"#, r#"<mesh filename="base.stl"/>"#);
     let e = err_of(&text);
     assert!(e.contains("link[base_link]/collision"), "{e}");
 }
 
 #[test]
 fn missing_file_is_an_error() {
-    let e = load_robot(Path::new("robots/none.urdf"))
-        .unwrap_err()
-        .to_string();
+    let e = load_robot(Path::new("robots/none.urdf")).unwrap_err().to_string();
     assert!(e.starts_with("robots/none.urdf: cannot read URDF"), "{e}");
 }

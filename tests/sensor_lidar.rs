@@ -7,23 +7,13 @@ use orion_sim::world::{Bounds, Pose2, Rect, World};
 use std::path::Path;
 
 fn model(name: &str) -> RobotModel {
-    load_robot(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("robots")
-            .join(name),
-    )
-    .unwrap()
+    load_robot(&Path::new(env!("CARGO_MANIFEST_DIR")).join("robots").join(name)).unwrap()
 }
 
 fn world(shelves: Vec<Rect>) -> World {
     World {
         name: "t".into(),
-        bounds: Bounds {
-            min_x: -30.0,
-            min_y: -30.0,
-            max_x: 30.0,
-            max_y: 30.0,
-        },
+        bounds: Bounds { min_x: -30.0, min_y: -30.0, max_x: 30.0, max_y: 30.0 },
         walls: false,
         prior: shelves.clone(),
         shelves,
@@ -77,26 +67,10 @@ fn setup(shelves: Vec<Rect>, robots: &[(RobotModel, Pose2)]) -> (PhysicsSim, Vec
     (sim, hs)
 }
 
-fn take(
-    sim: &PhysicsSim,
-    r: RobotHandle,
-    cfg: &LidarConfig,
-    noise: &LidarNoise,
-    seed: u64,
-) -> LaserScan {
+fn take(sim: &PhysicsSim, r: RobotHandle, cfg: &LidarConfig, noise: &LidarNoise, seed: u64) -> LaserScan {
     let p = sim.pose(r);
     let mut rng = stream_rng(seed, r.0 as u64, "lidar");
-    scan(
-        cfg,
-        noise,
-        &sim.query_excluding(r),
-        &Sweep {
-            end_time: 1.0,
-            base_start: p,
-            base_end: p,
-        },
-        &mut rng,
-    )
+    scan(cfg, noise, &sim.query_excluding(r), &Sweep { end_time: 1.0, base_start: p, base_end: p }, &mut rng)
 }
 
 #[test]
@@ -138,17 +112,11 @@ fn exact_ranges_to_a_shelf_face_and_another_robot() {
             }
         }
     }
-    assert!(
-        hits_shelf > 20 && hits_robot > 3 && misses > 300,
-        "{hits_shelf} {hits_robot} {misses}"
-    );
+    assert!(hits_shelf > 20 && hits_robot > 3 && misses > 300, "{hits_shelf} {hits_robot} {misses}");
     // The other robot sees the AMR's box but never itself.
     let cfg2 = LidarConfig::from_spec(&indoor.lidar);
     let s2 = take(&sim, hs[1], &cfg2, &LidarNoise::none(), 1);
-    assert!(
-        s2.ranges.iter().all(|r| *r >= 0.12),
-        "no too-close returns from its own body"
-    );
+    assert!(s2.ranges.iter().all(|r| *r >= 0.12), "no too-close returns from its own body");
     assert!(s2.ranges.iter().filter(|r| r.is_finite()).count() > 5);
 }
 
@@ -156,21 +124,14 @@ fn exact_ranges_to_a_shelf_face_and_another_robot() {
 fn beam_straight_at_a_face() {
     // A beam exactly perpendicular to a face: range = gap between laser and face.
     let amr = model("amr.urdf");
-    let (sim, hs) = setup(
-        vec![Rect::new(5.5, 0.0, 0.0, 1.0, 4.0)],
-        &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))],
-    );
+    let (sim, hs) = setup(vec![Rect::new(5.5, 0.0, 0.0, 1.0, 4.0)], &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))]);
     let mut cfg = LidarConfig::from_spec(&amr.lidar);
     cfg.samples = 181;
     cfg.angle_min = -std::f64::consts::FRAC_PI_2;
     cfg.angle_max = std::f64::consts::FRAC_PI_2;
     let s = take(&sim, hs[0], &cfg, &LidarNoise::none(), 1);
     assert!((s.angle(90)).abs() < 1e-12);
-    assert!(
-        (s.ranges[90] as f64 - (5.0 - 0.2)).abs() < 1e-4,
-        "{}",
-        s.ranges[90]
-    );
+    assert!((s.ranges[90] as f64 - (5.0 - 0.2)).abs() < 1e-4, "{}", s.ranges[90]);
     assert!((s.ranges[100] as f64 - 4.8 / (10f64.to_radians()).cos()).abs() < 1e-4);
 }
 
@@ -185,11 +146,7 @@ fn room() -> (PhysicsSim, RobotHandle, LidarConfig, Vec<f64>) {
     ];
     let (sim, hs) = setup(walls, &[(amr.clone(), Pose2::new(0.5, -0.7, 0.1))]);
     let cfg = LidarConfig::from_spec(&amr.lidar);
-    let exact: Vec<f64> = take(&sim, hs[0], &cfg, &LidarNoise::none(), 0)
-        .ranges
-        .iter()
-        .map(|&r| r as f64)
-        .collect();
+    let exact: Vec<f64> = take(&sim, hs[0], &cfg, &LidarNoise::none(), 0).ranges.iter().map(|&r| r as f64).collect();
     assert!(exact.iter().all(|r| r.is_finite() && *r > 0.5));
     (sim, hs[0], cfg, exact)
 }
@@ -197,20 +154,13 @@ fn room() -> (PhysicsSim, RobotHandle, LidarConfig, Vec<f64>) {
 fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len() as f64;
     let m = v.iter().sum::<f64>() / n;
-    (
-        m,
-        (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt(),
-    )
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0)).sqrt())
 }
 
 #[test]
 fn gaussian_and_proportional_noise_statistics() {
     let (sim, r, cfg, exact) = room();
-    let noise = LidarNoise {
-        gaussian_sigma: 0.03,
-        bias: 0.01,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { gaussian_sigma: 0.03, bias: 0.01, ..LidarNoise::none() };
     let mut res = Vec::new();
     for seed in 0..10 {
         let s = take(&sim, r, &cfg, &noise, seed);
@@ -221,19 +171,11 @@ fn gaussian_and_proportional_noise_statistics() {
     assert!((m - 0.01).abs() < 0.0015, "bias {m}");
     assert!((sd - 0.03).abs() < 0.03 * 0.04, "σ {sd}");
 
-    let noise = LidarNoise {
-        proportional: 0.02,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { proportional: 0.02, ..LidarNoise::none() };
     let mut rel = Vec::new();
     for seed in 0..10 {
         let s = take(&sim, r, &cfg, &noise, seed);
-        rel.extend(
-            s.ranges
-                .iter()
-                .zip(&exact)
-                .map(|(&a, &b)| (a as f64 - b) / b),
-        );
+        rel.extend(s.ranges.iter().zip(&exact).map(|(&a, &b)| (a as f64 - b) / b));
     }
     let (m, sd) = mean_std(&rel);
     assert!(m.abs() < 0.001, "{m}");
@@ -243,11 +185,7 @@ fn gaussian_and_proportional_noise_statistics() {
 #[test]
 fn dropout_and_spurious_rates() {
     let (sim, r, cfg, exact) = room();
-    let noise = LidarNoise {
-        dropout: 0.1,
-        spurious: 0.05,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { dropout: 0.1, spurious: 0.05, ..LidarNoise::none() };
     let (mut n, mut dropped, mut short) = (0usize, 0usize, 0usize);
     for seed in 100..120 {
         let s = take(&sim, r, &cfg, &noise, seed);
@@ -276,18 +214,12 @@ fn dropout_and_spurious_rates() {
 fn angular_jitter_moves_the_hit_point() {
     // Facing a flat wall at distance D: range D/cos(θ+δ) → δ recovered from the range.
     let amr = model("amr.urdf");
-    let (sim, hs) = setup(
-        vec![Rect::new(10.5, 0.0, 0.0, 1.0, 60.0)],
-        &[(amr.clone(), Pose2::new(-0.2, 0.0, 0.0))],
-    );
+    let (sim, hs) = setup(vec![Rect::new(10.5, 0.0, 0.0, 1.0, 60.0)], &[(amr.clone(), Pose2::new(-0.2, 0.0, 0.0))]);
     let mut cfg = LidarConfig::from_spec(&amr.lidar);
     cfg.samples = 201;
     cfg.angle_min = 0.3;
     cfg.angle_max = 1.0;
-    let noise = LidarNoise {
-        angular_sigma: 0.01,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { angular_sigma: 0.01, ..LidarNoise::none() };
     let mut deltas = Vec::new();
     for seed in 0..20 {
         let s = take(&sim, hs[0], &cfg, &noise, seed);
@@ -303,12 +235,7 @@ fn angular_jitter_moves_the_hit_point() {
 #[test]
 fn same_seed_same_noise_other_seed_other_noise() {
     let (sim, r, cfg, _) = room();
-    let noise = LidarNoise {
-        gaussian_sigma: 0.02,
-        dropout: 0.02,
-        angular_sigma: 0.002,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { gaussian_sigma: 0.02, dropout: 0.02, angular_sigma: 0.002, ..LidarNoise::none() };
     let a = take(&sim, r, &cfg, &noise, 42);
     let b = take(&sim, r, &cfg, &noise, 42);
     let c = take(&sim, r, &cfg, &noise, 43);
@@ -326,34 +253,15 @@ fn same_seed_same_noise_other_seed_other_noise() {
 #[test]
 fn no_hit_encodings() {
     let amr = model("amr.urdf");
-    let (sim, hs) = setup(
-        vec![Rect::new(0.3, 0.0, 0.0, 0.1, 0.4)],
-        &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))],
-    );
+    let (sim, hs) = setup(vec![Rect::new(0.3, 0.0, 0.0, 0.1, 0.4)], &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))]);
     // The thin rect's face 0.25 m ahead of base_link is 0.05 m ahead of the laser: too close.
     let mut cfg = LidarConfig::from_spec(&amr.lidar);
     cfg.samples = 3;
     cfg.angle_min = -0.0;
     cfg.angle_max = std::f64::consts::PI; // beams at 0, π/2, π
-    let enc = |no_hit| {
-        take(
-            &sim,
-            hs[0],
-            &cfg,
-            &LidarNoise {
-                no_hit,
-                ..LidarNoise::none()
-            },
-            0,
-        )
-        .ranges
-    };
+    let enc = |no_hit| take(&sim, hs[0], &cfg, &LidarNoise { no_hit, ..LidarNoise::none() }, 0).ranges;
     let r = enc(NoHit::Inf);
-    assert_eq!(
-        r[0],
-        f32::NEG_INFINITY,
-        "REP-117: closer than range_min is -inf"
-    );
+    assert_eq!(r[0], f32::NEG_INFINITY, "REP-117: closer than range_min is -inf");
     assert_eq!(r[1], f32::INFINITY, "REP-117: no return is +inf");
     let r = enc(NoHit::Nan);
     assert!(r[0].is_nan() && r[1].is_nan());
@@ -370,20 +278,13 @@ fn motion_distortion_interpolates_the_pose_across_the_sweep() {
     let cfg = LidarConfig::from_spec(&amr.lidar);
     let start = Pose2::new(0.0, 0.0, 0.0);
     let end = Pose2::new(0.2, 0.0, 0.1); // 2 m/s and 1 rad/s over the 0.1 s sweep
-    let noise = LidarNoise {
-        motion_distortion: true,
-        ..LidarNoise::none()
-    };
+    let noise = LidarNoise { motion_distortion: true, ..LidarNoise::none() };
     let mut rng = stream_rng(0, 0, "lidar");
     let s = scan(
         &cfg,
         &noise,
         &sim.query_excluding(hs[0]),
-        &Sweep {
-            end_time: 5.0,
-            base_start: start,
-            base_end: end,
-        },
+        &Sweep { end_time: 5.0, base_start: start, base_end: end },
         &mut rng,
     );
     let n = cfg.samples as f64;
@@ -393,25 +294,15 @@ fn motion_distortion_interpolates_the_pose_across_the_sweep() {
     let (mut checked, mut differs) = (0, 0);
     for (i, &r) in s.ranges.iter().enumerate() {
         // The laser frame moves linearly between its poses at the start and the end of the sweep.
-        let laser = start
-            .compose(&amr.lidar.pose)
-            .interpolate(&end.compose(&amr.lidar.pose), (i + 1) as f64 / n);
+        let laser = start.compose(&amr.lidar.pose).interpolate(&end.compose(&amr.lidar.pose), (i + 1) as f64 / n);
         let o = s.beam_origin(i);
-        assert!(
-            (o.x - laser.x).abs() < 1e-9
-                && (o.y - laser.y).abs() < 1e-9
-                && (o.yaw - laser.yaw).abs() < 1e-9
-        );
+        assert!((o.x - laser.x).abs() < 1e-9 && (o.y - laser.y).abs() < 1e-9 && (o.yaw - laser.yaw).abs() < 1e-9);
         let th = laser.yaw + s.angle(i);
         if let Some(d) = ray_rect((laser.x, laser.y), th, &wall).filter(|d| *d <= 20.0) {
             assert!((r as f64 - d).abs() < 1e-4, "beam {i}: {r} vs {d}");
             checked += 1;
             let end_laser = end.compose(&amr.lidar.pose);
-            if let Some(d_end) = ray_rect(
-                (end_laser.x, end_laser.y),
-                end_laser.yaw + s.angle(i),
-                &wall,
-            ) {
+            if let Some(d_end) = ray_rect((end_laser.x, end_laser.y), end_laser.yaw + s.angle(i), &wall) {
                 if (d_end - d).abs() > 0.01 {
                     differs += 1;
                 }
@@ -424,11 +315,7 @@ fn motion_distortion_interpolates_the_pose_across_the_sweep() {
         &cfg,
         &LidarNoise::none(),
         &sim.query_excluding(hs[0]),
-        &Sweep {
-            end_time: 5.0,
-            base_start: start,
-            base_end: end,
-        },
+        &Sweep { end_time: 5.0, base_start: start, base_end: end },
         &mut rng,
     );
     assert_eq!(s.time_increment, 0.0);
@@ -471,10 +358,7 @@ fn moving_robots_are_seen_where_they_are_after_a_step() {
 fn lidar_unit_schedules_sweeps_and_decodes_beams() {
     use orion_sim::sensor::{BeamReturn, LidarUnit};
     let amr = model("amr.urdf");
-    let (mut sim, hs) = setup(
-        vec![Rect::new(5.5, 0.0, 0.0, 1.0, 4.0)],
-        &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))],
-    );
+    let (mut sim, hs) = setup(vec![Rect::new(5.5, 0.0, 0.0, 1.0, 4.0)], &[(amr.clone(), Pose2::new(0.0, 0.0, 0.0))]);
     let mut cfg = LidarConfig::from_spec(&amr.lidar);
     cfg.samples = 181;
     cfg.angle_min = -std::f64::consts::FRAC_PI_2;
@@ -493,9 +377,6 @@ fn lidar_unit_schedules_sweeps_and_decodes_beams() {
     let s = &scans[9];
     assert_eq!(s.beam(90), BeamReturn::Hit(s.ranges[90] as f64));
     let (x, y) = s.point(90, s.ranges[90] as f64);
-    assert!(
-        (x - 5.0).abs() < 1e-4 && y.abs() < 1e-4,
-        "hit point on the face: ({x}, {y})"
-    );
+    assert!((x - 5.0).abs() < 1e-4 && y.abs() < 1e-4, "hit point on the face: ({x}, {y})");
     assert_eq!(s.beam(0), BeamReturn::NoReturn);
 }

@@ -1,17 +1,13 @@
 //! World TOML parsing and errors, the seeded prior generator, grid → rectangles, rasterisation.
 
 use orion_sim::map::{codes, Grid, MapInfo};
-use orion_sim::world::{
-    load_world, merge_occupied, perturb, rasterize, Bounds, Perturbation, Rect, World,
-};
+use orion_sim::world::{load_world, merge_occupied, perturb, rasterize, Bounds, Perturbation, Rect, World};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::path::Path;
 
 fn world_path(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("worlds")
-        .join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds").join(name)
 }
 
 #[test]
@@ -31,25 +27,11 @@ fn warehouse_parses_with_rows_aisles_docks_and_a_different_prior() {
     let t = w.truth_map(0.4);
     let p = w.prior_map(0.4);
     assert_eq!((t.grid.width, t.grid.height), (175, 150));
-    let diff = t
-        .grid
-        .data
-        .iter()
-        .zip(&p.grid.data)
-        .filter(|(a, b)| a != b)
-        .count();
+    let diff = t.grid.data.iter().zip(&p.grid.data).filter(|(a, b)| a != b).count();
     assert!(diff > 100, "prior and truth differ in {diff} cells");
     for a in &w.start_areas {
-        assert!(
-            w.shelves.iter().all(|s| !s.overlaps(&a.rect, 0.0)),
-            "start area {} is blocked",
-            a.name
-        );
-        assert!(
-            w.prior.iter().all(|s| !s.overlaps(&a.rect, 0.0)),
-            "prior blocks start area {}",
-            a.name
-        );
+        assert!(w.shelves.iter().all(|s| !s.overlaps(&a.rect, 0.0)), "start area {} is blocked", a.name);
+        assert!(w.prior.iter().all(|s| !s.overlaps(&a.rect, 0.0)), "prior blocks start area {}", a.name);
     }
 }
 
@@ -71,56 +53,27 @@ const BASE: &str = "[bounds]\nmin = [0.0, 0.0]\nmax = [10.0, 10.0]\n";
 
 #[test]
 fn bad_worlds_name_the_file_and_the_field() {
-    let e = parse(&format!(
-        "{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, -2.0]\n"
-    ))
-    .unwrap_err();
-    assert!(
-        e.starts_with("worlds/t.toml: shelves[0].size: must be positive"),
-        "{e}"
-    );
-    let e = parse(&format!(
-        "{BASE}[[shelves]]\ncenter = [9.8, 5.0]\nsize = [1.0, 1.0]\n"
-    ))
-    .unwrap_err();
-    assert!(
-        e.starts_with("worlds/t.toml: shelves[0]: extends outside the bounds"),
-        "{e}"
-    );
-    let e = parse(&format!("{BASE}[[shelf_rows]]\norigin = [1.0, 1.0]\nstep = [2.0, 0.0]\ncount = 6\nsize = [1.0, 1.0]\n")).unwrap_err();
-    assert!(
-        e.contains("shelf_rows[0] (shelf 5): extends outside the bounds"),
-        "{e}"
-    );
+    let e = parse(&format!("{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, -2.0]\n")).unwrap_err();
+    assert!(e.starts_with("worlds/t.toml: shelves[0].size: must be positive"), "{e}");
+    let e = parse(&format!("{BASE}[[shelves]]\ncenter = [9.8, 5.0]\nsize = [1.0, 1.0]\n")).unwrap_err();
+    assert!(e.starts_with("worlds/t.toml: shelves[0]: extends outside the bounds"), "{e}");
+    let e =
+        parse(&format!("{BASE}[[shelf_rows]]\norigin = [1.0, 1.0]\nstep = [2.0, 0.0]\ncount = 6\nsize = [1.0, 1.0]\n"))
+            .unwrap_err();
+    assert!(e.contains("shelf_rows[0] (shelf 5): extends outside the bounds"), "{e}");
     let e = parse("[bounds]\nmin = [0.0, 0.0]\nmax = [0.0, 10.0]\n").unwrap_err();
     assert!(e.contains("bounds: max must be greater than min"), "{e}");
     let e = parse(&format!("{BASE}[prior]\nmode = \"guess\"\n")).unwrap_err();
-    assert!(
-        e.contains("prior.mode: expected \"derive\" or \"list\""),
-        "{e}"
-    );
+    assert!(e.contains("prior.mode: expected \"derive\" or \"list\""), "{e}");
     let e = parse(&format!("{BASE}[prior]\nmode = \"derive\"\nmoved = 1\n")).unwrap_err();
     assert!(e.contains("prior.seed: required"), "{e}");
-    let e = parse(&format!(
-        "{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, 1.0]\ncolour = \"red\"\n"
-    ))
-    .unwrap_err();
-    assert!(
-        e.starts_with("worlds/t.toml: line 7") && e.contains("unknown field `colour`"),
-        "{e}"
-    );
+    let e =
+        parse(&format!("{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, 1.0]\ncolour = \"red\"\n")).unwrap_err();
+    assert!(e.starts_with("worlds/t.toml: line 7") && e.contains("unknown field `colour`"), "{e}");
     let e = parse("[bounds]\nmin = [0.0, 0.0]\nmax = \"far\"\n").unwrap_err();
-    assert!(
-        e.starts_with("worlds/t.toml: line 3 (`max = \"far\"`)"),
-        "{e}"
-    );
-    let e = load_world(Path::new("worlds/missing.toml"))
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.starts_with("worlds/missing.toml: cannot read world file"),
-        "{e}"
-    );
+    assert!(e.starts_with("worlds/t.toml: line 3 (`max = \"far\"`)"), "{e}");
+    let e = load_world(Path::new("worlds/missing.toml")).unwrap_err().to_string();
+    assert!(e.starts_with("worlds/missing.toml: cannot read world file"), "{e}");
 }
 
 #[test]
@@ -130,57 +83,24 @@ fn prior_list_mode_and_default_prior() {
     ))
     .unwrap();
     assert_eq!(w.prior, vec![Rect::new(2.0, 2.0, 0.0, 1.0, 1.0)]);
-    let w = parse(&format!(
-        "{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, 1.0]\n"
-    ))
-    .unwrap();
+    let w = parse(&format!("{BASE}[[shelves]]\ncenter = [5.0, 5.0]\nsize = [1.0, 1.0]\n")).unwrap();
     assert_eq!(w.prior, w.shelves, "no [prior]: the prior is the truth");
 }
 
 fn grid_of_shelves(n: usize) -> Vec<Rect> {
-    (0..n)
-        .map(|k| {
-            Rect::new(
-                5.0 + (k % 8) as f64 * 4.0,
-                5.0 + (k / 8) as f64 * 5.0,
-                0.0,
-                2.0,
-                2.0,
-            )
-        })
-        .collect()
+    (0..n).map(|k| Rect::new(5.0 + (k % 8) as f64 * 4.0, 5.0 + (k / 8) as f64 * 5.0, 0.0, 2.0, 2.0)).collect()
 }
 
 #[test]
 fn perturbation_is_seeded_and_deterministic() {
     let truth = grid_of_shelves(40);
-    let b = Bounds {
-        min_x: 0.0,
-        min_y: 0.0,
-        max_x: 40.0,
-        max_y: 30.0,
-    };
-    let p = Perturbation {
-        seed: 11,
-        moved: 5,
-        added: 4,
-        removed: 6,
-        max_shift: 1.5,
-        min_gap: 0.3,
-    };
+    let b = Bounds { min_x: 0.0, min_y: 0.0, max_x: 40.0, max_y: 30.0 };
+    let p = Perturbation { seed: 11, moved: 5, added: 4, removed: 6, max_shift: 1.5, min_gap: 0.3 };
     let (a, ra) = perturb(&truth, &b, &[], &p);
     let (a2, ra2) = perturb(&truth, &b, &[], &p);
     assert_eq!(a, a2);
     assert_eq!(ra, ra2);
-    let (c, _) = perturb(
-        &truth,
-        &b,
-        &[],
-        &Perturbation {
-            seed: 12,
-            ..p.clone()
-        },
-    );
+    let (c, _) = perturb(&truth, &b, &[], &Perturbation { seed: 12, ..p.clone() });
     assert_ne!(a, c, "another seed gives another prior");
     assert_eq!(ra.removed.len(), 6);
     assert_eq!(ra.moved.len(), 5);
@@ -197,10 +117,7 @@ fn perturbation_is_seeded_and_deterministic() {
     }
     for (i, x) in a.iter().enumerate() {
         for y in &a[i + 1..] {
-            assert!(
-                !x.inflated(0.3 - 1e-9).overlaps(y, 0.0),
-                "{x:?} and {y:?} too close"
-            );
+            assert!(!x.inflated(0.3 - 1e-9).overlaps(y, 0.0), "{x:?} and {y:?} too close");
         }
         let (x0, y0, x1, y1) = x.aabb();
         assert!(x0 >= 0.0 && y0 >= 0.0 && x1 <= 40.0 && y1 <= 30.0);
@@ -229,12 +146,7 @@ fn random_map(seed: u64, w: usize, h: usize, p: f64) -> MapInfo {
             }
         }
     }
-    MapInfo {
-        grid: g,
-        origin_x: -3.2,
-        origin_y: 1.6,
-        cell_size: 0.4,
-    }
+    MapInfo { grid: g, origin_x: -3.2, origin_y: 1.6, cell_size: 0.4 }
 }
 
 #[test]
@@ -254,11 +166,7 @@ fn merged_rectangles_cover_exactly_the_occupied_cells() {
             }
         }
         let occupied = m.grid.count(codes::OCCUPIED);
-        assert!(
-            rects.len() < occupied,
-            "{} rectangles for {occupied} cells",
-            rects.len()
-        );
+        assert!(rects.len() < occupied, "{} rectangles for {occupied} cells", rects.len());
         // The rasteriser maps them back onto the same cells.
         let b = Bounds {
             min_x: m.origin_x,
@@ -281,42 +189,22 @@ fn a_solid_block_merges_into_one_rectangle() {
             g.set(c, r, codes::OCCUPIED);
         }
     }
-    let m = MapInfo {
-        grid: g,
-        origin_x: 0.0,
-        origin_y: 0.0,
-        cell_size: 0.5,
-    };
+    let m = MapInfo { grid: g, origin_x: 0.0, origin_y: 0.0, cell_size: 0.5 };
     let rects = merge_occupied(&m, codes::OCCUPIED);
     assert_eq!(rects, vec![Rect::from_min_max(1.5, 1.0, 4.5, 3.0)]);
     let w = World::from_grids(&m, &m);
     assert_eq!(w.shelves.len(), 1);
-    assert_eq!(
-        w.bounds,
-        Bounds {
-            min_x: 0.0,
-            min_y: 0.0,
-            max_x: 5.0,
-            max_y: 4.0
-        }
-    );
+    assert_eq!(w.bounds, Bounds { min_x: 0.0, min_y: 0.0, max_x: 5.0, max_y: 4.0 });
     assert!(!w.walls);
 }
 
 #[test]
 fn rasteriser_marks_overlapped_cells_including_rotated_and_thin_rects() {
-    let b = Bounds {
-        min_x: 0.0,
-        min_y: 0.0,
-        max_x: 4.0,
-        max_y: 4.0,
-    };
+    let b = Bounds { min_x: 0.0, min_y: 0.0, max_x: 4.0, max_y: 4.0 };
     // A thin wall between cell centres still shows up.
     let thin = Rect::new(1.0, 2.0, 0.0, 0.05, 4.0);
     let m = rasterize([thin].iter(), &b, 0.4);
-    let col_hits: Vec<usize> = (0..10)
-        .filter(|&c| m.grid.get(c, 3) == codes::OCCUPIED)
-        .collect();
+    let col_hits: Vec<usize> = (0..10).filter(|&c| m.grid.get(c, 3) == codes::OCCUPIED).collect();
     assert_eq!(col_hits, vec![2], "x = 1.0 ± 0.025 lies in column 2 only");
     // A 45° square: independent check by sampling points inside each cell.
     let rot = Rect::new(2.0, 2.0, std::f64::consts::FRAC_PI_4, 1.0, 1.0);

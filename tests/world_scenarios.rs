@@ -37,17 +37,9 @@ fn shipped_scenarios_load_with_their_worlds_and_robots() {
 /// Writes a scenario into a fresh folder next to copies of a world and a URDF, loads it, and
 /// returns the error text with the folder prefix removed.
 fn error_of(body: &str) -> String {
-    let dir = std::env::temp_dir().join(format!(
-        "orion_sim_scn_{}_{}",
-        std::process::id(),
-        fastrand_name(body)
-    ));
+    let dir = std::env::temp_dir().join(format!("orion_sim_scn_{}_{}", std::process::id(), fastrand_name(body)));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::copy(
-        root().join("worlds/office_30x10.toml"),
-        dir.join("office.toml"),
-    )
-    .unwrap();
+    std::fs::copy(root().join("worlds/office_30x10.toml"), dir.join("office.toml")).unwrap();
     std::fs::copy(root().join("robots/indoor.urdf"), dir.join("indoor.urdf")).unwrap();
     let path = dir.join("x.toml");
     std::fs::write(&path, body).unwrap();
@@ -57,94 +49,45 @@ fn error_of(body: &str) -> String {
 }
 
 fn fastrand_name(s: &str) -> u64 {
-    s.bytes().fold(0xcbf29ce484222325u64, |h, b| {
-        (h ^ b as u64).wrapping_mul(0x100000001b3)
-    })
+    s.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
 
-const HEAD: &str =
-    "world = \"office.toml\"\nseed = 1\ntime_limit = 60.0\n[planner]\nname = \"greedy\"\n";
-const ROBOT0: &str =
-    "[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [28.5, 5.0]\n";
+const HEAD: &str = "world = \"office.toml\"\nseed = 1\ntime_limit = 60.0\n[planner]\nname = \"greedy\"\n";
+const ROBOT0: &str = "[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [28.5, 5.0]\n";
 
 #[test]
 fn errors_name_the_file_and_the_field() {
-    let e = error_of(&format!(
-        "{HEAD}{ROBOT0}[[robots]]\nurdf = \"missing.urdf\"\nstart = [1.5, 4.0, 0.0]\n"
-    ));
-    assert!(
-        e.starts_with("x.toml: robots[1].urdf: file not found"),
-        "{e}"
-    );
-    let e = error_of(&format!(
-        "{}{ROBOT0}",
-        HEAD.replace("office.toml", "nowhere.toml")
-    ));
+    let e = error_of(&format!("{HEAD}{ROBOT0}[[robots]]\nurdf = \"missing.urdf\"\nstart = [1.5, 4.0, 0.0]\n"));
+    assert!(e.starts_with("x.toml: robots[1].urdf: file not found"), "{e}");
+    let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("office.toml", "nowhere.toml")));
     assert!(e.starts_with("x.toml: world: file not found"), "{e}");
     let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("greedy", "magic")));
-    assert!(
-        e.starts_with("x.toml: planner.name: unknown planner \"magic\""),
-        "{e}"
-    );
+    assert!(e.starts_with("x.toml: planner.name: unknown planner \"magic\""), "{e}");
     let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("greedy", "orion")));
     assert!(e.starts_with("x.toml: planner.weights: required"), "{e}");
-    let e = error_of(&format!(
-        "{}{ROBOT0}",
-        HEAD.replace("time_limit = 60.0", "time_limit = -1.0")
-    ));
-    assert!(
-        e.starts_with("x.toml: time_limit: must be a positive number"),
-        "{e}"
-    );
+    let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("time_limit = 60.0", "time_limit = -1.0")));
+    assert!(e.starts_with("x.toml: time_limit: must be a positive number"), "{e}");
     let e = error_of(&format!("{HEAD}[rates]\nphysics_hz = 20.0\n{ROBOT0}"));
-    assert!(
-        e.starts_with("x.toml: rates.physics_hz: must be at least 50"),
-        "{e}"
-    );
+    assert!(e.starts_with("x.toml: rates.physics_hz: must be at least 50"), "{e}");
     let e = error_of(&format!("{HEAD}[lidar.noise]\ndropout = 1.5\n{ROBOT0}"));
-    assert!(
-        e.starts_with("x.toml: lidar.noise.dropout: must be a probability"),
-        "{e}"
-    );
+    assert!(e.starts_with("x.toml: lidar.noise.dropout: must be a probability"), "{e}");
     let e = error_of(&format!("{HEAD}[lidar.noise]\nno_hit = \"zero\"\n{ROBOT0}"));
     assert!(e.starts_with("x.toml: line 7 (`no_hit = \"zero\"`)"), "{e}");
-    let e = error_of(&format!(
-        "{HEAD}{ROBOT0}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.6, 5.1, 0.0]\n"
-    ));
-    assert!(
-        e.starts_with("x.toml: robots[1].start: overlaps robots[0]"),
-        "{e}"
-    );
-    let e = error_of(&format!(
-        "{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [26.0, 5.0, 0.0]\n"
-    ));
-    assert!(
-        e.starts_with("x.toml: robots[0].start: (26, 5) is outside the world bounds or within"),
-        "{e}"
-    );
-    let e = error_of(&format!(
-        "{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [40.0, 5.0]\n"
-    ));
-    assert!(
-        e.starts_with("x.toml: robots[0].target: (40, 5) is outside"),
-        "{e}"
-    );
+    let e = error_of(&format!("{HEAD}{ROBOT0}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.6, 5.1, 0.0]\n"));
+    assert!(e.starts_with("x.toml: robots[1].start: overlaps robots[0]"), "{e}");
+    let e = error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [26.0, 5.0, 0.0]\n"));
+    assert!(e.starts_with("x.toml: robots[0].start: (26, 5) is outside the world bounds or within"), "{e}");
+    let e =
+        error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [40.0, 5.0]\n"));
+    assert!(e.starts_with("x.toml: robots[0].target: (40, 5) is outside"), "{e}");
     let e = error_of(HEAD);
-    assert!(
-        e.starts_with("x.toml: line") && e.contains("missing field `robots`"),
-        "{e}"
-    );
+    assert!(e.starts_with("x.toml: line") && e.contains("missing field `robots`"), "{e}");
     let e = error_of(&format!("{HEAD}{ROBOT0}speed = 3\n"));
     assert!(e.contains("unknown field `speed`"), "{e}");
 }
 
 #[test]
 fn missing_scenario_file() {
-    let e = Scenario::load(Path::new("scenarios/none.toml"))
-        .unwrap_err()
-        .to_string();
-    assert!(
-        e.starts_with("scenarios/none.toml: cannot read scenario file"),
-        "{e}"
-    );
+    let e = Scenario::load(Path::new("scenarios/none.toml")).unwrap_err().to_string();
+    assert!(e.starts_with("scenarios/none.toml: cannot read scenario file"), "{e}");
 }

@@ -26,12 +26,8 @@ pub struct GraphArgs {
 
 pub fn run_graph(args: GraphArgs) -> anyhow::Result<()> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/orion");
-    let prior = args
-        .prior
-        .unwrap_or_else(|| root.join("maps_priori_test_new_3/img_0.png"));
-    let truth = args
-        .truth
-        .unwrap_or_else(|| root.join("maps_GT_test_new_3/img_0.png"));
+    let prior = args.prior.unwrap_or_else(|| root.join("maps_priori_test_new_3/img_0.png"));
+    let truth = args.truth.unwrap_or_else(|| root.join("maps_GT_test_new_3/img_0.png"));
     let pair = load_orion_pair(&prior, &truth, args.agents)?;
     let t0 = Instant::now();
     let mut ep = GraphEpisode::new(&pair, args.agents, EpisodeConfig::default())?;
@@ -54,25 +50,11 @@ pub fn run_graph(args: GraphArgs) -> anyhow::Result<()> {
         steps += 1;
     }
     let per_step = (t_step + t_obs) / steps.max(1) as f64;
-    println!(
-        "graph-mode decision step, {} agents on {} ({} steps timed)",
-        args.agents,
-        pair.name(),
-        steps
-    );
+    println!("graph-mode decision step, {} agents on {} ({} steps timed)", args.agents, pair.name(), steps);
     println!("  reset                      {:8.2} ms", reset * 1e3);
-    println!(
-        "  observations (all agents)  {:8.2} ms/step",
-        t_obs / steps.max(1) as f64 * 1e3
-    );
-    println!(
-        "  environment step           {:8.2} ms/step",
-        t_step / steps.max(1) as f64 * 1e3
-    );
-    println!(
-        "  total                      {:8.2} ms/step",
-        per_step * 1e3
-    );
+    println!("  observations (all agents)  {:8.2} ms/step", t_obs / steps.max(1) as f64 * 1e3);
+    println!("  environment step           {:8.2} ms/step", t_step / steps.max(1) as f64 * 1e3);
+    println!("  total                      {:8.2} ms/step", per_step * 1e3);
     println!(
         "  vs reference ≈{REFERENCE_SECONDS_PER_STEP} s/step: {:.0}× faster",
         REFERENCE_SECONDS_PER_STEP / per_step

@@ -40,17 +40,12 @@ pub struct Args {
 
 fn fixtures() -> Option<PathBuf> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    ["..", "../.."]
-        .iter()
-        .map(|up| root.join(up).join("shared/fixtures/orion-reference"))
-        .find(|p| p.is_dir())
+    ["..", "../.."].iter().map(|up| root.join(up).join("shared/fixtures/orion-reference")).find(|p| p.is_dir())
 }
 
 fn read_obs(p: &Path) -> Result<Observation, InputError> {
-    let s = std::fs::read_to_string(p)
-        .map_err(|e| InputError::new(p, format!("cannot read: {e}")))?;
-    serde_json::from_str(&s)
-        .map_err(|e| InputError::new(p, format!("not an observation JSON: {e}")))
+    let s = std::fs::read_to_string(p).map_err(|e| InputError::new(p, format!("cannot read: {e}")))?;
+    serde_json::from_str(&s).map_err(|e| InputError::new(p, format!("not an observation JSON: {e}")))
 }
 
 /// CPU time of the calling thread in ms (Linux: /proc/thread-self/schedstat, in ns), or
@@ -86,11 +81,7 @@ fn time<F: FnMut()>(iters: usize, mut f: F) -> Timing {
         (Some(a), Some(b)) => (b - a) / iters.max(1) as f64,
         _ => wall_mean,
     };
-    Timing {
-        wall_mean,
-        wall_min: wall.iter().copied().fold(f64::INFINITY, f64::min),
-        cpu_mean,
-    }
+    Timing { wall_mean, wall_min: wall.iter().copied().fold(f64::INFINITY, f64::min), cpu_mean }
 }
 
 /// Time the pieces of one encoder layer at this observation's size.
@@ -186,18 +177,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.obs.clone()
     } else {
         let f = fx.context("no --obs given and the shared fixtures were not found")?;
-        (0..3)
-            .map(|i| f.join(format!("{DEFAULT_CASE}_agent{i}.json")))
-            .collect()
+        (0..3).map(|i| f.join(format!("{DEFAULT_CASE}_agent{i}.json"))).collect()
     };
-    let team: Vec<Observation> = obs_paths
-        .iter()
-        .map(|p| read_obs(p))
-        .collect::<Result<_, _>>()?;
+    let team: Vec<Observation> = obs_paths.iter().map(|p| read_obs(p)).collect::<Result<_, _>>()?;
     let net = PolicyNet::load(&weights)?;
     for (p, o) in obs_paths.iter().zip(&team) {
-        net.try_forward(o)
-            .map_err(|e| InputError::new(p, e.to_string()))?;
+        net.try_forward(o).map_err(|e| InputError::new(p, e.to_string()))?;
     }
     let o0 = &team[0];
     println!(
@@ -212,14 +197,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     println!("times in ms per call; CPU = the benchmark thread's CPU time (robust to a shared machine)");
     println!(
         "{:<22} {:>5} {:>9} {:>9} {:>9} {:>12} {:>7} {:>10}",
-        "engine",
-        "batch",
-        "wall mean",
-        "wall min",
-        "CPU mean",
-        "CPU/decision",
-        "GFLOP",
-        "GFLOPS/CPU"
+        "engine", "batch", "wall mean", "wall min", "CPU mean", "CPU/decision", "GFLOP", "GFLOPS/CPU"
     );
     let row = |name: &str, batch: usize, t: &Timing, gflop: f64| {
         println!(
@@ -243,10 +221,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for mode in modes {
         let net = net.clone().with_mode(mode);
         let gflop1 = PolicyNet::flops(o0, mode)? as f64 / 1e9;
-        let gflop_team: f64 = team
-            .iter()
-            .map(|o| PolicyNet::flops(o, mode).map(|f| f as f64 / 1e9))
-            .sum::<Result<f64, _>>()?;
+        let gflop_team: f64 =
+            team.iter().map(|o| PolicyNet::flops(o, mode).map(|f| f as f64 / 1e9)).sum::<Result<f64, _>>()?;
         let name = format!("rust candle {mode:?}").to_lowercase();
         let t1 = time(args.iters, || {
             std::hint::black_box(net.forward(o0));
@@ -263,22 +239,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(py) = &args.torch {
         let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("benches/torch_forward.py");
         let mut cmd = std::process::Command::new(py);
-        cmd.arg(&script)
-            .arg("--weights")
-            .arg(&weights)
-            .arg("--iters")
-            .arg(args.iters.to_string())
-            .arg("--obs");
+        cmd.arg(&script).arg("--weights").arg(&weights).arg("--iters").arg(args.iters.to_string()).arg("--obs");
         cmd.args(&obs_paths);
         cmd.env("OMP_NUM_THREADS", args.threads.to_string());
-        let out = cmd
-            .output()
-            .with_context(|| format!("running {}", py.display()))?;
+        let out = cmd.output().with_context(|| format!("running {}", py.display()))?;
         if !out.status.success() {
-            anyhow::bail!(
-                "torch benchmark failed: {}",
-                String::from_utf8_lossy(&out.stderr)
-            );
+            anyhow::bail!("torch benchmark failed: {}", String::from_utf8_lossy(&out.stderr));
         }
         let text = String::from_utf8_lossy(&out.stdout);
         let mut torch_cpu = f64::NAN;
@@ -288,17 +254,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 let v: serde_json::Value = serde_json::from_str(rest)?;
                 let g = |k: &str| v[k].as_f64().unwrap_or(f64::NAN);
                 let batch = v["batch"].as_u64().unwrap_or(1) as usize;
-                let t = Timing {
-                    wall_mean: g("wall_mean_ms"),
-                    wall_min: g("wall_min_ms"),
-                    cpu_mean: g("cpu_mean_ms"),
-                };
-                row(
-                    &format!("pytorch {}", v["engine"].as_str().unwrap_or("?")),
-                    batch,
-                    &t,
-                    gflop1 * batch as f64,
-                );
+                let t = Timing { wall_mean: g("wall_mean_ms"), wall_min: g("wall_min_ms"), cpu_mean: g("cpu_mean_ms") };
+                row(&format!("pytorch {}", v["engine"].as_str().unwrap_or("?")), batch, &t, gflop1 * batch as f64);
                 if batch == 1 {
                     torch_cpu = t.cpu_mean;
                 }
@@ -306,10 +263,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 println!("  {line}");
             }
         }
-        println!(
-            "rust sparse vs pytorch, batch 1, CPU mean: {:.2}x faster",
-            torch_cpu / sparse_cpu
-        );
+        println!("rust sparse vs pytorch, batch 1, CPU mean: {:.2}x faster", torch_cpu / sparse_cpu);
     }
     Ok(())
 }

@@ -40,23 +40,13 @@ pub struct PhysicsArgs {
     pub no_noise: bool,
 }
 
-fn free_point(
-    world: &World,
-    rng: &mut impl rand::Rng,
-    radius: f64,
-    taken: &[Pose2],
-    gap: f64,
-) -> Pose2 {
+fn free_point(world: &World, rng: &mut impl rand::Rng, radius: f64, taken: &[Pose2], gap: f64) -> Pose2 {
     let b = world.bounds;
     loop {
         let x = rng.random_range(b.min_x..b.max_x);
         let y = rng.random_range(b.min_y..b.max_y);
         if world.is_clear(x, y, radius) && taken.iter().all(|p| (p.x - x).hypot(p.y - y) > gap) {
-            return Pose2::new(
-                x,
-                y,
-                rng.random_range(-std::f64::consts::PI..std::f64::consts::PI),
-            );
+            return Pose2::new(x, y, rng.random_range(-std::f64::consts::PI..std::f64::consts::PI));
         }
     }
 }
@@ -100,8 +90,7 @@ pub fn run_physics(args: PhysicsArgs) -> anyhow::Result<()> {
             r.wall,
             args.seconds / r.wall,
             r.cpu.map_or("-".into(), |c| format!("{c:.3}")),
-            r.cpu
-                .map_or("-".into(), |c| format!("{:.1}", args.seconds / c)),
+            r.cpu.map_or("-".into(), |c| format!("{:.1}", args.seconds / c)),
             args.seconds / r.physics_wall,
             r.physics_wall / r.steps as f64 * 1e6,
             r.lidar_wall / r.scan_sets as f64 * 1e3,
@@ -135,12 +124,7 @@ struct BenchResult {
     arrivals: u64,
 }
 
-fn run_one(
-    world: &World,
-    model: &crate::robot::RobotModel,
-    args: &PhysicsArgs,
-    n: usize,
-) -> BenchResult {
+fn run_one(world: &World, model: &crate::robot::RobotModel, args: &PhysicsArgs, n: usize) -> BenchResult {
     let mut rng = stream_rng(args.seed, 0, "bench");
     let radius = model.footprint.bounding_radius();
     let mut starts = Vec::new();
@@ -148,31 +132,20 @@ fn run_one(
         let p = free_point(world, &mut rng, radius + 0.05, &starts, 2.0 * radius + 0.1);
         starts.push(p);
     }
-    let config = PhysicsConfig {
-        dt: 1.0 / args.physics_hz,
-        ..PhysicsConfig::default()
-    };
+    let config = PhysicsConfig { dt: 1.0 / args.physics_hz, ..PhysicsConfig::default() };
     let mut sim = PhysicsSim::new(world, config);
     let handles: Vec<RobotHandle> = starts.iter().map(|p| sim.add_robot(model, *p)).collect();
     let tracker = WaypointTracker::new(TrackerParams::for_drive(&model.drive, 0.5));
-    let mut targets: Vec<Pose2> = (0..n)
-        .map(|_| free_point(world, &mut rng, 0.3, &[], 0.0))
-        .collect();
+    let mut targets: Vec<Pose2> = (0..n).map(|_| free_point(world, &mut rng, 0.3, &[], 0.0)).collect();
     let mut lidar = LidarConfig::from_spec(&model.lidar);
     lidar.samples = args.beams;
     lidar.rate_hz = args.lidar_hz;
     let noise = if args.no_noise {
         LidarNoise::none()
     } else {
-        LidarNoise {
-            dropout: 0.01,
-            motion_distortion: true,
-            ..LidarNoise::from_spec(&model.lidar)
-        }
+        LidarNoise { dropout: 0.01, motion_distortion: true, ..LidarNoise::from_spec(&model.lidar) }
     };
-    let mut lidar_rngs: Vec<_> = (0..n)
-        .map(|i| stream_rng(args.seed, i as u64, "lidar"))
-        .collect();
+    let mut lidar_rngs: Vec<_> = (0..n).map(|i| stream_rng(args.seed, i as u64, "lidar")).collect();
     let mut last_scan_pose: Vec<Pose2> = starts.clone();
     let steps_per_scan = (args.physics_hz / args.lidar_hz).round().max(1.0) as u64;
     let total_steps = (args.seconds * args.physics_hz).round() as u64;
@@ -199,24 +172,9 @@ fn run_one(
             sync_wall += tl.elapsed().as_secs_f64();
             for (i, &h) in handles.iter().enumerate() {
                 let now = sim.pose(h);
-                let sweep = Sweep {
-                    end_time: sim.time(),
-                    base_start: last_scan_pose[i],
-                    base_end: now,
-                };
-                let s = scan(
-                    &lidar,
-                    &noise,
-                    &sim.query_excluding(h),
-                    &sweep,
-                    &mut lidar_rngs[i],
-                );
-                checksum += s
-                    .ranges
-                    .iter()
-                    .filter(|r| r.is_finite())
-                    .map(|&r| r as f64)
-                    .sum::<f64>();
+                let sweep = Sweep { end_time: sim.time(), base_start: last_scan_pose[i], base_end: now };
+                let s = scan(&lidar, &noise, &sim.query_excluding(h), &sweep, &mut lidar_rngs[i]);
+                checksum += s.ranges.iter().filter(|r| r.is_finite()).map(|&r| r as f64).sum::<f64>();
                 rays += s.ranges.len() as u64;
                 last_scan_pose[i] = now;
             }

@@ -5,14 +5,9 @@ use std::path::{Path, PathBuf};
 
 /// The prior/truth pairs of two folders (same file name), sorted lexicographically as the
 /// reference lists them, optionally restricted to the given stems.
-pub fn map_pairs(
-    prior_dir: &Path,
-    truth_dir: &Path,
-    only: Option<&[String]>,
-) -> InputResult<Vec<(PathBuf, PathBuf)>> {
+pub fn map_pairs(prior_dir: &Path, truth_dir: &Path, only: Option<&[String]>) -> InputResult<Vec<(PathBuf, PathBuf)>> {
     let list = |d: &Path| -> InputResult<Vec<String>> {
-        let rd = std::fs::read_dir(d)
-            .map_err(|e| InputError::new(d, format!("cannot read folder: {e}")))?;
+        let rd = std::fs::read_dir(d).map_err(|e| InputError::new(d, format!("cannot read folder: {e}")))?;
         let mut v: Vec<String> = rd
             .filter_map(|e| e.ok())
             .map(|e| e.file_name().to_string_lossy().into_owned())
@@ -23,10 +18,7 @@ pub fn map_pairs(
     };
     let priors = list(prior_dir)?;
     if priors.is_empty() {
-        return Err(InputError::new(
-            prior_dir,
-            "no .png map files in this folder",
-        ));
+        return Err(InputError::new(prior_dir, "no .png map files in this folder"));
     }
     let truths = list(truth_dir)?;
     let mut out = Vec::new();
@@ -38,23 +30,14 @@ pub fn map_pairs(
             }
         }
         if !truths.contains(name) {
-            return Err(InputError::new(
-                truth_dir,
-                format!("no ground-truth map `{name}` for the prior of that name"),
-            ));
+            return Err(InputError::new(truth_dir, format!("no ground-truth map `{name}` for the prior of that name")));
         }
         out.push((prior_dir.join(name), truth_dir.join(name)));
     }
     if let Some(only) = only {
         for s in only {
-            if !out
-                .iter()
-                .any(|(p, _)| p.file_stem().is_some_and(|f| f.to_string_lossy() == *s))
-            {
-                return Err(InputError::new(
-                    prior_dir,
-                    format!("--maps: no map `{s}.png` in this folder"),
-                ));
+            if !out.iter().any(|(p, _)| p.file_stem().is_some_and(|f| f.to_string_lossy() == *s)) {
+                return Err(InputError::new(prior_dir, format!("--maps: no map `{s}.png` in this folder")));
             }
         }
     }

@@ -49,20 +49,12 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pairs = map_pairs(&args.prior_dir, &args.truth_dir, args.maps.as_deref())?;
     let spec = PlannerSpec::new(&args.planner, args.weights.as_deref())?;
-    let conflicts = if args.reference_conflicts {
-        ConflictRules::reference()
-    } else {
-        ConflictRules::default()
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()?;
+    let conflicts = if args.reference_conflicts { ConflictRules::reference() } else { ConflictRules::default() };
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
     bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{bar:40} {pos}/{len} episodes [{elapsed_precise} < {eta}] {msg}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} episodes [{elapsed_precise} < {eta}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     let started = std::time::Instant::now();
     let results: Vec<anyhow::Result<EpisodeResult>> = pool.install(|| {
@@ -70,16 +62,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             .par_iter()
             .map(|(prior, truth)| {
                 let pair = load_orion_pair(prior, truth, args.agents)?;
-                let cfg = EpisodeConfig {
-                    max_steps: args.max_steps,
-                    conflicts,
-                    seed: episode_seed(args.seed, &pair.name()),
-                };
+                let cfg =
+                    EpisodeConfig { max_steps: args.max_steps, conflicts, seed: episode_seed(args.seed, &pair.name()) };
                 let mut planner = spec.build();
                 let mut ep = GraphEpisode::new(&pair, args.agents, cfg)?;
-                let r = ep
-                    .run(planner.as_mut())
-                    .with_context(|| format!("episode on {}", pair.name()))?;
+                let r = ep.run(planner.as_mut()).with_context(|| format!("episode on {}", pair.name()))?;
                 bar.inc(1);
                 Ok(r)
             })
@@ -99,11 +86,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         summary.explored_rate.map(|m| m.mean).unwrap_or(0.0),
         episodes.len(),
         wall,
-        if summary.failed_maps.is_empty() {
-            "none".to_string()
-        } else {
-            summary.failed_maps.join(", ")
-        }
+        if summary.failed_maps.is_empty() { "none".to_string() } else { summary.failed_maps.join(", ") }
     );
     if let Some(path) = &args.json {
         let doc = serde_json::json!({ "summary": summary, "episodes": episodes });

@@ -38,10 +38,7 @@ pub struct Args {
 }
 
 fn rel_name(p: &Path) -> String {
-    let file = p
-        .file_name()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let file = p.file_name().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default();
     match p.parent().and_then(|d| d.file_name()) {
         Some(d) => format!("{}/{file}", d.to_string_lossy()),
         None => file,
@@ -59,16 +56,8 @@ fn counts(data: &[u8]) -> Value {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pair = load_orion_pair(&args.prior, &args.truth, args.agents)?;
     let mut planner = planner_by_name(&args.planner, args.weights.as_deref())?;
-    let conflicts = if args.default_conflicts {
-        ConflictRules::default()
-    } else {
-        ConflictRules::reference()
-    };
-    let cfg = EpisodeConfig {
-        conflicts,
-        seed: args.seed,
-        ..EpisodeConfig::default()
-    };
+    let conflicts = if args.default_conflicts { ConflictRules::default() } else { ConflictRules::reference() };
+    let cfg = EpisodeConfig { conflicts, seed: args.seed, ..EpisodeConfig::default() };
     let mut ep = GraphEpisode::new(&pair, args.agents, cfg)?;
     for _ in 0..args.step {
         if ep.is_finished() {
@@ -76,14 +65,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         ep.step(planner.as_mut())?;
     }
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
-    let case = format!(
-        "{}_{}agents_step{}",
-        pair.name(),
-        args.agents,
-        ep.step_index
-    );
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let case = format!("{}_{}agents_step{}", pair.name(), args.agents, ep.step_index);
     let dual = planner.rules() == StageRules::ReferenceDualStage;
     let common = |agent: Option<usize>| {
         let mut v = json!({
@@ -143,8 +126,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             v[k] = val.clone();
         }
         let path = args.out.join(format!("{case}_agent{a}.json"));
-        std::fs::write(&path, serde_json::to_string(&v)?)
-            .with_context(|| format!("writing {}", path.display()))?;
+        std::fs::write(&path, serde_json::to_string(&v)?).with_context(|| format!("writing {}", path.display()))?;
     }
     let cur_png = format!("{case}_current.png");
     let comb_png = format!("{case}_combined.png");
@@ -166,14 +148,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     for (k, val) in extra.as_object().unwrap() {
         m[k] = val.clone();
     }
-    std::fs::write(
-        args.out.join(format!("{case}_maps.json")),
-        serde_json::to_string_pretty(&m)?,
-    )?;
-    println!(
-        "wrote {} observations of {case} to {}",
-        args.agents,
-        args.out.display()
-    );
+    std::fs::write(args.out.join(format!("{case}_maps.json")), serde_json::to_string_pretty(&m)?)?;
+    println!("wrote {} observations of {case} to {}", args.agents, args.out.display());
     Ok(())
 }

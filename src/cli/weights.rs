@@ -34,11 +34,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     outln!(out, "tensors: {}", sd.tensors.len());
     outln!(out, "parameters: {}", sd.parameter_count());
-    let groups: Vec<String> = sd
-        .groups()
-        .iter()
-        .map(|(k, n)| format!("{k} ({n})"))
-        .collect();
+    let groups: Vec<String> = sd.groups().iter().map(|(k, n)| format!("{k} ({n})")).collect();
     outln!(out, "modules: {}", groups.join(", "));
     let policy = PolicyNet::from_state_dict(&sd, &args.file);
     let qnet = QNet::from_state_dict(&sd, &args.file);
@@ -47,11 +43,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         (_, Ok(_)) => outln!(out, "architecture: QNet(9,128)"),
         (Err(p), Err(_)) => outln!(out, "architecture: unknown ({})", p.message),
     }
-    let mut names: Vec<&String> = sd
-        .tensors
-        .keys()
-        .filter(|k| k.starts_with("option_embedding"))
-        .collect();
+    let mut names: Vec<&String> = sd.tensors.keys().filter(|k| k.starts_with("option_embedding")).collect();
     names.sort();
     for name in names {
         let t = sd.f32(name)?;
@@ -59,10 +51,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let norms: Vec<String> = (0..rows)
             .map(|i| -> anyhow::Result<String> {
                 let r = t.get(i)?;
-                Ok(format!(
-                    "{:.4}",
-                    r.sqr()?.sum_all()?.to_scalar::<f32>()?.sqrt()
-                ))
+                Ok(format!("{:.4}", r.sqr()?.sum_all()?.to_scalar::<f32>()?.sqrt()))
             })
             .collect::<anyhow::Result<_>>()?;
         outln!(out, "{name} row norms: [{}]", norms.join(", "));

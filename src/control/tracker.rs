@@ -25,11 +25,7 @@ impl TrackerParams {
     /// Limits taken from the drive: top speed, the in-place turn rate a wheel-speed budget
     /// allows, and the wheel acceleration; `tolerance` from the scenario.
     pub fn for_drive(drive: &DriveSpec, tolerance: f64) -> Self {
-        let decel = if drive.max_wheel_accel.is_finite() {
-            drive.max_wheel_accel
-        } else {
-            10.0
-        };
+        let decel = if drive.max_wheel_accel.is_finite() { drive.max_wheel_accel } else { 10.0 };
         TrackerParams {
             max_v: drive.max_speed(),
             max_omega: drive.max_yaw_rate().min(std::f64::consts::PI),
@@ -73,25 +69,12 @@ impl WaypointTracker {
         let (dx, dy) = (waypoint.0 - pose.x, waypoint.1 - pose.y);
         let d = dx.hypot(dy);
         if d <= p.tolerance {
-            return TrackerCommand {
-                v: 0.0,
-                omega: 0.0,
-                arrived: true,
-                distance: d,
-            };
+            return TrackerCommand { v: 0.0, omega: 0.0, arrived: true, distance: d };
         }
         let alpha = wrap_angle(dy.atan2(dx) - pose.yaw);
         let omega = (p.k_heading * alpha).clamp(-p.max_omega, p.max_omega);
-        let v = if alpha.abs() > p.turn_in_place {
-            0.0
-        } else {
-            p.max_v.min((2.0 * p.max_decel * d).sqrt()) * alpha.cos()
-        };
-        TrackerCommand {
-            v,
-            omega,
-            arrived: false,
-            distance: d,
-        }
+        let v =
+            if alpha.abs() > p.turn_in_place { 0.0 } else { p.max_v.min((2.0 * p.max_decel * d).sqrt()) * alpha.cos() };
+        TrackerCommand { v, omega, arrived: false, distance: d }
     }
 }

@@ -1,4 +1,6 @@
-use crate::graph::{global_frontiers, node_cell, node_coords, window_frontiers, CombinedGraph, CurrentGraph, NodeKey, Window};
+use crate::graph::{
+    global_frontiers, node_cell, node_coords, window_frontiers, CombinedGraph, CurrentGraph, NodeKey, Window,
+};
 use crate::map::codes;
 use crate::mapping::TeamMaps;
 use crate::observe::{build_observation, BuiltObservation, ObsInput};
@@ -20,6 +22,8 @@ pub struct TeamBelief {
     target_cells: Vec<(i64, i64)>,
     /// Sensor range in cells (the belief-mask rays).
     pub range_cells: i64,
+    /// Tie-breaking of the guidepost searches.
+    pub ties: crate::graph::TieBreak,
 }
 
 fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
@@ -64,6 +68,7 @@ impl TeamBelief {
             finding: Vec::new(),
             target_cells: Vec::new(),
             range_cells,
+            ties: Default::default(),
         }
     }
 
@@ -126,6 +131,7 @@ impl TeamBelief {
             collaboration: &self.collaboration[a],
             agent: a,
             prev_option,
+            ties: self.ties,
         })
     }
 }

@@ -12,19 +12,13 @@ pub struct ConflictRules {
 
 impl Default for ConflictRules {
     fn default() -> Self {
-        ConflictRules {
-            avoid_swaps: true,
-            parked_agents_block: true,
-        }
+        ConflictRules { avoid_swaps: true, parked_agents_block: true }
     }
 }
 
 impl ConflictRules {
     pub fn reference() -> Self {
-        ConflictRules {
-            avoid_swaps: false,
-            parked_agents_block: false,
-        }
+        ConflictRules { avoid_swaps: false, parked_agents_block: false }
     }
 }
 
@@ -53,11 +47,7 @@ pub fn resolve(
         let here = node_coords(positions[id]);
         let bad = |p: Request| {
             solved.iter().any(|&s| {
-                out[s] == p
-                    || (rules.avoid_swaps
-                        && p == node_coords(positions[s])
-                        && out[s] == here
-                        && s != id)
+                out[s] == p || (rules.avoid_swaps && p == node_coords(positions[s]) && out[s] == here && s != id)
             })
         };
         if !bad(out[id]) {
@@ -75,11 +65,7 @@ pub fn resolve(
             .collect();
         cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
         let nbrs = graph.neighbors(positions[id]).unwrap_or(&[]);
-        let pick = cands
-            .iter()
-            .take(25)
-            .map(|c| c.2)
-            .find(|k| nbrs.contains(k) && !bad(node_coords(*k)));
+        let pick = cands.iter().take(25).map(|c| c.2).find(|k| nbrs.contains(k) && !bad(node_coords(*k)));
         // No candidate: the reference would spin forever; the agent waits on its node.
         out[id] = pick.map(node_coords).unwrap_or(here);
     }

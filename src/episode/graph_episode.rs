@@ -26,11 +26,7 @@ pub struct EpisodeConfig {
 
 impl Default for EpisodeConfig {
     fn default() -> Self {
-        EpisodeConfig {
-            max_steps: 128,
-            conflicts: ConflictRules::default(),
-            seed: 0,
-        }
+        EpisodeConfig { max_steps: 128, conflicts: ConflictRules::default(), seed: 0 }
     }
 }
 
@@ -114,33 +110,19 @@ impl GraphEpisode {
     /// Resets an episode on an ORION map pair with `n_agents` agents (§1.4, §3, §4).
     pub fn new(pair: &OrionPair, n_agents: usize, config: EpisodeConfig) -> InputResult<Self> {
         if n_agents == 0 {
-            return Err(InputError::new(
-                &pair.prior_path,
-                "at least one agent is needed",
-            ));
+            return Err(InputError::new(&pair.prior_path, "at least one agent is needed"));
         }
         if n_agents > 64 {
-            return Err(InputError::new(
-                &pair.prior_path,
-                "at most 64 agents are supported",
-            ));
+            return Err(InputError::new(&pair.prior_path, "at most 64 agents are supported"));
         }
         if pair.n_markers() < n_agents {
             return Err(InputError::new(
                 &pair.prior_path,
-                format!(
-                    "markers for {} agents only, {n_agents} requested",
-                    pair.n_markers()
-                ),
+                format!("markers for {} agents only, {n_agents} requested", pair.n_markers()),
             ));
         }
-        let mut maps = TeamMaps::new(
-            pair.truth.clone(),
-            pair.prior.clone(),
-            pair.origin.0,
-            pair.origin.1,
-            pair.cell_size,
-        );
+        let mut maps =
+            TeamMaps::new(pair.truth.clone(), pair.prior.clone(), pair.origin.0, pair.origin.1, pair.cell_size);
         let range_cells = (SENSOR_RANGE_M / maps.cell_size).round_ties_even() as i64;
         let mut belief = TeamBelief::new(maps, (0.0, 0.0), range_cells);
         let gt = GtGraph::new(&belief.maps);
@@ -160,19 +142,13 @@ impl GraphEpisode {
                 None => {
                     return Err(InputError::new(
                         &pair.prior_path,
-                        format!(
-                        "start marker {} of agent {i} contains no lattice node free in both maps",
-                        208 + i
-                    ),
+                        format!("start marker {} of agent {i} contains no lattice node free in both maps", 208 + i),
                     ))
                 }
             }
         }
         if !combined.contains((0, 0)) || !gt.contains((0, 0)) {
-            return Err(InputError::new(
-                &pair.prior_path,
-                "agent 0's start (marker 208) is not free in both maps",
-            ));
+            return Err(InputError::new(&pair.prior_path, "agent 0's start (marker 208) is not free in both maps"));
         }
         let cells: Vec<(i64, i64)> = positions.iter().map(|&k| node_cell(maps, k)).collect();
         for &c in &cells {
@@ -187,10 +163,7 @@ impl GraphEpisode {
             let (c, r) = pair.target_cells[i];
             let raw = maps.coords_of(c, r);
             let Some(t) = approximate_target(&prior_order, &gt, raw) else {
-                return Err(InputError::new(
-                    &pair.truth_path,
-                    format!("no ground-truth node for target of agent {i}"),
-                ));
+                return Err(InputError::new(&pair.truth_path, format!("no ground-truth node for target of agent {i}")));
             };
             targets.push(t);
             target_raw.push(raw);
@@ -232,10 +205,7 @@ impl GraphEpisode {
     }
 
     pub fn position_coords(&self) -> Vec<[f64; 2]> {
-        self.positions
-            .iter()
-            .map(|&k| [node_coords(k).0, node_coords(k).1])
-            .collect()
+        self.positions.iter().map(|&k| [node_coords(k).0, node_coords(k).1]).collect()
     }
 
     pub fn is_finished(&self) -> bool {
@@ -300,13 +270,9 @@ impl GraphEpisode {
                 DecisionKind::Policy
             };
         }
-        let policy_agents: Vec<usize> = (0..n)
-            .filter(|&a| kinds[a] == DecisionKind::Policy)
-            .collect();
+        let policy_agents: Vec<usize> = (0..n).filter(|&a| kinds[a] == DecisionKind::Policy).collect();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
-            (0..n)
-                .map(|a| policy_agents.contains(&a).then(|| self.observe(a).obs))
-                .collect()
+            (0..n).map(|a| policy_agents.contains(&a).then(|| self.observe(a).obs)).collect()
         } else {
             vec![None; n]
         };
@@ -343,11 +309,7 @@ impl GraphEpisode {
             let next: NodeKey = match kinds[a] {
                 DecisionKind::Done => {
                     self.prev_option[a] = 0;
-                    requests[a] = if self.config.conflicts.parked_agents_block {
-                        here
-                    } else {
-                        self.target_raw[a]
-                    };
+                    requests[a] = if self.config.conflicts.parked_agents_block { here } else { self.target_raw[a] };
                     dists[a] = 0.0;
                     continue;
                 }
@@ -371,11 +333,7 @@ impl GraphEpisode {
             let nc = node_coords(next);
             requests[a] = nc;
             let onto_target_counts_zero = kinds[a] != DecisionKind::Policy || self.reached[a];
-            dists[a] = if next == self.belief.targets[a] && onto_target_counts_zero {
-                0.0
-            } else {
-                dist(nc, here)
-            };
+            dists[a] = if next == self.belief.targets[a] && onto_target_counts_zero { 0.0 } else { dist(nc, here) };
             if dual && self.reached[a] && !self.done[a] {
                 if self.belief.finding.iter().all(|&f| f) {
                     self.back_trick[a] = true;
@@ -387,14 +345,8 @@ impl GraphEpisode {
         }
 
         let order = self.belief.combined.ordered();
-        let (resolved, changed) = resolve(
-            &self.belief.combined,
-            &order,
-            &self.positions,
-            &requests,
-            &dists,
-            self.config.conflicts,
-        );
+        let (resolved, changed) =
+            resolve(&self.belief.combined, &order, &self.positions, &requests, &dists, self.config.conflicts);
         if changed > 0 {
             self.conflicts_resolved += 1;
         }

@@ -1,7 +1,5 @@
 use super::frontiers::FrontierSet;
-use super::lattice::{
-    lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION,
-};
+use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
 use crate::map::{codes, Grid};
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
@@ -291,28 +289,13 @@ impl CombinedGraph {
                         continue;
                     }
                     node.prior_frontiers.retain(|f| global.0.contains(f));
-                    let new: Vec<u32> = frontiers
-                        .0
-                        .iter()
-                        .copied()
-                        .filter(|f| !node.prior_frontiers.contains(f))
-                        .collect();
-                    observable(
-                        maps,
-                        &maps.combined,
-                        k,
-                        new.into_iter(),
-                        Blocks::Uncertain,
-                        &mut node.prior_frontiers,
-                    );
+                    let new: Vec<u32> =
+                        frontiers.0.iter().copied().filter(|f| !node.prior_frontiers.contains(f)).collect();
+                    observable(maps, &maps.combined, k, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_frontiers.retain(|f| global.1.contains(f));
-                    let new: Vec<u32> = frontiers
-                        .1
-                        .iter()
-                        .copied()
-                        .filter(|f| !node.cur_frontiers.contains(f))
-                        .collect();
+                    let new: Vec<u32> =
+                        frontiers.1.iter().copied().filter(|f| !node.cur_frontiers.contains(f)).collect();
                     observable(
                         maps,
                         &maps.current,

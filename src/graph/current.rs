@@ -1,6 +1,4 @@
-use super::lattice::{
-    lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION,
-};
+use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
 use crate::map::codes;
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
@@ -30,14 +28,7 @@ impl CurrentNode {
     fn new(key: NodeKey, status: NodeStatus) -> Self {
         let mut m = [-1i8; 25];
         m[12] = 1;
-        CurrentNode {
-            key,
-            status,
-            neighbors_free: vec![key],
-            matrix_free: m,
-            neighbors: vec![key],
-            matrix: m,
-        }
+        CurrentNode { key, status, neighbors_free: vec![key], matrix_free: m, neighbors: vec![key], matrix: m }
     }
 }
 
@@ -132,10 +123,7 @@ impl CurrentGraph {
     }
     /// FREE nodes in node order.
     pub fn free_nodes(&self) -> Vec<NodeKey> {
-        self.ordered()
-            .into_iter()
-            .filter(|&k| self.is_free(k))
-            .collect()
+        self.ordered().into_iter().filter(|&k| self.is_free(k)).collect()
     }
 
     fn insert(&mut self, node: CurrentNode) {
@@ -185,12 +173,7 @@ impl CurrentGraph {
                 if !self.nodes.contains_key(&nb) {
                     continue;
                 }
-                if los_clear(
-                    &maps.current,
-                    node_cell(maps, k),
-                    node_cell(maps, nb),
-                    Blocks::Occupied,
-                ) {
+                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::Occupied) {
                     let ridx = ((4 - i) * 5 + (4 - j)) as usize;
                     let n = self.nodes.get_mut(&k).unwrap();
                     n.matrix_free[idx] = 1;
@@ -253,12 +236,7 @@ impl CurrentGraph {
                     Some(m) if m.status == NodeStatus::Free => {}
                     _ => continue,
                 }
-                if los_clear(
-                    &maps.current,
-                    node_cell(maps, k),
-                    node_cell(maps, nb),
-                    Blocks::OccupiedUnknown,
-                ) {
+                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::OccupiedUnknown) {
                     let ridx = ((4 - i) * 5 + (4 - j)) as usize;
                     let n = self.nodes.get_mut(&k).unwrap();
                     n.matrix[idx] = 1;
@@ -273,10 +251,7 @@ impl CurrentGraph {
 
     /// One agent's update (`update_current_graph`, §4.4).
     pub fn update_window(&mut self, maps: &TeamMaps, loc: (f64, f64), window: &Window) {
-        let keys: Vec<NodeKey> = connected_keys(maps, window, loc)
-            .into_iter()
-            .filter(|&k| !self.in_ring(k))
-            .collect();
+        let keys: Vec<NodeKey> = connected_keys(maps, window, loc).into_iter().filter(|&k| !self.in_ring(k)).collect();
         for &k in &keys {
             if !self.nodes.contains_key(&k) {
                 self.insert(CurrentNode::new(k, NodeStatus::Free));
@@ -284,8 +259,7 @@ impl CurrentGraph {
         }
         for &k in &keys {
             let (x, y) = node_coords(k);
-            if ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt() < SENSOR_RANGE_M + NODE_RESOLUTION
-            {
+            if ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt() < SENSOR_RANGE_M + NODE_RESOLUTION {
                 self.relink_free(maps, k);
                 if self.nodes[&k].status == NodeStatus::Free {
                     self.link_known_add_only(maps, k);

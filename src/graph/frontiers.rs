@@ -11,14 +11,7 @@ pub type FrontierSet = HashSet<u32>;
 
 /// Counts the 8-neighbours of (c, r) inside the window for which `pred` holds.
 #[inline]
-fn count_neighbours(
-    data: &[u8],
-    width: usize,
-    w: &Window,
-    c: i64,
-    r: i64,
-    pred: impl Fn(u8) -> bool,
-) -> u32 {
+fn count_neighbours(data: &[u8], width: usize, w: &Window, c: i64, r: i64, pred: impl Fn(u8) -> bool) -> u32 {
     let mut n = 0;
     for dc in -1..=1i64 {
         for dr in -1..=1i64 {
@@ -44,14 +37,8 @@ fn down_sample(maps: &TeamMaps, cells: &[(i64, i64)]) -> FrontierSet {
     let mut best: HashMap<(i64, i64), ((f64, f64), u32)> = HashMap::new();
     for &(c, r) in cells {
         let p = maps.coords_of(c, r);
-        let v = (
-            (p.0 / FRONTIER_CELL_SIZE) as i64,
-            (p.1 / FRONTIER_CELL_SIZE) as i64,
-        );
-        let corner = (
-            v.0 as f64 * FRONTIER_CELL_SIZE,
-            v.1 as f64 * FRONTIER_CELL_SIZE,
-        );
+        let v = ((p.0 / FRONTIER_CELL_SIZE) as i64, (p.1 / FRONTIER_CELL_SIZE) as i64);
+        let corner = (v.0 as f64 * FRONTIER_CELL_SIZE, v.1 as f64 * FRONTIER_CELL_SIZE);
         let idx = (r as usize * width + c as usize) as u32;
         match best.get_mut(&v) {
             None => {
@@ -100,10 +87,7 @@ pub fn window_frontiers(maps: &TeamMaps, w: &Window) -> (FrontierSet, FrontierSe
             }
         }
     }
-    (
-        down_sample(maps, &prior_cells),
-        down_sample(maps, &cur_cells),
-    )
+    (down_sample(maps, &prior_cells), down_sample(maps, &cur_cells))
 }
 
 /// Frontiers over the whole maps, used to prune stale remembered frontiers.

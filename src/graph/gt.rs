@@ -13,9 +13,7 @@ pub struct GtGraph {
 
 impl GtGraph {
     pub fn new(maps: &TeamMaps) -> Self {
-        GtGraph {
-            graph: CombinedGraph::from_grid(maps, &maps.truth),
-        }
+        GtGraph { graph: CombinedGraph::from_grid(maps, &maps.truth) }
     }
 
     pub fn contains(&self, k: NodeKey) -> bool {

@@ -48,10 +48,7 @@ impl Blocks {
             Blocks::OccupiedUnknown => k == codes::OCCUPIED || k == codes::UNKNOWN,
             Blocks::Occupied => k == codes::OCCUPIED,
             Blocks::Uncertain => {
-                k == codes::OCCUPIED
-                    || k == codes::FALSE_NEGATIVE
-                    || k == codes::FALSE_POSITIVE
-                    || k == codes::UNKNOWN
+                k == codes::OCCUPIED || k == codes::FALSE_NEGATIVE || k == codes::FALSE_POSITIVE || k == codes::UNKNOWN
             }
             Blocks::OccupiedFalseNegative => k == codes::OCCUPIED || k == codes::FALSE_NEGATIVE,
         }
@@ -114,14 +111,7 @@ impl Window {
         let ty = round1(py_floordiv(ty, cs) * cs);
         let (c0, r0) = maps.cell_of(ox, oy);
         let (c1, r1) = maps.cell_of(tx, ty);
-        Window {
-            c0,
-            r0,
-            c1,
-            r1,
-            origin_x: ox,
-            origin_y: oy,
-        }
+        Window { c0, r0, c1, r1, origin_x: ox, origin_y: oy }
     }
 
     /// The whole map as a window.
@@ -162,9 +152,7 @@ fn lattice_axis(lo: f64, hi: f64) -> Vec<i32> {
     if n <= 0.0 {
         return Vec::new();
     }
-    (0..n as i64)
-        .map(|i| round_half_even(round1(lo + i as f64 * NODE_RESOLUTION) / NODE_RESOLUTION) as i32)
-        .collect()
+    (0..n as i64).map(|i| round_half_even(round1(lo + i as f64 * NODE_RESOLUTION) / NODE_RESOLUTION) as i32).collect()
 }
 
 /// Lattice points of a window, x-major then y ascending (the reference's generation order).

@@ -15,8 +15,7 @@ pub use current::{CurrentGraph, CurrentNode, NodeStatus};
 pub use frontiers::{global_frontiers, window_frontiers, FrontierSet};
 pub use gt::GtGraph;
 pub use lattice::{
-    key_of_coords, lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window,
-    K_SIZE, NODE_RESOLUTION,
+    key_of_coords, lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, K_SIZE, NODE_RESOLUTION,
 };
 pub use quadtree::QuadOrder;
-pub use search::{dijkstra, dijkstra_until, round2, ucs_path, DijkstraResult, UNREACHED};
+pub use search::{dijkstra, dijkstra_until, round2, ucs_path, DijkstraResult, TieBreak, UNREACHED};

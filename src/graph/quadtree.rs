@@ -47,14 +47,7 @@ impl Default for QuadOrder {
 impl QuadOrder {
     pub fn new() -> Self {
         QuadOrder {
-            nodes: vec![QNode {
-                cx: 0.0,
-                cy: 0.0,
-                w: 1000.0,
-                h: 1000.0,
-                points: Vec::new(),
-                children: None,
-            }],
+            nodes: vec![QNode { cx: 0.0, cy: 0.0, w: 1000.0, h: 1000.0, points: Vec::new(), children: None }],
             len: 0,
         }
     }
@@ -68,30 +61,13 @@ impl QuadOrder {
     }
 
     fn subdivide(&mut self, n: usize) {
-        let (cx, cy, w, h) = (
-            self.nodes[n].cx,
-            self.nodes[n].cy,
-            self.nodes[n].w,
-            self.nodes[n].h,
-        );
+        let (cx, cy, w, h) = (self.nodes[n].cx, self.nodes[n].cy, self.nodes[n].w, self.nodes[n].h);
         let (hw, hh) = (w / 2.0, h / 2.0);
         let (qw, qh) = (hw / 2.0, hh / 2.0);
-        let centres = [
-            (cx - qw, cy + qh),
-            (cx + qw, cy + qh),
-            (cx - qw, cy - qh),
-            (cx + qw, cy - qh),
-        ];
+        let centres = [(cx - qw, cy + qh), (cx + qw, cy + qh), (cx - qw, cy - qh), (cx + qw, cy - qh)];
         let base = self.nodes.len() as u32;
         for (x, y) in centres {
-            self.nodes.push(QNode {
-                cx: x,
-                cy: y,
-                w: hw,
-                h: hh,
-                points: Vec::new(),
-                children: None,
-            });
+            self.nodes.push(QNode { cx: x, cy: y, w: hw, h: hh, points: Vec::new(), children: None });
         }
         let points = std::mem::take(&mut self.nodes[n].points);
         for p in points {

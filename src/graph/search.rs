@@ -42,11 +42,7 @@ impl Ord for MinItem {
 
 /// Path from `start` to `goal` (excluding start, including goal) and its length rounded to
 /// 0.01, or None. `neighbours(k)` lists k's neighbour set (it may contain k itself).
-pub fn ucs_path<'a, F>(
-    start: NodeKey,
-    goal: NodeKey,
-    mut neighbours: F,
-) -> Option<(Vec<NodeKey>, f64)>
+pub fn ucs_path<'a, F>(start: NodeKey, goal: NodeKey, mut neighbours: F) -> Option<(Vec<NodeKey>, f64)>
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
@@ -128,12 +124,22 @@ impl DijkstraResult {
     }
 }
 
+/// How Dijkstra breaks ties between equal distances. The reference breaks them by Python set
+/// iteration order, which depends on hash-table history and is not reproduced; `NodeOrder` is
+/// the default, `ReverseNodeOrder` exists to show that a divergence from the reference is a tie.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TieBreak {
+    #[default]
+    NodeOrder,
+    ReverseNodeOrder,
+}
+
 /// Dijkstra over `nodes` (in the caller's order, used for tie-breaks) from `start`.
 pub fn dijkstra<'a, F>(nodes: &[NodeKey], start: NodeKey, neighbours: F) -> DijkstraResult
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
-    dijkstra_until(nodes, start, &HashSet::new(), neighbours)
+    dijkstra_until(nodes, start, &HashSet::new(), TieBreak::NodeOrder, neighbours)
 }
 
 /// Dijkstra that stops when it settles a node of `interest` (returned in `found`). When the
@@ -143,12 +149,14 @@ pub fn dijkstra_until<'a, F>(
     nodes: &[NodeKey],
     start: NodeKey,
     interest: &HashSet<NodeKey>,
+    ties: TieBreak,
     mut neighbours: F,
 ) -> DijkstraResult
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
-    let order: HashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+    let rank = |i: usize| if ties == TieBreak::ReverseNodeOrder { nodes.len() - 1 - i } else { i };
+    let order: HashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, rank(i))).collect();
     let mut res = DijkstraResult::default();
     for &k in nodes {
         res.dist.insert(k, UNREACHED);
@@ -162,7 +170,7 @@ where
     let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, usize)>> = BinaryHeap::new();
     heap.push(std::cmp::Reverse((OrdF64(0.0), order[&start])));
     while let Some(std::cmp::Reverse((OrdF64(d), i))) = heap.pop() {
-        let u = nodes[i];
+        let u = nodes[rank(i)];
         if settled.contains(&u) || d > res.dist[&u] {
             continue;
         }
@@ -186,10 +194,7 @@ where
         }
     }
     if !interest.is_empty() {
-        res.found = nodes
-            .iter()
-            .copied()
-            .find(|k| interest.contains(k) && !settled.contains(k));
+        res.found = nodes.iter().copied().find(|k| interest.contains(k) && !settled.contains(k));
     }
     res
 }

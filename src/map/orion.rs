@@ -35,21 +35,15 @@ impl OrionPair {
 
     /// File stem of the pair (e.g. `img_7`).
     pub fn name(&self) -> String {
-        self.truth_path
-            .file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default()
+        self.truth_path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default()
     }
 }
 
 /// Reads an 8-bit greyscale PNG: (width, height, row-major pixels).
 pub fn read_grey_png(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
-    let file = std::fs::File::open(path)
-        .map_err(|e| InputError::new(path, format!("cannot open: {e}")))?;
+    let file = std::fs::File::open(path).map_err(|e| InputError::new(path, format!("cannot open: {e}")))?;
     let decoder = png::Decoder::new(std::io::BufReader::new(file));
-    let mut reader = decoder
-        .read_info()
-        .map_err(|e| InputError::new(path, format!("not a readable PNG: {e}")))?;
+    let mut reader = decoder.read_info().map_err(|e| InputError::new(path, format!("not a readable PNG: {e}")))?;
     let (color, depth) = reader.output_color_type();
     if color != png::ColorType::Grayscale || depth != png::BitDepth::Eight {
         return Err(InputError::new(
@@ -57,13 +51,9 @@ pub fn read_grey_png(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
             format!("expected an 8-bit greyscale PNG, found {color:?} with {depth:?} bits"),
         ));
     }
-    let size = reader
-        .output_buffer_size()
-        .ok_or_else(|| InputError::new(path, "PNG too large"))?;
+    let size = reader.output_buffer_size().ok_or_else(|| InputError::new(path, "PNG too large"))?;
     let mut buf = vec![0u8; size];
-    let info = reader
-        .next_frame(&mut buf)
-        .map_err(|e| InputError::new(path, format!("corrupt PNG data: {e}")))?;
+    let info = reader.next_frame(&mut buf).map_err(|e| InputError::new(path, format!("corrupt PNG data: {e}")))?;
     let (w, h) = (info.width as usize, info.height as usize);
     let stride = info.line_size;
     let mut data = Vec::with_capacity(w * h);
@@ -76,11 +66,7 @@ pub fn read_grey_png(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
 /// Writes a grid as an 8-bit greyscale PNG (pixel (row, col) = cell [col, row]).
 pub fn write_grey_png(path: &Path, grid: &Grid) -> anyhow::Result<()> {
     let file = std::fs::File::create(path)?;
-    let mut enc = png::Encoder::new(
-        std::io::BufWriter::new(file),
-        grid.width as u32,
-        grid.height as u32,
-    );
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), grid.width as u32, grid.height as u32);
     enc.set_color(png::ColorType::Grayscale);
     enc.set_depth(png::BitDepth::Eight);
     let mut writer = enc.write_header()?;
@@ -111,19 +97,9 @@ fn threshold(pooled: &Grid) -> Grid {
     let data = pooled
         .data
         .iter()
-        .map(|&v| {
-            if v > 150 || (50..=80).contains(&v) {
-                codes::FREE
-            } else {
-                codes::OCCUPIED
-            }
-        })
+        .map(|&v| if v > 150 || (50..=80).contains(&v) { codes::FREE } else { codes::OCCUPIED })
         .collect();
-    Grid {
-        width: pooled.width,
-        height: pooled.height,
-        data,
-    }
+    Grid { width: pooled.width, height: pooled.height, data }
 }
 
 /// Cells equal to `value`, row-major (numpy `nonzero` order), as (col, row).
@@ -141,20 +117,13 @@ fn cells_with(g: &Grid, value: u8) -> Vec<(i64, i64)> {
 
 /// Loads a prior/ground-truth pair exactly as the reference does. `min_agents` is checked
 /// against the markers of the prior (an error names the file and the missing marker).
-pub fn load_orion_pair(
-    prior_path: &Path,
-    truth_path: &Path,
-    min_agents: usize,
-) -> InputResult<OrionPair> {
+pub fn load_orion_pair(prior_path: &Path, truth_path: &Path, min_agents: usize) -> InputResult<OrionPair> {
     let (pw, ph, ppx) = read_grey_png(prior_path)?;
     let (tw, th, tpx) = read_grey_png(truth_path)?;
     if (pw, ph) != (tw, th) {
         return Err(InputError::new(
             truth_path,
-            format!(
-                "size {tw}×{th} differs from the prior {} ({pw}×{ph})",
-                prior_path.display()
-            ),
+            format!("size {tw}×{th} differs from the prior {} ({pw}×{ph})", prior_path.display()),
         ));
     }
     let pooled_prior = min_pool(pw, ph, &ppx);
@@ -189,10 +158,7 @@ pub fn load_orion_pair(
         ));
     }
     let start0 = start_markers[0][10];
-    let origin = (
-        -round1(start0.0 as f64 * ORION_CELL_SIZE),
-        -round1(start0.1 as f64 * ORION_CELL_SIZE),
-    );
+    let origin = (-round1(start0.0 as f64 * ORION_CELL_SIZE), -round1(start0.1 as f64 * ORION_CELL_SIZE));
     Ok(OrionPair {
         prior_path: prior_path.to_path_buf(),
         truth_path: truth_path.to_path_buf(),

@@ -65,10 +65,7 @@ impl TeamMaps {
     /// Cell → world, rounded to 0.1 m.
     #[inline]
     pub fn coords_of(&self, col: i64, row: i64) -> (f64, f64) {
-        (
-            round1(col as f64 * self.cell_size + self.origin_x),
-            round1(row as f64 * self.cell_size + self.origin_y),
-        )
+        (round1(col as f64 * self.cell_size + self.origin_x), round1(row as f64 * self.cell_size + self.origin_y))
     }
 
     /// Writes one observed value into the current map, recording the change.

@@ -45,25 +45,14 @@ impl MultiHeadAttention {
         let get = |s: &str| sd.f32(&format!("{prefix}.{s}"));
         let wq = get("w_query")?;
         let (heads, d, hd) = wq.dims3()?;
-        let fuse = |w: Tensor| -> Result<Tensor> {
-            w.permute((1, 0, 2))?.reshape((d, heads * hd))?.contiguous()
-        };
+        let fuse = |w: Tensor| -> Result<Tensor> { w.permute((1, 0, 2))?.reshape((d, heads * hd))?.contiguous() };
         let w_query = fuse(wq)?;
         let w_key = fuse(get("w_key")?)?;
         let w_value = fuse(get("w_value")?)?;
         let w_out = get("w_out")?.reshape((heads * hd, d))?.contiguous()?;
         let w_kv = Tensor::cat(&[&w_key, &w_value], 1)?.contiguous()?;
         let w_qkv = Tensor::cat(&[&w_query, &w_key, &w_value], 1)?.contiguous()?;
-        Ok(MultiHeadAttention {
-            heads,
-            head_dim: hd,
-            w_query,
-            w_key,
-            w_value,
-            w_kv,
-            w_qkv,
-            w_out,
-        })
+        Ok(MultiHeadAttention { heads, head_dim: hd, w_query, w_key, w_value, w_kv, w_qkv, w_out })
     }
 
     fn scale(&self) -> f32 {
@@ -99,14 +88,7 @@ impl MultiHeadAttention {
         let heads_out = match mask {
             KeyMask::Sparse(adj) => {
                 let (nq, d) = q.dims2()?;
-                let o = sparse_attention(
-                    &to_vec(q)?,
-                    &to_vec(k)?,
-                    &to_vec(v)?,
-                    adj,
-                    self.heads,
-                    self.scale(),
-                );
+                let o = sparse_attention(&to_vec(q)?, &to_vec(k)?, &to_vec(v)?, adj, self.heads, self.scale());
                 Tensor::from_vec(o, (nq, d), &Device::Cpu)?
             }
             KeyMask::All | KeyMask::Weighted(_) => {
@@ -126,13 +108,7 @@ impl MultiHeadAttention {
     }
 
     /// Dense formulation: (heads, nq, nk) scores, −1e8 fill, softmax over keys.
-    pub fn dense_heads(
-        &self,
-        q: &Tensor,
-        k: &Tensor,
-        v: &Tensor,
-        mask: Option<&Tensor>,
-    ) -> Result<Tensor> {
+    pub fn dense_heads(&self, q: &Tensor, k: &Tensor, v: &Tensor, mask: Option<&Tensor>) -> Result<Tensor> {
         let (nq, d) = q.dims2()?;
         let nk = k.dim(0)?;
         let (h, hd) = (self.heads, self.head_dim);
@@ -161,10 +137,7 @@ impl Pointer {
     pub const CLIP: f32 = 10.0;
 
     pub fn load(sd: &StateDict, prefix: &str) -> Result<Self> {
-        Ok(Pointer {
-            w_query: sd.f32(&format!("{prefix}.w_query"))?,
-            w_key: sd.f32(&format!("{prefix}.w_key"))?,
-        })
+        Ok(Pointer { w_query: sd.f32(&format!("{prefix}.w_query"))?, w_key: sd.f32(&format!("{prefix}.w_key"))? })
     }
 
     /// q: (1, d), keys: (k, d), masked: one flag per key (true = masked) → k log-probabilities.
@@ -174,17 +147,8 @@ impl Pointer {
         let kk = keys.matmul(&self.w_key)?;
         let u = qq.matmul(&kk.t()?)?.flatten_all()?.to_vec1::<f32>()?;
         let norm = 1.0 / (d as f32).sqrt();
-        let u: Vec<f32> = u
-            .iter()
-            .zip(masked)
-            .map(|(&s, &m)| {
-                if m {
-                    MASK_FILL
-                } else {
-                    Self::CLIP * (s * norm).tanh()
-                }
-            })
-            .collect();
+        let u: Vec<f32> =
+            u.iter().zip(masked).map(|(&s, &m)| if m { MASK_FILL } else { Self::CLIP * (s * norm).tanh() }).collect();
         Ok(log_softmax(&u))
     }
 }

@@ -59,18 +59,8 @@ impl CompressedGraph {
             indices.extend(lists[i].iter().map(|&j| class_of[j as usize]));
             offsets.push(indices.len() as u32);
         }
-        let adj = Csr {
-            offsets,
-            indices,
-            cols: reps.len(),
-            key_weights: Some(counts.clone()),
-        };
-        CompressedGraph {
-            reps,
-            class_of,
-            counts,
-            adj,
-        }
+        let adj = Csr { offsets, indices, cols: reps.len(), key_weights: Some(counts.clone()) };
+        CompressedGraph { reps, class_of, counts, adj }
     }
 
     /// Number of compressed rows.

@@ -26,9 +26,7 @@ impl EncoderLayer {
     }
 
     pub fn forward(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {
-        let h = (x + self
-            .attention
-            .self_attention(&self.norm1.forward(x)?, mask)?)?;
+        let h = (x + self.attention.self_attention(&self.norm1.forward(x)?, mask)?)?;
         &h + self.ff.forward(&self.norm2.forward(&h)?)?
     }
 }
@@ -41,9 +39,8 @@ pub struct Encoder {
 
 impl Encoder {
     pub fn load(sd: &StateDict, prefix: &str, count: usize) -> Result<Self> {
-        let layers = (0..count)
-            .map(|i| EncoderLayer::load(sd, &format!("{prefix}.layers.{i}")))
-            .collect::<Result<_>>()?;
+        let layers =
+            (0..count).map(|i| EncoderLayer::load(sd, &format!("{prefix}.layers.{i}"))).collect::<Result<_>>()?;
         Ok(Encoder { layers })
     }
 

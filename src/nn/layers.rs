@@ -17,10 +17,7 @@ impl Linear {
     pub fn load(sd: &StateDict, name: &str) -> Result<Self> {
         let w = sd.f32(&format!("{name}.weight"))?;
         let b = sd.f32(&format!("{name}.bias"))?;
-        Ok(Linear {
-            weight_t: w.t()?.contiguous()?,
-            bias: b,
-        })
+        Ok(Linear { weight_t: w.t()?.contiguous()?, bias: b })
     }
 
     /// x: (m, in) → (m, out).
@@ -40,10 +37,7 @@ impl LayerNorm {
     pub const EPS: f32 = 1e-5;
 
     pub fn load(sd: &StateDict, name: &str) -> Result<Self> {
-        Ok(LayerNorm {
-            weight: sd.f32(&format!("{name}.weight"))?,
-            bias: sd.f32(&format!("{name}.bias"))?,
-        })
+        Ok(LayerNorm { weight: sd.f32(&format!("{name}.weight"))?, bias: sd.f32(&format!("{name}.bias"))? })
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {

@@ -11,9 +11,7 @@ use super::encoder::Encoder;
 use super::error::NnError;
 use super::layers::Linear;
 use super::sparse::{sparse_attention_flops, Csr};
-use super::weights::{
-    attention_layer_specs, build_error, linear_specs, read_state_dict, StateDict, TensorSpec,
-};
+use super::weights::{attention_layer_specs, build_error, linear_specs, read_state_dict, StateDict, TensorSpec};
 use crate::error::{InputError, InputResult};
 use crate::observe::{Observation, FEATURE_DIM};
 
@@ -92,26 +90,11 @@ impl PolicyNet {
         let mut s = Vec::new();
         for enc in ["encoder", "update_graph_encoder"] {
             for i in 0..ENCODER_LAYERS {
-                s.extend(attention_layer_specs(
-                    &format!("{enc}.layers.{i}"),
-                    EMBED,
-                    HEADS,
-                    FF_HIDDEN,
-                ));
+                s.extend(attention_layer_specs(&format!("{enc}.layers.{i}"), EMBED, HEADS, FF_HIDDEN));
             }
         }
-        s.extend(attention_layer_specs(
-            "feature_combine.layers.0",
-            EMBED,
-            HEADS,
-            FF_HIDDEN,
-        ));
-        s.extend(attention_layer_specs(
-            "decoder.layers.0",
-            EMBED,
-            HEADS,
-            FF_HIDDEN,
-        ));
+        s.extend(attention_layer_specs("feature_combine.layers.0", EMBED, HEADS, FF_HIDDEN));
+        s.extend(attention_layer_specs("decoder.layers.0", EMBED, HEADS, FF_HIDDEN));
         s.extend(linear_specs("initial_embedding", FEATURE_DIM, EMBED));
         s.extend(linear_specs("current_embedding", 2 * EMBED, EMBED));
         s.push(TensorSpec::new("pointer.w_query", &[EMBED, EMBED]));
@@ -133,12 +116,8 @@ impl PolicyNet {
 
     /// Build from an already read state_dict; `path` only names the file in errors.
     pub fn from_state_dict(sd: &StateDict, path: &Path) -> InputResult<PolicyNet> {
-        sd.check(&Self::specs(), IGNORED_PREFIXES).map_err(|m| {
-            InputError::new(
-                path,
-                format!("not a PolicyNet(9,128) state_dict{}: {m}", entry_note(sd)),
-            )
-        })?;
+        sd.check(&Self::specs(), IGNORED_PREFIXES)
+            .map_err(|m| InputError::new(path, format!("not a PolicyNet(9,128) state_dict{}: {m}", entry_note(sd))))?;
         Self::build(sd).map_err(|e| build_error(path, e))
     }
 
@@ -154,14 +133,8 @@ impl PolicyNet {
             pointer: Pointer::load(sd, "pointer")?,
             termination_fc1: Linear::load(sd, "termination_head.0")?,
             termination_fc2: Linear::load(sd, "termination_head.2")?,
-            option_embedding1: [
-                row("option_embedding1.weight", 0)?,
-                row("option_embedding1.weight", 1)?,
-            ],
-            option_embedding2: [
-                row("option_embedding2.weight", 0)?,
-                row("option_embedding2.weight", 1)?,
-            ],
+            option_embedding1: [row("option_embedding1.weight", 0)?, row("option_embedding1.weight", 1)?],
+            option_embedding2: [row("option_embedding2.weight", 0)?, row("option_embedding2.weight", 1)?],
             mode: AttentionMode::Sparse,
         })
     }
@@ -202,11 +175,7 @@ impl PolicyNet {
         let n = obs.node_inputs.len();
         let dev = Device::Cpu;
         let feats = |f: &[[f32; FEATURE_DIM]]| {
-            Tensor::from_vec(
-                f.iter().flatten().copied().collect::<Vec<f32>>(),
-                (f.len(), FEATURE_DIM),
-                &dev,
-            )
+            Tensor::from_vec(f.iter().flatten().copied().collect::<Vec<f32>>(), (f.len(), FEATURE_DIM), &dev)
         };
         let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
         let g = match self.mode {
@@ -214,25 +183,17 @@ impl PolicyNet {
                 let s = self.encoder.forward(&e, KeyMask::Sparse(edge))?;
                 // The current graph's isolated identical (UNKNOWN) nodes are computed once.
                 let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
-                let xn: Vec<[f32; FEATURE_DIM]> =
-                    comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
+                let xn: Vec<[f32; FEATURE_DIM]> = comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
                 let en = self.initial_embedding.forward(&feats(&xn)?)?;
-                let sn = self
-                    .update_graph_encoder
-                    .forward(&en, KeyMask::Sparse(&comp.adj))?;
-                self.feature_combine
-                    .forward(&s, &sn, KeyMask::Weighted(&comp.counts))?
+                let sn = self.update_graph_encoder.forward(&en, KeyMask::Sparse(&comp.adj))?;
+                self.feature_combine.forward(&s, &sn, KeyMask::Weighted(&comp.counts))?
             }
             AttentionMode::Dense => {
-                let en = self
-                    .initial_embedding
-                    .forward(&feats(&obs.navi_node_inputs)?)?;
+                let en = self.initial_embedding.forward(&feats(&obs.navi_node_inputs)?)?;
                 let m1 = Tensor::from_vec(edge.dense_mask(), (n, n), &dev)?;
                 let m2 = Tensor::from_vec(navi.dense_mask(), (n, n), &dev)?;
                 let s = self.encoder.forward(&e, KeyMask::Dense(&m1))?;
-                let sn = self
-                    .update_graph_encoder
-                    .forward(&en, KeyMask::Dense(&m2))?;
+                let sn = self.update_graph_encoder.forward(&en, KeyMask::Dense(&m2))?;
                 self.feature_combine.forward(&s, &sn, KeyMask::All)?
             }
         };
@@ -240,22 +201,14 @@ impl PolicyNet {
         let cur = g.narrow(0, obs.current_index, 1)?;
         let prev = obs.prev_option as usize;
         let t_in = (&cur + &self.option_embedding1[prev])?;
-        let logit = self
-            .termination_fc2
-            .forward(&self.termination_fc1.forward(&t_in)?.relu()?)?;
+        let logit = self.termination_fc2.forward(&self.termination_fc1.forward(&t_in)?.relu()?)?;
         let termination_logit = logit.flatten_all()?.to_vec1::<f32>()?[0];
         let terminate = 1.0 / (1.0 + (-termination_logit).exp()) > 0.5;
-        let option = if terminate {
-            1 - obs.prev_option
-        } else {
-            obs.prev_option
-        };
+        let option = if terminate { 1 - obs.prev_option } else { obs.prev_option };
 
         let h = (&cur + &self.option_embedding2[option as usize])?;
         let d = self.decoder.forward(&h, &g, KeyMask::All)?;
-        let sq = self
-            .current_embedding
-            .forward(&Tensor::cat(&[&d, &h], 1)?)?;
+        let sq = self.current_embedding.forward(&Tensor::cat(&[&d, &h], 1)?)?;
         let idx: Vec<u32> = obs.current_edge.iter().map(|&i| i as u32).collect();
         let k = idx.len();
         let nbrs = g.index_select(&Tensor::from_vec(idx, k, &dev)?, 0)?;
@@ -283,9 +236,8 @@ impl PolicyNet {
         let (edge, navi) = validate(obs)?;
         let n = obs.node_inputs.len() as u64;
         let d = EMBED as u64;
-        let layer = |rows: u64, attn: u64| {
-            2 * rows * d * 3 * d + attn + 2 * rows * d * d + 4 * rows * d * FF_HIDDEN as u64
-        };
+        let layer =
+            |rows: u64, attn: u64| 2 * rows * d * 3 * d + attn + 2 * rows * d * d + 4 * rows * d * FF_HIDDEN as u64;
         let layers = ENCODER_LAYERS as u64;
         let mut f = 2 * n * FEATURE_DIM as u64 * d;
         // memory rows seen by the fusion layer
@@ -307,11 +259,7 @@ impl PolicyNet {
             }
         };
         // feature_combine: q (n rows), kv (m rows), attention n×m, out, FF
-        f += 2 * n * d * d
-            + 2 * m * d * 2 * d
-            + 4 * n * m * d
-            + 2 * n * d * d
-            + 4 * n * d * FF_HIDDEN as u64;
+        f += 2 * n * d * d + 2 * m * d * 2 * d + 4 * n * m * d + 2 * n * d * d + 4 * n * d * FF_HIDDEN as u64;
         // decoder: kv projection of all nodes, one query
         f += 2 * n * d * 2 * d + 4 * n * d;
         Ok(f)
@@ -333,10 +281,7 @@ pub(crate) fn validate(obs: &Observation) -> Result<(Csr, Csr), NnError> {
         return Err(bad("node_inputs is empty".into()));
     }
     if obs.navi_node_inputs.len() != n {
-        return Err(bad(format!(
-            "navi_node_inputs has {} rows, node_inputs {n}",
-            obs.navi_node_inputs.len()
-        )));
+        return Err(bad(format!("navi_node_inputs has {} rows, node_inputs {n}", obs.navi_node_inputs.len())));
     }
     if obs.edge_adj.len() != n || obs.navi_adj.len() != n {
         return Err(bad(format!(
@@ -346,10 +291,7 @@ pub(crate) fn validate(obs: &Observation) -> Result<(Csr, Csr), NnError> {
         )));
     }
     if obs.current_index >= n {
-        return Err(bad(format!(
-            "current_index {} out of range (n = {n})",
-            obs.current_index
-        )));
+        return Err(bad(format!("current_index {} out of range (n = {n})", obs.current_index)));
     }
     if obs.current_edge.is_empty() {
         return Err(bad("current_edge is empty".into()));
@@ -365,10 +307,7 @@ pub(crate) fn validate(obs: &Observation) -> Result<(Csr, Csr), NnError> {
         )));
     }
     if obs.prev_option > 1 {
-        return Err(bad(format!(
-            "prev_option is {}, expected 0 or 1",
-            obs.prev_option
-        )));
+        return Err(bad(format!("prev_option is {}, expected 0 or 1", obs.prev_option)));
     }
     let edge = Csr::from_lists(&obs.edge_adj, n).map_err(|m| bad(format!("edge_adj: {m}")))?;
     let navi = Csr::from_lists(&obs.navi_adj, n).map_err(|m| bad(format!("navi_adj: {m}")))?;

@@ -11,9 +11,7 @@ use super::error::NnError;
 use super::layers::Linear;
 use super::policy::{AttentionMode, EMBED, ENCODER_LAYERS, FF_HIDDEN, HEADS};
 use super::sparse::Csr;
-use super::weights::{
-    attention_layer_specs, build_error, linear_specs, read_state_dict, StateDict, TensorSpec,
-};
+use super::weights::{attention_layer_specs, build_error, linear_specs, read_state_dict, StateDict, TensorSpec};
 use crate::error::{InputError, InputResult};
 use crate::observe::FEATURE_DIM;
 
@@ -54,25 +52,10 @@ impl QNet {
     pub fn specs() -> Vec<TensorSpec> {
         let mut s = Vec::new();
         for i in 0..ENCODER_LAYERS {
-            s.extend(attention_layer_specs(
-                &format!("update_graph_encoder.layers.{i}"),
-                EMBED,
-                HEADS,
-                FF_HIDDEN,
-            ));
+            s.extend(attention_layer_specs(&format!("update_graph_encoder.layers.{i}"), EMBED, HEADS, FF_HIDDEN));
         }
-        s.extend(attention_layer_specs(
-            "decoder.layers.0",
-            EMBED,
-            HEADS,
-            FF_HIDDEN,
-        ));
-        s.extend(attention_layer_specs(
-            "agent_decoder.layers.0",
-            EMBED,
-            HEADS,
-            FF_HIDDEN,
-        ));
+        s.extend(attention_layer_specs("decoder.layers.0", EMBED, HEADS, FF_HIDDEN));
+        s.extend(attention_layer_specs("agent_decoder.layers.0", EMBED, HEADS, FF_HIDDEN));
         s.extend(linear_specs("initial_embedding", FEATURE_DIM, EMBED));
         s.extend(linear_specs("all_agent_embedding", 2 * EMBED, EMBED));
         s.push(TensorSpec::new("option_embedding.weight", &[2, EMBED]));
@@ -90,22 +73,14 @@ impl QNet {
 
     pub fn from_state_dict(sd: &StateDict, path: &Path) -> InputResult<QNet> {
         sd.check(&Self::specs(), &[]).map_err(|m| {
-            let note = sd
-                .entry
-                .as_ref()
-                .map(|e| format!(" (entry `{e}`)"))
-                .unwrap_or_default();
+            let note = sd.entry.as_ref().map(|e| format!(" (entry `{e}`)")).unwrap_or_default();
             InputError::new(path, format!("not a QNet(9,128) state_dict{note}: {m}"))
         })?;
         Self::build(sd).map_err(|e| build_error(path, e))
     }
 
     fn build(sd: &StateDict) -> candle_core::Result<QNet> {
-        let row = |i: usize| {
-            sd.f32("option_embedding.weight")?
-                .narrow(0, i, 1)?
-                .contiguous()
-        };
+        let row = |i: usize| sd.f32("option_embedding.weight")?.narrow(0, i, 1)?.contiguous();
         Ok(QNet {
             initial_embedding: Linear::load(sd, "initial_embedding")?,
             encoder: Encoder::load(sd, "update_graph_encoder", ENCODER_LAYERS)?,
@@ -132,15 +107,8 @@ impl QNet {
     fn run(&self, inp: &QNetInput, adj: &Csr) -> candle_core::Result<Vec<f32>> {
         let n = inp.node_inputs.len();
         let dev = Device::Cpu;
-        let x = Tensor::from_vec(
-            inp.node_inputs
-                .iter()
-                .flatten()
-                .copied()
-                .collect::<Vec<f32>>(),
-            (n, FEATURE_DIM),
-            &dev,
-        )?;
+        let x =
+            Tensor::from_vec(inp.node_inputs.iter().flatten().copied().collect::<Vec<f32>>(), (n, FEATURE_DIM), &dev)?;
         let e = self.initial_embedding.forward(&x)?;
         let h = match self.mode {
             AttentionMode::Sparse => self.encoder.forward(&e, KeyMask::Sparse(adj))?,
@@ -153,31 +121,18 @@ impl QNet {
             let v: Vec<u32> = idx.iter().map(|&i| i as u32).collect();
             h.index_select(&Tensor::from_vec(v, idx.len(), &dev)?, 0)
         };
-        let c = (h.narrow(0, inp.current_index, 1)?
-            + &self.option_embedding[inp.prev_option as usize])?;
+        let c = (h.narrow(0, inp.current_index, 1)? + &self.option_embedding[inp.prev_option as usize])?;
         let ctx = self.decoder.forward(&c, &h, KeyMask::All)?;
-        let tokens = Tensor::cat(
-            &[gather(&inp.agent_indices)?, gather(&inp.next_indices)?],
-            1,
-        )?;
+        let tokens = Tensor::cat(&[gather(&inp.agent_indices)?, gather(&inp.next_indices)?], 1)?;
         let tokens = self.all_agent_embedding.forward(&tokens)?;
-        let self_mask: Vec<u8> = inp
-            .agent_indices
-            .iter()
-            .map(|&j| u8::from(j == inp.current_index))
-            .collect();
+        let self_mask: Vec<u8> = inp.agent_indices.iter().map(|&j| u8::from(j == inp.current_index)).collect();
         let na = self_mask.len();
         let self_mask = Tensor::from_vec(self_mask, (1, na), &dev)?;
-        let a = self
-            .agent_decoder
-            .forward(&c, &tokens, KeyMask::Dense(&self_mask))?;
+        let a = self.agent_decoder.forward(&c, &tokens, KeyMask::Dense(&self_mask))?;
         let k = inp.current_edge.len();
         let head = Tensor::cat(&[&c, &ctx, &a], 1)?.broadcast_as((k, 3 * EMBED))?;
         let q_in = Tensor::cat(&[&head, &gather(&inp.current_edge)?], 1)?;
-        self.q_values_layer
-            .forward(&q_in)?
-            .flatten_all()?
-            .to_vec1::<f32>()
+        self.q_values_layer.forward(&q_in)?.flatten_all()?.to_vec1::<f32>()
     }
 }
 
@@ -185,10 +140,7 @@ fn validate(inp: &QNetInput) -> Result<Csr, NnError> {
     let bad = |m: String| NnError::InvalidInput(m);
     let n = inp.node_inputs.len();
     if n == 0 || inp.adj.len() != n {
-        return Err(bad(format!(
-            "node_inputs has {n} rows and adj {}",
-            inp.adj.len()
-        )));
+        return Err(bad(format!("node_inputs has {n} rows and adj {}", inp.adj.len())));
     }
     let out_of_range = |name: &str, v: &[usize]| -> Result<(), NnError> {
         match v.iter().find(|&&j| j >= n) {
@@ -211,10 +163,7 @@ fn validate(inp: &QNetInput) -> Result<Csr, NnError> {
         )));
     }
     if inp.prev_option > 1 {
-        return Err(bad(format!(
-            "prev_option is {}, expected 0 or 1",
-            inp.prev_option
-        )));
+        return Err(bad(format!("prev_option is {}, expected 0 or 1", inp.prev_option)));
     }
     Csr::from_lists(&inp.adj, n).map_err(|m| bad(format!("adj: {m}")))
 }

@@ -32,20 +32,13 @@ impl Csr {
         for (i, l) in lists.iter().enumerate() {
             for &j in l {
                 if j as usize >= cols {
-                    return Err(format!(
-                        "adjacency row {i} lists node {j}, but there are only {cols} nodes"
-                    ));
+                    return Err(format!("adjacency row {i} lists node {j}, but there are only {cols} nodes"));
                 }
                 indices.push(j);
             }
             offsets.push(indices.len() as u32);
         }
-        Ok(Csr {
-            key_weights: None,
-            offsets,
-            indices,
-            cols,
-        })
+        Ok(Csr { key_weights: None, offsets, indices, cols })
     }
 
     pub fn rows(&self) -> usize {
@@ -76,14 +69,7 @@ impl Csr {
 ///
 /// `q` is rows × d, `k` and `v` are cols × d (row-major, head h in columns h·hd..(h+1)·hd);
 /// returns rows × d with the heads concatenated head-major (before the output projection).
-pub fn sparse_attention(
-    q: &[f32],
-    k: &[f32],
-    v: &[f32],
-    adj: &Csr,
-    heads: usize,
-    scale: f32,
-) -> Vec<f32> {
+pub fn sparse_attention(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, heads: usize, scale: f32) -> Vec<f32> {
     let d = q.len() / adj.rows().max(1);
     if heads == 8 && d == 128 {
         #[cfg(target_arch = "x86_64")]
@@ -130,8 +116,7 @@ fn sparse_8x16(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, scale: f32) -> Vec<f3
         let nb = adj.row(i);
         let o = &mut out[i * D..(i + 1) * D];
         if nb.is_empty() {
-            let m =
-                vmean.get_or_insert_with(|| column_mean(v, cols, D, adj.key_weights.as_deref()));
+            let m = vmean.get_or_insert_with(|| column_mean(v, cols, D, adj.key_weights.as_deref()));
             o.copy_from_slice(m);
             continue;
         }
@@ -181,14 +166,7 @@ fn sparse_8x16(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, scale: f32) -> Vec<f3
 }
 
 /// [`sparse_attention`] for any head count: the plain loop the specialised kernel must match.
-pub fn sparse_generic(
-    q: &[f32],
-    k: &[f32],
-    v: &[f32],
-    adj: &Csr,
-    heads: usize,
-    scale: f32,
-) -> Vec<f32> {
+pub fn sparse_generic(q: &[f32], k: &[f32], v: &[f32], adj: &Csr, heads: usize, scale: f32) -> Vec<f32> {
     let rows = adj.rows();
     let d = q.len() / rows.max(1);
     let hd = d / heads;
@@ -202,8 +180,7 @@ pub fn sparse_generic(
         let nb = adj.row(i);
         let o = &mut out[i * d..(i + 1) * d];
         if nb.is_empty() {
-            let m = vmean
-                .get_or_insert_with(|| column_mean(v, adj.cols, d, adj.key_weights.as_deref()));
+            let m = vmean.get_or_insert_with(|| column_mean(v, adj.cols, d, adj.key_weights.as_deref()));
             o.copy_from_slice(m);
             continue;
         }

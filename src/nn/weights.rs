@@ -40,32 +40,22 @@ pub struct TensorSpec {
 
 impl TensorSpec {
     pub fn new(name: impl Into<String>, shape: &[usize]) -> Self {
-        TensorSpec {
-            name: name.into(),
-            shape: shape.to_vec(),
-        }
+        TensorSpec { name: name.into(), shape: shape.to_vec() }
     }
 }
 
 /// Guess the format from the extension, falling back to the file's first bytes
 /// (a zip archive starts with `PK\x03\x04`).
 pub fn detect_format(path: &Path) -> InputResult<CheckpointFormat> {
-    match path
-        .extension()
-        .and_then(|e| e.to_str())
-        .map(|e| e.to_ascii_lowercase())
-    {
+    match path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()) {
         Some(e) if e == "pth" || e == "pt" || e == "ckpt" => return Ok(CheckpointFormat::Pth),
         Some(e) if e == "safetensors" => return Ok(CheckpointFormat::Safetensors),
         _ => {}
     }
     use std::io::Read;
     let mut head = [0u8; 4];
-    let mut f = std::fs::File::open(path)
-        .map_err(|e| InputError::new(path, format!("cannot open checkpoint: {e}")))?;
-    let n = f
-        .read(&mut head)
-        .map_err(|e| InputError::new(path, format!("cannot read checkpoint: {e}")))?;
+    let mut f = std::fs::File::open(path).map_err(|e| InputError::new(path, format!("cannot open checkpoint: {e}")))?;
+    let n = f.read(&mut head).map_err(|e| InputError::new(path, format!("cannot read checkpoint: {e}")))?;
     if n == 4 && &head == b"PK\x03\x04" {
         Ok(CheckpointFormat::Pth)
     } else {
@@ -95,17 +85,10 @@ pub fn read_state_dict(path: &Path, entry: Option<&str>) -> InputResult<StateDic
         Ok(Ok(v)) => v,
         Ok(Err(msg)) => return Err(InputError::new(path, msg)),
         Err(_) => {
-            return Err(InputError::new(
-                path,
-                "checkpoint reader failed on a malformed file",
-            ));
+            return Err(InputError::new(path, "checkpoint reader failed on a malformed file"));
         }
     };
-    Ok(StateDict {
-        tensors,
-        entry,
-        format,
-    })
+    Ok(StateDict { tensors, entry, format })
 }
 
 type Tensors = HashMap<String, Tensor>;
@@ -166,27 +149,14 @@ impl StateDict {
                 None => missing.push(s.name.clone()),
                 Some(t) => {
                     if t.dims() != s.shape.as_slice() {
-                        misshaped.push(format!(
-                            "{} is {:?}, expected {:?}",
-                            s.name,
-                            t.dims(),
-                            s.shape
-                        ));
-                    } else if !matches!(
-                        t.dtype(),
-                        DType::F32 | DType::F16 | DType::BF16 | DType::F64
-                    ) {
-                        misshaped.push(format!(
-                            "{} has dtype {:?}, expected a float type",
-                            s.name,
-                            t.dtype()
-                        ));
+                        misshaped.push(format!("{} is {:?}, expected {:?}", s.name, t.dims(), s.shape));
+                    } else if !matches!(t.dtype(), DType::F32 | DType::F16 | DType::BF16 | DType::F64) {
+                        misshaped.push(format!("{} has dtype {:?}, expected a float type", s.name, t.dtype()));
                     }
                 }
             }
         }
-        let known: std::collections::HashSet<&str> =
-            specs.iter().map(|s| s.name.as_str()).collect();
+        let known: std::collections::HashSet<&str> = specs.iter().map(|s| s.name.as_str()).collect();
         let mut unexpected: Vec<String> = self
             .tensors
             .keys()
@@ -202,35 +172,20 @@ impl StateDict {
         }
         let mut parts = Vec::new();
         if !missing.is_empty() {
-            parts.push(format!(
-                "{} missing: {}",
-                missing.len(),
-                abbreviate(&missing)
-            ));
+            parts.push(format!("{} missing: {}", missing.len(), abbreviate(&missing)));
         }
         if !unexpected.is_empty() {
-            parts.push(format!(
-                "{} unexpected: {}",
-                unexpected.len(),
-                abbreviate(&unexpected)
-            ));
+            parts.push(format!("{} unexpected: {}", unexpected.len(), abbreviate(&unexpected)));
         }
         if !misshaped.is_empty() {
-            parts.push(format!(
-                "{} with wrong shape or dtype: {}",
-                misshaped.len(),
-                abbreviate(&misshaped)
-            ));
+            parts.push(format!("{} with wrong shape or dtype: {}", misshaped.len(), abbreviate(&misshaped)));
         }
         Err(parts.join("; "))
     }
 
     /// Take one tensor as contiguous f32 (after [`StateDict::check`] succeeded).
     pub fn f32(&self, name: &str) -> candle_core::Result<Tensor> {
-        let t = self
-            .tensors
-            .get(name)
-            .ok_or_else(|| candle_core::Error::Msg(format!("tensor {name} missing")))?;
+        let t = self.tensors.get(name).ok_or_else(|| candle_core::Error::Msg(format!("tensor {name} missing")))?;
         t.to_dtype(DType::F32)?.contiguous()
     }
 
@@ -248,12 +203,7 @@ impl StateDict {
 /// At most 8 names, then "… and N more", so that the one-line error stays readable.
 fn abbreviate(names: &[String]) -> String {
     const SHOW: usize = 8;
-    let mut s = names
-        .iter()
-        .take(SHOW)
-        .cloned()
-        .collect::<Vec<_>>()
-        .join(", ");
+    let mut s = names.iter().take(SHOW).cloned().collect::<Vec<_>>().join(", ");
     if names.len() > SHOW {
         s.push_str(&format!(", … and {} more", names.len() - SHOW));
     }
@@ -261,12 +211,7 @@ fn abbreviate(names: &[String]) -> String {
 }
 
 /// The 12 tensors of one attention layer block (encoder or decoder) under `prefix`.
-pub fn attention_layer_specs(
-    prefix: &str,
-    embed: usize,
-    heads: usize,
-    ff: usize,
-) -> Vec<TensorSpec> {
+pub fn attention_layer_specs(prefix: &str, embed: usize, heads: usize, ff: usize) -> Vec<TensorSpec> {
     let hd = embed / heads;
     let p = |s: &str| format!("{prefix}.{s}");
     vec![
@@ -295,8 +240,5 @@ pub fn linear_specs(name: &str, input: usize, output: usize) -> Vec<TensorSpec> 
 
 /// Wrap a candle error raised while building a network from a checked state_dict.
 pub(crate) fn build_error(path: &Path, e: candle_core::Error) -> InputError {
-    InputError::new(
-        path,
-        format!("cannot build the network from the checkpoint: {e}"),
-    )
+    InputError::new(path, format!("cannot build the network from the checkpoint: {e}"))
 }

@@ -3,8 +3,8 @@
 
 use super::observation::{Observation, FEATURE_DIM};
 use crate::graph::{
-    dijkstra, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks,
-    CombinedGraph, CurrentGraph, DijkstraResult, NodeKey, UNREACHED,
+    dijkstra, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph, CurrentGraph,
+    DijkstraResult, NodeKey, TieBreak, UNREACHED,
 };
 use crate::mapping::TeamMaps;
 use std::collections::{HashMap, HashSet};
@@ -32,6 +32,8 @@ pub struct ObsInput<'a> {
     pub collaboration: &'a [usize],
     pub agent: usize,
     pub prev_option: u8,
+    /// Tie-breaking of the guidepost searches (default: node order).
+    pub ties: TieBreak,
 }
 
 /// The observation plus the guidepost end points (kept for the critic and for diagnostics).
@@ -50,6 +52,7 @@ pub struct BuiltObservation {
 struct Searches<'a> {
     current: &'a CurrentGraph,
     all_current: Vec<NodeKey>,
+    ties: TieBreak,
 }
 
 impl<'a> Searches<'a> {
@@ -67,9 +70,7 @@ impl<'a> Searches<'a> {
         if !self.current.get(start).is_some() {
             return DijkstraResult::default();
         }
-        dijkstra_until(&self.all_current, start, beacons, |k| {
-            self.current.neighbors_free(k)
-        })
+        dijkstra_until(&self.all_current, start, beacons, self.ties, |k| self.current.neighbors_free(k))
     }
 
     /// `get_nearest_non_utility_target`.
@@ -81,16 +82,13 @@ impl<'a> Searches<'a> {
         tree: &DijkstraResult,
     ) -> Vec<NodeKey> {
         match self.guidepost_dijkstra(target, beacons).found {
-            Some(b) => self
-                .current_astar(loc, b)
-                .unwrap_or_else(|| tree.path_to(b)),
+            Some(b) => self.current_astar(loc, b).unwrap_or_else(|| tree.path_to(b)),
             None => Vec::new(),
         }
     }
 
     fn target_path(&self, loc: NodeKey, target: NodeKey, tree: &DijkstraResult) -> Vec<NodeKey> {
-        self.current_astar(loc, target)
-            .unwrap_or_else(|| tree.path_to(target))
+        self.current_astar(loc, target).unwrap_or_else(|| tree.path_to(target))
     }
 }
 
@@ -112,12 +110,7 @@ fn beacons(maps: &TeamMaps, candidates: &[NodeKey]) -> HashSet<NodeKey> {
         for (j, &o) in candidates.iter().enumerate() {
             let (ox, oy) = node_coords(o);
             if ((ox - cx).powi(2) + (oy - cy).powi(2)).sqrt() <= BEACON_RADIUS
-                && los_clear(
-                    &maps.current,
-                    cc,
-                    node_cell(maps, o),
-                    Blocks::OccupiedUnknown,
-                )
+                && los_clear(&maps.current, cc, node_cell(maps, o), Blocks::OccupiedUnknown)
             {
                 covered[j] = true;
             }
@@ -128,17 +121,8 @@ fn beacons(maps: &TeamMaps, candidates: &[NodeKey]) -> HashSet<NodeKey> {
 
 /// Builds the observation of `input.agent`.
 pub fn build_observation(input: &ObsInput) -> BuiltObservation {
-    let ObsInput {
-        maps,
-        combined,
-        current,
-        positions,
-        targets,
-        finding,
-        collaboration,
-        agent,
-        prev_option,
-    } = *input;
+    let ObsInput { maps, combined, current, positions, targets, finding, collaboration, agent, prev_option, ties } =
+        *input;
     let keys = combined.ordered();
     let n = keys.len();
     let index: HashMap<NodeKey, usize> = keys.iter().enumerate().map(|(i, &k)| (k, i)).collect();
@@ -157,11 +141,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
         let (x, y) = node_coords(k);
         cur_util[i] = node.cur_utility;
         let visited = ((node.visited >> agent) & 1) as f32;
-        let mut adj: Vec<u32> = node
-            .neighbors
-            .iter()
-            .filter_map(|nb| index.get(nb).map(|&j| j as u32))
-            .collect();
+        let mut adj: Vec<u32> = node.neighbors.iter().filter_map(|nb| index.get(nb).map(|&j| j as u32)).collect();
         adj.sort_unstable();
         edge_adj.push(adj);
         let free = current.is_free(k);
@@ -177,11 +157,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
                 }
             }
         }
-        let (ux, uy) = if free || potential_targets.contains(&k) {
-            (x, y)
-        } else {
-            (lx, ly)
-        };
+        let (ux, uy) = if free || potential_targets.contains(&k) { (x, y) } else { (lx, ly) };
         let f = &mut node_inputs[i];
         f[0] = ((x - lx) / COORD_SCALE) as f32;
         f[1] = ((y - ly) / COORD_SCALE) as f32;
@@ -230,33 +206,26 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     }
 
     // Guideposts.
-    let searches = Searches {
-        current,
-        all_current: current.ordered(),
-    };
+    let searches = Searches { current, all_current: current.ordered(), ties };
     let free_nodes = current.free_nodes();
     let tree = dijkstra(&free_nodes, loc, |k| current.neighbors(k));
-    let reachable: Vec<NodeKey> = util_nodes
-        .iter()
-        .map(|&i| keys[i])
-        .filter(|&k| k != loc && tree.dist_to(k) < UNREACHED)
-        .collect();
+    let reachable: Vec<NodeKey> =
+        util_nodes.iter().map(|&i| keys[i]).filter(|&k| k != loc && tree.dist_to(k) < UNREACHED).collect();
     let beacon_set = beacons(maps, &reachable);
     let own_target = targets[agent];
     let navi_path = if !util_nodes.is_empty() {
         if finding[agent] {
-            searches.current_astar(loc, own_target).unwrap_or_else(|| {
-                searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree)
-            })
+            searches
+                .current_astar(loc, own_target)
+                .unwrap_or_else(|| searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree))
         } else {
             searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree)
         }
     } else {
         searches.target_path(loc, own_target, &tree)
     };
-    let others: Vec<usize> = (0..targets.len())
-        .filter(|&j| j != agent && collaboration.contains(&j) && !finding[j])
-        .collect();
+    let others: Vec<usize> =
+        (0..targets.len()).filter(|&j| j != agent && collaboration.contains(&j) && !finding[j]).collect();
     let explore_path = if !util_nodes.is_empty() {
         if others.len() >= 2 {
             let pair: Vec<NodeKey> = if others.len() > 2 {
@@ -285,15 +254,13 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
                 (Some(b), None) | (None, Some(b)) => Some(b),
                 (None, None) => None,
             };
-            chosen
-                .and_then(|b| searches.current_astar(loc, b))
-                .unwrap_or_default()
+            chosen.and_then(|b| searches.current_astar(loc, b)).unwrap_or_default()
         } else if others.len() == 1 {
             searches.nearest_beacon_path(loc, targets[others[0]], &beacon_set, &tree)
         } else if finding[agent] {
-            searches.current_astar(loc, own_target).unwrap_or_else(|| {
-                searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree)
-            })
+            searches
+                .current_astar(loc, own_target)
+                .unwrap_or_else(|| searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree))
         } else {
             searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree)
         }
@@ -324,10 +291,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
         .collect();
     BuiltObservation {
         obs: Observation {
-            nodes: keys
-                .iter()
-                .map(|&k| [node_coords(k).0, node_coords(k).1])
-                .collect(),
+            nodes: keys.iter().map(|&k| [node_coords(k).0, node_coords(k).1]).collect(),
             node_inputs,
             navi_node_inputs: navi_inputs,
             edge_adj,

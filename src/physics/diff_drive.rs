@@ -24,10 +24,7 @@ pub struct WheelState {
 impl WheelState {
     /// Body velocity `(v, ω)` produced by these wheel speeds.
     pub fn body_velocity(&self, spec: &DriveSpec) -> (f64, f64) {
-        (
-            (self.left + self.right) / 2.0,
-            (self.right - self.left) / spec.wheel_separation,
-        )
+        ((self.left + self.right) / 2.0, (self.right - self.left) / spec.wheel_separation)
     }
 }
 
@@ -50,13 +47,7 @@ pub fn wheel_targets(spec: &DriveSpec, v: f64, omega: f64) -> (f64, f64) {
 
 /// Steps 1–4: advances `wheels` by `dt` towards the command and returns the body velocity
 /// `(v, ω)` to apply for this step.
-pub fn actuate(
-    spec: &DriveSpec,
-    wheels: &mut WheelState,
-    v: f64,
-    omega: f64,
-    dt: f64,
-) -> (f64, f64) {
+pub fn actuate(spec: &DriveSpec, wheels: &mut WheelState, v: f64, omega: f64, dt: f64) -> (f64, f64) {
     let (tl, tr) = wheel_targets(spec, v, omega);
     let dmax = spec.max_wheel_accel * dt;
     let step = |cur: f64, target: f64| cur + (target - cur).clamp(-dmax, dmax);

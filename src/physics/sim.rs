@@ -6,8 +6,8 @@ use crate::world::{Pose2, Rect, World};
 use rapier2d::parry::bounding_volume::{Aabb, BoundingVolume};
 use rapier2d::parry::query;
 use rapier2d::prelude::{
-    ColliderBuilder, ColliderHandle, PhysicsWorld, Pose, QueryFilter, QueryPipeline,
-    RigidBodyBuilder, RigidBodyHandle, Vector,
+    ColliderBuilder, ColliderHandle, PhysicsWorld, Pose, QueryFilter, QueryPipeline, RigidBodyBuilder, RigidBodyHandle,
+    Vector,
 };
 use std::collections::BTreeSet;
 
@@ -27,12 +27,7 @@ pub struct PhysicsConfig {
 
 impl Default for PhysicsConfig {
     fn default() -> Self {
-        PhysicsConfig {
-            dt: 1.0 / 50.0,
-            contact_distance: 0.01,
-            clearance_range: 2.0,
-            friction: 0.3,
-        }
+        PhysicsConfig { dt: 1.0 / 50.0, contact_distance: 0.01, clearance_range: 2.0, friction: 0.3 }
     }
 }
 
@@ -74,10 +69,7 @@ fn untag(data: u128) -> Option<ContactOther> {
 
 fn rect_collider(r: &Rect, user_data: u128) -> ColliderBuilder {
     ColliderBuilder::cuboid((r.size_x / 2.0) as f32, (r.size_y / 2.0) as f32)
-        .position(Pose::new(
-            Vector::new(r.cx as f32, r.cy as f32),
-            r.yaw as f32,
-        ))
+        .position(Pose::new(Vector::new(r.cx as f32, r.cy as f32), r.yaw as f32))
         .user_data(user_data)
 }
 
@@ -135,31 +127,19 @@ impl PhysicsSim {
     pub fn add_robot(&mut self, model: &RobotModel, pose: Pose2) -> RobotHandle {
         let index = self.robots.len();
         let body = RigidBodyBuilder::dynamic()
-            .pose(Pose::new(
-                Vector::new(pose.x as f32, pose.y as f32),
-                pose.yaw as f32,
-            ))
+            .pose(Pose::new(Vector::new(pose.x as f32, pose.y as f32), pose.yaw as f32))
             .linear_damping(0.0)
             .angular_damping(0.0);
         let shape = match model.footprint {
-            Footprint::Rect {
-                offset,
-                size_x,
-                size_y,
-            } => ColliderBuilder::cuboid((size_x / 2.0) as f32, (size_y / 2.0) as f32).position(
-                Pose::new(
-                    Vector::new(offset.x as f32, offset.y as f32),
-                    offset.yaw as f32,
-                ),
-            ),
-            Footprint::Circle { offset, radius } => ColliderBuilder::ball(radius as f32).position(
-                Pose::new(Vector::new(offset.x as f32, offset.y as f32), 0.0),
-            ),
+            Footprint::Rect { offset, size_x, size_y } => {
+                ColliderBuilder::cuboid((size_x / 2.0) as f32, (size_y / 2.0) as f32)
+                    .position(Pose::new(Vector::new(offset.x as f32, offset.y as f32), offset.yaw as f32))
+            }
+            Footprint::Circle { offset, radius } => ColliderBuilder::ball(radius as f32)
+                .position(Pose::new(Vector::new(offset.x as f32, offset.y as f32), 0.0)),
         };
-        let collider = shape
-            .mass(model.mass as f32)
-            .friction(self.config.friction as f32)
-            .user_data(tag(TAG_ROBOT, index));
+        let collider =
+            shape.mass(model.mass as f32).friction(self.config.friction as f32).user_data(tag(TAG_ROBOT, index));
         let (body, collider) = self.rapier.insert(body, collider);
         self.robots.push(RobotBody {
             body,
@@ -196,20 +176,13 @@ impl PhysicsSim {
     /// The robot's base_link pose in `map`.
     pub fn pose(&self, robot: RobotHandle) -> Pose2 {
         let p = self.rapier.bodies[self.robots[robot.0].body].position();
-        Pose2::new(
-            p.translation.x as f64,
-            p.translation.y as f64,
-            p.rotation.angle() as f64,
-        )
+        Pose2::new(p.translation.x as f64, p.translation.y as f64, p.rotation.angle() as f64)
     }
 
     /// Moves a robot (teleport), keeping its wheel state.
     pub fn set_pose(&mut self, robot: RobotHandle, pose: Pose2) {
         let b = &mut self.rapier.bodies[self.robots[robot.0].body];
-        b.set_position(
-            Pose::new(Vector::new(pose.x as f32, pose.y as f32), pose.yaw as f32),
-            true,
-        );
+        b.set_position(Pose::new(Vector::new(pose.x as f32, pose.y as f32), pose.yaw as f32), true);
         self.queries_fresh = false;
     }
 
@@ -219,10 +192,7 @@ impl PhysicsSim {
         let b = &self.rapier.bodies[self.robots[robot.0].body];
         let yaw = b.rotation().angle();
         let lv = b.linvel();
-        (
-            (lv.x * yaw.cos() + lv.y * yaw.sin()) as f64,
-            b.angvel() as f64,
-        )
+        ((lv.x * yaw.cos() + lv.y * yaw.sin()) as f64, b.angvel() as f64)
     }
 
     /// The drive's wheel rim speeds.
@@ -267,9 +237,7 @@ impl PhysicsSim {
     /// A scene query that sees everything but `robot` itself. Call [`Self::sync_queries`]
     /// first for exact results against moving robots.
     pub fn query_excluding(&self, robot: RobotHandle) -> QueryPipeline<'_> {
-        self.rapier.query_pipeline_with_filter(
-            QueryFilter::default().exclude_rigid_body(self.robots[robot.0].body),
-        )
+        self.rapier.query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(self.robots[robot.0].body))
     }
 
     /// Advances by one step of `config.dt`.
@@ -279,10 +247,7 @@ impl PhysicsSim {
             let (v, w) = actuate(&r.drive, &mut r.wheels, r.command.0, r.command.1, dt);
             let b = &mut self.rapier.bodies[r.body];
             let yaw = b.rotation().angle();
-            b.set_linvel(
-                Vector::new((v * yaw.cos() as f64) as f32, (v * yaw.sin() as f64) as f32),
-                true,
-            );
+            b.set_linvel(Vector::new((v * yaw.cos() as f64) as f32, (v * yaw.sin() as f64) as f32), true);
             b.set_angvel(w as f32, true);
         }
         self.rapier.step();
@@ -306,20 +271,15 @@ impl PhysicsSim {
                 if !pair.has_any_active_contact() {
                     continue;
                 }
-                let other = if pair.collider1 == r.collider {
-                    pair.collider2
-                } else {
-                    pair.collider1
-                };
+                let other = if pair.collider1 == r.collider { pair.collider2 } else { pair.collider1 };
                 let Some(co) = self.rapier.colliders.get(other) else {
                     continue;
                 };
                 let Some(kind) = untag(co.user_data) else {
                     continue;
                 };
-                let touching =
-                    query::distance(me.position(), me.shape(), co.position(), co.shape())
-                        .map_or(true, |d| d.distance <= eps);
+                let touching = query::distance(me.position(), me.shape(), co.position(), co.shape())
+                    .map_or(true, |d| d.distance <= eps);
                 if touching {
                     now.insert((i, kind));
                 }
@@ -338,11 +298,7 @@ impl PhysicsSim {
                 ContactOther::Robot(_) => r.robot_contacts += 1,
                 _ => r.static_contacts += 1,
             }
-            self.events.push(ContactEvent {
-                time: self.time,
-                robot: i,
-                other,
-            });
+            self.events.push(ContactEvent { time: self.time, robot: i, other });
         }
         self.touching = now;
     }
@@ -354,9 +310,7 @@ impl PhysicsSim {
             let co = &self.rapier.colliders[collider];
             let (pos, shape) = (*co.position(), co.shape());
             let aabb: Aabb = shape.compute_aabb(&pos).loosened(range);
-            let q = self
-                .rapier
-                .query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(body));
+            let q = self.rapier.query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(body));
             let mut best = range;
             for (_, other) in q.intersect_aabb_conservative(aabb) {
                 if let Ok(d) = query::distance(&pos, shape, other.position(), other.shape()) {

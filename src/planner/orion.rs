@@ -30,11 +30,7 @@ impl Planner for OrionPlanner {
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
         let obs: Vec<_> = agents
             .iter()
-            .map(|&a| {
-                view.observations[a]
-                    .as_ref()
-                    .ok_or_else(|| anyhow::anyhow!("no observation for agent {a}"))
-            })
+            .map(|&a| view.observations[a].as_ref().ok_or_else(|| anyhow::anyhow!("no observation for agent {a}")))
             .collect::<anyhow::Result<_>>()?;
         let outs = self.net.forward_batch(&obs);
         agents
@@ -42,9 +38,8 @@ impl Planner for OrionPlanner {
             .zip(obs.iter().zip(outs))
             .map(|(&a, (o, out))| {
                 let p = o.nodes[out.next_node_index];
-                let next = key_of_coords(p[0], p[1]).ok_or_else(|| {
-                    anyhow::anyhow!("agent {a}: network chose a non-lattice point {p:?}")
-                })?;
+                let next = key_of_coords(p[0], p[1])
+                    .ok_or_else(|| anyhow::anyhow!("agent {a}: network chose a non-lattice point {p:?}"))?;
                 Ok(Decision {
                     next,
                     option: out.option,

@@ -21,37 +21,23 @@ impl PlannerSpec {
     /// Checks the name and loads the weights a network planner needs.
     pub fn new(name: &str, weights: Option<&Path>) -> InputResult<Self> {
         match name {
-            "greedy" => Ok(PlannerSpec {
-                name: name.into(),
-                net: None,
-            }),
+            "greedy" => Ok(PlannerSpec { name: name.into(), net: None }),
             "orion" => {
                 let w = weights.ok_or_else(|| {
-                    InputError::new(
-                        "--weights",
-                        "the orion planner needs --weights FILE (.pth or .safetensors)",
-                    )
+                    InputError::new("--weights", "the orion planner needs --weights FILE (.pth or .safetensors)")
                 })?;
-                Ok(PlannerSpec {
-                    name: name.into(),
-                    net: Some(Arc::new(PolicyNet::load(w)?)),
-                })
+                Ok(PlannerSpec { name: name.into(), net: Some(Arc::new(PolicyNet::load(w)?)) })
             }
             other => Err(InputError::new(
                 "--planner",
-                format!(
-                    "unknown planner `{other}` (available: {})",
-                    PLANNER_NAMES.join(", ")
-                ),
+                format!("unknown planner `{other}` (available: {})", PLANNER_NAMES.join(", ")),
             )),
         }
     }
 
     pub fn build(&self) -> Box<dyn Planner> {
         match self.name.as_str() {
-            "orion" => Box::new(OrionPlanner::new(
-                self.net.clone().expect("orion spec holds weights"),
-            )),
+            "orion" => Box::new(OrionPlanner::new(self.net.clone().expect("orion spec holds weights"))),
             _ => Box::new(GreedyPlanner),
         }
     }

@@ -41,12 +41,7 @@ pub struct Decision {
 
 impl Decision {
     pub fn goto(next: NodeKey) -> Self {
-        Decision {
-            next,
-            option: 0,
-            logp: None,
-            termination_logit: None,
-        }
+        Decision { next, option: 0, logp: None, termination_logit: None }
     }
 }
 

@@ -98,8 +98,7 @@ pub enum MapTopic {
 }
 
 impl MapTopic {
-    pub const ALL: [MapTopic; 4] =
-        [MapTopic::Prior, MapTopic::Truth, MapTopic::Current, MapTopic::Combined];
+    pub const ALL: [MapTopic; 4] = [MapTopic::Prior, MapTopic::Truth, MapTopic::Current, MapTopic::Combined];
 
     pub fn topic(self) -> &'static str {
         match self {

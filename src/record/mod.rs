@@ -14,8 +14,8 @@ pub mod synthetic;
 pub use error::RecordError;
 pub use info::{RecordInfo, METADATA_NAME};
 pub use inputs::{
-    occupancy_from_codes, ros_occupancy, GridView, LidarParams, MapTopic, OdomSample, Pose2,
-    RobotStreams, RobotTf, ShelfBox,
+    occupancy_from_codes, ros_occupancy, GridView, LidarParams, MapTopic, OdomSample, Pose2, RobotStreams, RobotTf,
+    ShelfBox,
 };
 pub use qos::Qos;
 pub use rate::RateLimiter;

@@ -14,9 +14,9 @@ use super::error::RecordError;
 use super::info::{bag_metadata_yaml, RecordInfo, TopicCount, METADATA_NAME};
 use super::inputs::{GridView, MapTopic, OdomSample, Pose2, RobotStreams, RobotTf, ShelfBox};
 use super::msg::{
-    Clock, ColorRGBA, Covariance, Header, LaserScan, MapMetaData, Marker, MarkerArray,
-    OccupancyGrid, Odometry, Path as PathMsg, Point, PointStamped, Pose, PoseStamped, RosMessage,
-    TFMessage, Time, Transform, TransformStamped, Twist, Vector3,
+    Clock, ColorRGBA, Covariance, Header, LaserScan, MapMetaData, Marker, MarkerArray, OccupancyGrid, Odometry,
+    Path as PathMsg, Point, PointStamped, Pose, PoseStamped, RosMessage, TFMessage, Time, Transform, TransformStamped,
+    Twist, Vector3,
 };
 use super::qos::Qos;
 use super::schema::{full_definition, schema_name};
@@ -82,16 +82,9 @@ struct Sink {
 }
 
 impl Sink {
-    fn add_channel<M: RosMessage>(
-        &mut self,
-        topic: String,
-        qos: Qos,
-    ) -> Result<usize, RecordError> {
-        let schema_id = self.writer.add_schema(
-            &schema_name(M::TYPE),
-            "ros2msg",
-            full_definition(M::TYPE).as_bytes(),
-        )?;
+    fn add_channel<M: RosMessage>(&mut self, topic: String, qos: Qos) -> Result<usize, RecordError> {
+        let schema_id =
+            self.writer.add_schema(&schema_name(M::TYPE), "ros2msg", full_definition(M::TYPE).as_bytes())?;
         let mut metadata = std::collections::BTreeMap::new();
         metadata.insert("offered_qos_profiles".to_string(), qos.yaml(0));
         let id = self.writer.add_channel(schema_id, &topic, "cdr", &metadata)?;
@@ -105,12 +98,8 @@ impl Sink {
         cdr::serialize_into::<_, _, _, cdr::CdrLe>(&mut self.buf, msg, cdr::Infinite)?;
         let channel = &mut self.channels[ch];
         channel.sequence = channel.sequence.wrapping_add(1);
-        let header = MessageHeader {
-            channel_id: channel.id,
-            sequence: channel.sequence,
-            log_time: t_ns,
-            publish_time: t_ns,
-        };
+        let header =
+            MessageHeader { channel_id: channel.id, sequence: channel.sequence, log_time: t_ns, publish_time: t_ns };
         self.writer.write_to_known_channel(&header, &self.buf)?;
         self.counts[ch] += 1;
         self.payload_bytes += self.buf.len() as u64;
@@ -204,14 +193,11 @@ impl Recorder {
             (path.to_path_buf(), None)
         } else {
             std::fs::create_dir_all(path).map_err(|e| InputError::new(path, e.to_string()))?;
-            let name = path
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-                .unwrap_or_else(|| "recording".to_string());
+            let name =
+                path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "recording".to_string());
             (path.join(format!("{name}_0.mcap")), Some(path.to_path_buf()))
         };
-        let file =
-            File::create(&mcap_path).map_err(|e| InputError::new(&mcap_path, e.to_string()))?;
+        let file = File::create(&mcap_path).map_err(|e| InputError::new(&mcap_path, e.to_string()))?;
         let writer = WriteOptions::new()
             .profile("ros2")
             .library(LIBRARY)
@@ -233,18 +219,14 @@ impl Recorder {
             payload_bytes: 0,
             bounds: None,
         };
-        sink.writer.write_metadata(&Metadata {
-            name: METADATA_NAME.to_string(),
-            metadata: info.to_map(),
-        })?;
+        sink.writer.write_metadata(&Metadata { name: METADATA_NAME.to_string(), metadata: info.to_map() })?;
 
         let clock_ch = sink.add_channel::<Clock>("/clock".into(), Qos::Reliable)?;
         let tf_ch = sink.add_channel::<TFMessage>("/tf".into(), Qos::Tf)?;
         let tf_static_ch = sink.add_channel::<TFMessage>("/tf_static".into(), Qos::Latched)?;
         let mut map_ch = [0; 4];
         for m in MapTopic::ALL {
-            map_ch[m.index()] =
-                sink.add_channel::<OccupancyGrid>(m.topic().into(), Qos::Latched)?;
+            map_ch[m.index()] = sink.add_channel::<OccupancyGrid>(m.topic().into(), Qos::Latched)?;
         }
         let shelves_ch = sink.add_channel::<MarkerArray>("/shelves".into(), Qos::Latched)?;
 
@@ -256,10 +238,8 @@ impl Recorder {
             let laser_frame = format!("{ns}/laser");
             let scan_ch = sink.add_channel::<LaserScan>(format!("/{ns}/scan"), Qos::SensorData)?;
             let odom_ch = sink.add_channel::<Odometry>(format!("/{ns}/odom"), Qos::Reliable)?;
-            let truth_ch =
-                sink.add_channel::<PoseStamped>(format!("/{ns}/ground_truth_pose"), Qos::Reliable)?;
-            let way_point_ch =
-                sink.add_channel::<PointStamped>(format!("/{ns}/way_point"), Qos::Reliable)?;
+            let truth_ch = sink.add_channel::<PoseStamped>(format!("/{ns}/ground_truth_pose"), Qos::Reliable)?;
+            let way_point_ch = sink.add_channel::<PointStamped>(format!("/{ns}/way_point"), Qos::Reliable)?;
             let plan_ch = sink.add_channel::<PathMsg>(format!("/{ns}/plan"), Qos::Reliable)?;
             let l = &r.lidar;
             let scan = LaserScan {
@@ -339,13 +319,7 @@ impl Recorder {
 
     /// `/NAME/scan`: `ranges` has one value per beam (REP-117: `f32::INFINITY` where a beam
     /// has no return); `intensities` is empty or one per beam.
-    pub fn scan(
-        &mut self,
-        robot: usize,
-        t_ns: u64,
-        ranges: &[f32],
-        intensities: &[f32],
-    ) -> Result<(), RecordError> {
+    pub fn scan(&mut self, robot: usize, t_ns: u64, ranges: &[f32], intensities: &[f32]) -> Result<(), RecordError> {
         let r = self.robot(robot)?;
         let expected = r.streams.lidar.beams;
         if ranges.len() != expected {
@@ -369,25 +343,16 @@ impl Recorder {
         let m = &mut r.odom;
         m.header.stamp = Time::from_ns(t_ns);
         m.pose.pose = pose_of(s.pose);
-        m.pose.covariance =
-            Covariance::diagonal([s.pose_var[0], s.pose_var[1], 0.0, 0.0, 0.0, s.pose_var[2]]);
-        m.twist.twist = Twist {
-            linear: Vector3 { x: s.v, y: 0.0, z: 0.0 },
-            angular: Vector3 { x: 0.0, y: 0.0, z: s.w },
-        };
-        m.twist.covariance =
-            Covariance::diagonal([s.twist_var[0], 0.0, 0.0, 0.0, 0.0, s.twist_var[1]]);
+        m.pose.covariance = Covariance::diagonal([s.pose_var[0], s.pose_var[1], 0.0, 0.0, 0.0, s.pose_var[2]]);
+        m.twist.twist =
+            Twist { linear: Vector3 { x: s.v, y: 0.0, z: 0.0 }, angular: Vector3 { x: 0.0, y: 0.0, z: s.w } };
+        m.twist.covariance = Covariance::diagonal([s.twist_var[0], 0.0, 0.0, 0.0, 0.0, s.twist_var[1]]);
         let ch = r.odom_ch;
         self.sink.write(ch, t_ns, &self.robots[robot].odom)
     }
 
     /// `/NAME/ground_truth_pose`: the simulator's true pose in `map`.
-    pub fn ground_truth(
-        &mut self,
-        robot: usize,
-        t_ns: u64,
-        pose: Pose2,
-    ) -> Result<(), RecordError> {
+    pub fn ground_truth(&mut self, robot: usize, t_ns: u64, pose: Pose2) -> Result<(), RecordError> {
         let r = self.robot(robot)?;
         r.truth.header.stamp = Time::from_ns(t_ns);
         r.truth.pose = pose_of(pose);
@@ -396,13 +361,7 @@ impl Recorder {
     }
 
     /// `/NAME/way_point`: the waypoint the planner chose, in `map`.
-    pub fn way_point(
-        &mut self,
-        robot: usize,
-        t_ns: u64,
-        x: f64,
-        y: f64,
-    ) -> Result<(), RecordError> {
+    pub fn way_point(&mut self, robot: usize, t_ns: u64, x: f64, y: f64) -> Result<(), RecordError> {
         let r = self.robot(robot)?;
         r.way_point.header.stamp = Time::from_ns(t_ns);
         r.way_point.point = Point { x, y, z: 0.0 };
@@ -412,12 +371,7 @@ impl Recorder {
 
     /// `/NAME/plan`: the planned path through `points` (map frame); each pose faces the next
     /// point, the last keeps the heading of the final segment.
-    pub fn plan(
-        &mut self,
-        robot: usize,
-        t_ns: u64,
-        points: &[(f64, f64)],
-    ) -> Result<(), RecordError> {
+    pub fn plan(&mut self, robot: usize, t_ns: u64, points: &[(f64, f64)]) -> Result<(), RecordError> {
         let r = self.robot(robot)?;
         let stamp = Time::from_ns(t_ns);
         r.plan.header.stamp = stamp;
@@ -448,9 +402,7 @@ impl Recorder {
         if self.tf.transforms.len() != need {
             self.tf.transforms.clear();
             for r in &self.robots {
-                for (parent, child) in
-                    [(MAP_FRAME, &r.odom_frame), (r.odom_frame.as_str(), &r.base_frame)]
-                {
+                for (parent, child) in [(MAP_FRAME, &r.odom_frame), (r.odom_frame.as_str(), &r.base_frame)] {
                     self.tf.transforms.push(TransformStamped {
                         header: Header { stamp, frame_id: parent.to_string() },
                         child_frame_id: child.clone(),
@@ -492,12 +444,7 @@ impl Recorder {
 
     /// `/map/...` from a grid already in ROS values. The caller decides when a map changed
     /// (see [`super::RateLimiter`]).
-    pub fn map(
-        &mut self,
-        topic: MapTopic,
-        t_ns: u64,
-        grid: &GridView<'_>,
-    ) -> Result<(), RecordError> {
+    pub fn map(&mut self, topic: MapTopic, t_ns: u64, grid: &GridView<'_>) -> Result<(), RecordError> {
         let cells = grid.width as usize * grid.height as usize;
         if grid.data.len() != cells {
             return Err(RecordError::GridSize {
@@ -507,26 +454,14 @@ impl Recorder {
                 len: grid.data.len(),
             });
         }
-        self.set_map_info(
-            t_ns,
-            grid.width,
-            grid.height,
-            grid.resolution,
-            grid.origin_x,
-            grid.origin_y,
-        );
+        self.set_map_info(t_ns, grid.width, grid.height, grid.resolution, grid.origin_x, grid.origin_y);
         self.map.data.clear();
         self.map.data.extend_from_slice(grid.data);
         self.sink.write(self.map_ch[topic.index()], t_ns, &self.map)
     }
 
     /// `/map/...` from a grid of reference cell codes ([`super::ros_occupancy`] maps them).
-    pub fn map_codes(
-        &mut self,
-        topic: MapTopic,
-        t_ns: u64,
-        map: &MapInfo,
-    ) -> Result<(), RecordError> {
+    pub fn map_codes(&mut self, topic: MapTopic, t_ns: u64, map: &MapInfo) -> Result<(), RecordError> {
         let g = &map.grid;
         if g.data.len() != g.width * g.height {
             return Err(RecordError::GridSize {
@@ -536,14 +471,7 @@ impl Recorder {
                 len: g.data.len(),
             });
         }
-        self.set_map_info(
-            t_ns,
-            g.width as u32,
-            g.height as u32,
-            map.cell_size as f32,
-            map.origin_x,
-            map.origin_y,
-        );
+        self.set_map_info(t_ns, g.width as u32, g.height as u32, map.cell_size as f32, map.origin_x, map.origin_y);
         super::inputs::occupancy_from_codes(map, &mut self.map.data);
         self.sink.write(self.map_ch[topic.index()], t_ns, &self.map)
     }
@@ -597,27 +525,17 @@ impl Recorder {
     /// Writes the `rosbag2` Metadata record, the summary (Statistics, indexes) and the footer;
     /// for a bag directory also `metadata.yaml`.
     pub fn finish(mut self) -> Result<RecordSummary, RecordError> {
-        let file_name = self
-            .mcap_path
-            .file_name()
-            .map(|n| n.to_string_lossy().into_owned())
-            .unwrap_or_default();
+        let file_name = self.mcap_path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
         let topics: Vec<TopicCount<'_>> = self
             .sink
             .channels
             .iter()
             .zip(&self.sink.counts)
-            .map(|(c, &count)| TopicCount {
-                topic: &c.topic,
-                schema_name: schema_name(c.type_name),
-                qos: c.qos,
-                count,
-            })
+            .map(|(c, &count)| TopicCount { topic: &c.topic, schema_name: schema_name(c.type_name), qos: c.qos, count })
             .collect();
         let inner = bag_metadata_yaml(&file_name, self.sink.bounds, &topics, &self.info, 0);
         let nested = bag_metadata_yaml(&file_name, self.sink.bounds, &topics, &self.info, 2);
-        let summary_topics: Vec<(String, u64)> =
-            topics.iter().map(|t| (t.topic.to_string(), t.count)).collect();
+        let summary_topics: Vec<(String, u64)> = topics.iter().map(|t| (t.topic.to_string(), t.count)).collect();
         drop(topics);
         let mut rosbag2 = std::collections::BTreeMap::new();
         rosbag2.insert("serialized_metadata".to_string(), inner);

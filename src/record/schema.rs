@@ -7,12 +7,11 @@ use std::collections::{BTreeSet, HashSet};
 use super::msg::definition_of;
 
 /// The 80 `=` that separate definitions in a `ros2msg` schema.
-pub const DELIMITER: &str =
-    "================================================================================";
+pub const DELIMITER: &str = "================================================================================";
 
 const PRIMITIVES: &[&str] = &[
-    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32",
-    "uint32", "int64", "uint64", "string", "wstring",
+    "bool", "byte", "char", "float32", "float64", "int8", "uint8", "int16", "uint16", "int32", "uint32", "int64",
+    "uint64", "string", "wstring",
 ];
 
 /// The MCAP schema name of a type: `pkg/Type` becomes `pkg/msg/Type`.
@@ -64,8 +63,7 @@ pub fn full_definition(type_name: &str) -> String {
 }
 
 fn append(type_name: &str, seen: &mut HashSet<String>, out: &mut String) {
-    let text =
-        definition_of(type_name).unwrap_or_else(|| panic!("no message definition for {type_name}"));
+    let text = definition_of(type_name).unwrap_or_else(|| panic!("no message definition for {type_name}"));
     out.push_str(text);
     let package = type_name.split('/').next().unwrap_or("");
     for dep in dependencies(text, package) {
@@ -89,8 +87,7 @@ mod tests {
     fn every_type_resolves_and_lists_each_dependency_once() {
         for ty in ALL_TYPES {
             let full = full_definition(ty);
-            let mut names: Vec<&str> =
-                full.lines().filter_map(|l| l.strip_prefix("MSG: ")).collect();
+            let mut names: Vec<&str> = full.lines().filter_map(|l| l.strip_prefix("MSG: ")).collect();
             let n = names.len();
             names.sort();
             names.dedup();

@@ -28,8 +28,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::{
-    GridView, LidarParams, MapTopic, OdomSample, Pose2, RecordError, RecordInfo, RecordSummary,
-    Recorder, RecorderOptions, RobotStreams, RobotTf, ShelfBox,
+    GridView, LidarParams, MapTopic, OdomSample, Pose2, RecordError, RecordInfo, RecordSummary, Recorder,
+    RecorderOptions, RobotStreams, RobotTf, ShelfBox,
 };
 
 /// Sizes and rates of a synthetic run.
@@ -127,11 +127,7 @@ impl SyntheticLoad {
     }
 
     pub fn odom_pose(i: usize, k: u64) -> Pose2 {
-        Pose2::new(
-            1.0 + i as f64 + 0.01 * k as f64,
-            2.0 + 0.5 * i as f64,
-            0.1 * i as f64 + 0.001 * k as f64,
-        )
+        Pose2::new(1.0 + i as f64 + 0.01 * k as f64, 2.0 + 0.5 * i as f64, 0.1 * i as f64 + 0.001 * k as f64)
     }
 
     pub fn map_to_odom(i: usize) -> Pose2 {
@@ -151,21 +147,12 @@ impl SyntheticLoad {
     }
 
     pub fn shelf(q: usize) -> ShelfBox {
-        ShelfBox {
-            center: Pose2::new(2.0 * q as f64, 3.0, 0.1 * q as f64),
-            size_x: 1.0,
-            size_y: 0.5,
-            height: 2.0,
-        }
+        ShelfBox { center: Pose2::new(2.0 * q as f64, 3.0, 0.1 * q as f64), size_x: 1.0, size_y: 0.5, height: 2.0 }
     }
 
     /// Writes the run into `rec` (created with [`SyntheticLoad::robot_streams`]). `on_tick` runs
     /// after every tick (the crash test uses it to signal progress).
-    pub fn drive(
-        &self,
-        rec: &mut Recorder,
-        mut on_tick: impl FnMut(u64),
-    ) -> Result<(), RecordError> {
+    pub fn drive(&self, rec: &mut Recorder, mut on_tick: impl FnMut(u64)) -> Result<(), RecordError> {
         let tick_ns = self.tick_ns();
         let shelves: Vec<ShelfBox> = (0..self.shelves).map(Self::shelf).collect();
         let mut ranges = vec![0.0f32; self.beams];
@@ -184,13 +171,8 @@ impl SyntheticLoad {
                 let p = Self::odom_pose(i, k);
                 let d = Self::map_to_odom(i);
                 *link = RobotTf { map_to_odom: d, odom_to_base: p };
-                let sample = OdomSample {
-                    pose: p,
-                    v: 0.5,
-                    w: 0.05,
-                    pose_var: [0.01, 0.01, 0.001],
-                    twist_var: [0.001, 0.002],
-                };
+                let sample =
+                    OdomSample { pose: p, v: 0.5, w: 0.05, pose_var: [0.01, 0.01, 0.001], twist_var: [0.001, 0.002] };
                 rec.odom(i, t, &sample)?;
                 rec.ground_truth(i, t, Pose2::new(p.x + d.x, p.y + d.y, p.yaw))?;
                 if k.is_multiple_of(self.scan_every) {
@@ -234,11 +216,7 @@ impl SyntheticLoad {
     }
 
     /// Creates a recording at `path`, drives the whole run and finishes it.
-    pub fn record(
-        &self,
-        path: &Path,
-        options: &RecorderOptions,
-    ) -> Result<RecordSummary, RecordError> {
+    pub fn record(&self, path: &Path, options: &RecorderOptions) -> Result<RecordSummary, RecordError> {
         let mut rec = Recorder::create(path, &self.robot_streams(), &self.info(), options)?;
         self.drive(&mut rec, |_| {})?;
         rec.finish()
@@ -307,11 +285,7 @@ impl BenchReport {
 
 /// Records `load` into `path` and times it. Benchmark only: the wall clock measures the
 /// recorder, it never enters the recorded data.
-pub fn bench(
-    load: &SyntheticLoad,
-    path: &Path,
-    options: &RecorderOptions,
-) -> Result<BenchReport, RecordError> {
+pub fn bench(load: &SyntheticLoad, path: &Path, options: &RecorderOptions) -> Result<BenchReport, RecordError> {
     let start = Instant::now();
     let summary = load.record(path, options)?;
     let wall_seconds = start.elapsed().as_secs_f64();

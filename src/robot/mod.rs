@@ -3,7 +3,5 @@
 mod model;
 mod urdf;
 
-pub use model::{
-    DriveSpec, Footprint, LidarSpec, RobotModel, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL,
-};
+pub use model::{DriveSpec, Footprint, LidarSpec, RobotModel, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL};
 pub use urdf::{load_robot, parse_robot};

@@ -13,11 +13,7 @@ pub const DEFAULT_MAX_WHEEL_ACCEL: f64 = 1.0;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Footprint {
     /// A box: centre offset and yaw in base_link, extents along its own x and y (m).
-    Rect {
-        offset: Pose2,
-        size_x: f64,
-        size_y: f64,
-    },
+    Rect { offset: Pose2, size_x: f64, size_y: f64 },
     /// A cylinder or sphere: centre offset in base_link and radius (m).
     Circle { offset: Pose2, radius: f64 },
 }
@@ -26,11 +22,7 @@ impl Footprint {
     /// Radius of the smallest base_link-centred disc containing the footprint.
     pub fn bounding_radius(&self) -> f64 {
         match *self {
-            Footprint::Rect {
-                offset,
-                size_x,
-                size_y,
-            } => offset.x.hypot(offset.y) + 0.5 * size_x.hypot(size_y),
+            Footprint::Rect { offset, size_x, size_y } => offset.x.hypot(offset.y) + 0.5 * size_x.hypot(size_y),
             Footprint::Circle { offset, radius } => offset.x.hypot(offset.y) + radius,
         }
     }

@@ -17,9 +17,7 @@
 //!   `<pose>`. `samples`, `min_angle`, `max_angle`, `range/min`, `range/max` are required;
 //!   `update_rate` defaults to 10 Hz, `range/resolution` to 0, the noise to none.
 
-use super::model::{
-    DriveSpec, Footprint, LidarSpec, RobotModel, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL,
-};
+use super::model::{DriveSpec, Footprint, LidarSpec, RobotModel, DEFAULT_MAX_SPEED, DEFAULT_MAX_WHEEL_ACCEL};
 use crate::error::{InputError, InputResult};
 use crate::world::Pose2;
 use std::path::Path;
@@ -27,44 +25,28 @@ use urdf_rs::{Geometry, JointType, Robot};
 
 /// Reads a URDF file into a [`RobotModel`]. Errors name the file and the element.
 pub fn load_robot(path: &Path) -> InputResult<RobotModel> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::new(path, format!("cannot read URDF: {e}")))?;
+    let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read URDF: {e}")))?;
     parse_robot(path, &text)
 }
 
 /// Parses URDF text; `path` names the source in errors and in [`RobotModel::source`].
 pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
-    let doc = roxmltree::Document::parse(text)
-        .map_err(|e| InputError::new(path, format!("not well-formed XML: {e}")))?;
+    let doc =
+        roxmltree::Document::parse(text).map_err(|e| InputError::new(path, format!("not well-formed XML: {e}")))?;
     let root = doc.root_element();
     if !root.has_tag_name("robot") {
-        return Err(InputError::new(
-            path,
-            format!(
-                "root element is <{}>, expected <robot>",
-                root.tag_name().name()
-            ),
-        ));
+        return Err(InputError::new(path, format!("root element is <{}>, expected <robot>", root.tag_name().name())));
     }
-    let robot = urdf_rs::read_from_string(text).map_err(|e| {
-        InputError::new(
-            path,
-            format!("not a valid URDF: {}", e.to_string().replace('\n', " ")),
-        )
-    })?;
+    let robot = urdf_rs::read_from_string(text)
+        .map_err(|e| InputError::new(path, format!("not a valid URDF: {}", e.to_string().replace('\n', " "))))?;
     let err = |m: String| InputError::new(path, m);
 
     let base_name = if robot.links.iter().any(|l| l.name == "base_link") {
         "base_link".to_string()
     } else {
-        root_link(&robot)
-            .ok_or_else(|| err("no link found (expected <link name=\"base_link\">)".into()))?
+        root_link(&robot).ok_or_else(|| err("no link found (expected <link name=\"base_link\">)".into()))?
     };
-    let base = robot
-        .links
-        .iter()
-        .find(|l| l.name == base_name)
-        .expect("base link exists");
+    let base = robot.links.iter().find(|l| l.name == base_name).expect("base link exists");
     let footprint = base
         .collision
         .iter()
@@ -72,22 +54,24 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
             let offset = Pose2::new(c.origin.xyz[0], c.origin.xyz[1], c.origin.rpy[2]);
             match &c.geometry {
                 Geometry::Box { size } => Some(Footprint::Rect { offset, size_x: size[0], size_y: size[1] }),
-                Geometry::Cylinder { radius, .. } | Geometry::Sphere { radius } => Some(Footprint::Circle { offset, radius: *radius }),
+                Geometry::Cylinder { radius, .. } | Geometry::Sphere { radius } => {
+                    Some(Footprint::Circle { offset, radius: *radius })
+                }
                 Geometry::Capsule { radius, .. } => Some(Footprint::Circle { offset, radius: *radius }),
                 Geometry::Mesh { .. } => None,
             }
         })
-        .ok_or_else(|| err(format!("link[{base_name}]/collision: needs a <box>, <cylinder> or <sphere> geometry for the footprint")))?;
+        .ok_or_else(|| {
+            err(format!(
+                "link[{base_name}]/collision: needs a <box>, <cylinder> or <sphere> geometry for the footprint"
+            ))
+        })?;
     match footprint {
         Footprint::Rect { size_x, size_y, .. } if !(size_x > 0.0 && size_y > 0.0) => {
-            return Err(err(format!(
-                "link[{base_name}]/collision/geometry/box: size must be positive"
-            )));
+            return Err(err(format!("link[{base_name}]/collision/geometry/box: size must be positive")));
         }
         Footprint::Circle { radius, .. } if radius <= 0.0 => {
-            return Err(err(format!(
-                "link[{base_name}]/collision/geometry: radius must be positive"
-            )));
+            return Err(err(format!("link[{base_name}]/collision/geometry: radius must be positive")));
         }
         _ => {}
     }
@@ -97,57 +81,35 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
         .children()
         .filter(|n| n.has_tag_name("gazebo"))
         .flat_map(|g| g.children())
-        .find(|n| {
-            n.has_tag_name("plugin")
-                && n.attribute("filename")
-                    .is_some_and(|f| f.contains("diff_drive"))
-        });
+        .find(|n| n.has_tag_name("plugin") && n.attribute("filename").is_some_and(|f| f.contains("diff_drive")));
     let ptext = |names: &[&str]| -> Option<String> {
         let p = plugin?;
         names.iter().find_map(|name| {
-            p.children()
-                .find(|c| c.has_tag_name(*name))
-                .and_then(|c| c.text())
-                .map(|t| t.trim().to_string())
+            p.children().find(|c| c.has_tag_name(*name)).and_then(|c| c.text()).map(|t| t.trim().to_string())
         })
     };
     let pnum = |names: &[&str]| -> InputResult<Option<f64>> {
         match ptext(names) {
             None => Ok(None),
             Some(t) => t.parse::<f64>().map(Some).map_err(|_| {
-                err(format!(
-                    "gazebo/plugin[libgazebo_ros_diff_drive]/{}: expected a number, got \"{t}\"",
-                    names[0]
-                ))
+                err(format!("gazebo/plugin[libgazebo_ros_diff_drive]/{}: expected a number, got \"{t}\"", names[0]))
             }),
         }
     };
 
-    let continuous: Vec<&urdf_rs::Joint> = robot
-        .joints
-        .iter()
-        .filter(|j| matches!(j.joint_type, JointType::Continuous | JointType::Revolute))
-        .collect();
-    let find_joint = |name: &str, field: &str| -> InputResult<&urdf_rs::Joint> {
-        robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
-            err(format!(
-                "gazebo/plugin[libgazebo_ros_diff_drive]/{field}: no joint named \"{name}\""
-            ))
-        })
-    };
-    let (left, right) = match (
-        ptext(&["left_joint", "leftJoint"]),
-        ptext(&["right_joint", "rightJoint"]),
-    ) {
-        (Some(l), Some(r)) => (
-            find_joint(&l, "left_joint")?,
-            find_joint(&r, "right_joint")?,
-        ),
+    let continuous: Vec<&urdf_rs::Joint> =
+        robot.joints.iter().filter(|j| matches!(j.joint_type, JointType::Continuous | JointType::Revolute)).collect();
+    let find_joint =
+        |name: &str, field: &str| -> InputResult<&urdf_rs::Joint> {
+            robot.joints.iter().find(|j| j.name == name).ok_or_else(|| {
+                err(format!("gazebo/plugin[libgazebo_ros_diff_drive]/{field}: no joint named \"{name}\""))
+            })
+        };
+    let (left, right) = match (ptext(&["left_joint", "leftJoint"]), ptext(&["right_joint", "rightJoint"])) {
+        (Some(l), Some(r)) => (find_joint(&l, "left_joint")?, find_joint(&r, "right_joint")?),
         _ => {
-            let wheels: Vec<&&urdf_rs::Joint> = continuous
-                .iter()
-                .filter(|j| j.joint_type == JointType::Continuous)
-                .collect();
+            let wheels: Vec<&&urdf_rs::Joint> =
+                continuous.iter().filter(|j| j.joint_type == JointType::Continuous).collect();
             if wheels.len() != 2 {
                 return Err(err(format!(
                     "joint: expected two continuous wheel joints (or <left_joint>/<right_joint> in the diff-drive plugin), found {}",
@@ -173,7 +135,9 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
         None => (left.origin.xyz[1] - right.origin.xyz[1]).abs(),
     };
     if !(wheel_separation > 0.0 && wheel_separation.is_finite()) {
-        return Err(err(format!("gazebo/plugin/wheel_separation (or the wheel joint origins): must be positive, got {wheel_separation}")));
+        return Err(err(format!(
+            "gazebo/plugin/wheel_separation (or the wheel joint origins): must be positive, got {wheel_separation}"
+        )));
     }
     let wheel_radius = match pnum(&["wheel_diameter", "wheelDiameter"])? {
         Some(d) => d / 2.0,
@@ -185,25 +149,17 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
         })?,
     };
     if !(wheel_radius > 0.0 && wheel_radius.is_finite()) {
-        return Err(err(format!(
-            "gazebo/plugin/wheel_diameter: must be positive, got {}",
-            2.0 * wheel_radius
-        )));
+        return Err(err(format!("gazebo/plugin/wheel_diameter: must be positive, got {}", 2.0 * wheel_radius)));
     }
-    let limit_of = |j: &urdf_rs::Joint| {
-        (j.limit.velocity.is_finite() && j.limit.velocity > 0.0).then_some(j.limit.velocity)
-    };
+    let limit_of =
+        |j: &urdf_rs::Joint| (j.limit.velocity.is_finite() && j.limit.velocity > 0.0).then_some(j.limit.velocity);
     let max_wheel_speed = match (limit_of(left), limit_of(right)) {
         (Some(a), Some(b)) => a.min(b) * wheel_radius,
         (Some(a), None) | (None, Some(a)) => a * wheel_radius,
         (None, None) => DEFAULT_MAX_SPEED,
     };
     let max_wheel_accel = match pnum(&["max_wheel_acceleration", "wheelAcceleration"])? {
-        Some(a) if a < 0.0 => {
-            return Err(err(
-                "gazebo/plugin/max_wheel_acceleration: must not be negative".into(),
-            ))
-        }
+        Some(a) if a < 0.0 => return Err(err("gazebo/plugin/max_wheel_acceleration: must not be negative".into())),
         // 0 means "no limit" in gazebo_ros_diff_drive.
         Some(a) => {
             if a == 0.0 {
@@ -215,27 +171,14 @@ pub fn parse_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
         None => DEFAULT_MAX_WHEEL_ACCEL,
     };
     let max_wheel_torque = pnum(&["max_wheel_torque", "wheelTorque"])?;
-    let drive = DriveSpec {
-        wheel_separation,
-        wheel_radius,
-        max_wheel_speed,
-        max_wheel_accel,
-        max_wheel_torque,
-    };
+    let drive = DriveSpec { wheel_separation, wheel_radius, max_wheel_speed, max_wheel_accel, max_wheel_torque };
 
     let lidar = parse_lidar(path, &root, &robot, &base_name)?;
     let mut mass: f64 = robot.links.iter().map(|l| l.inertial.mass.value).sum();
     if mass <= 0.0 || !mass.is_finite() {
         mass = 1.0;
     }
-    Ok(RobotModel {
-        name: robot.name.clone(),
-        source: path.to_path_buf(),
-        footprint,
-        mass,
-        drive,
-        lidar,
-    })
+    Ok(RobotModel { name: robot.name.clone(), source: path.to_path_buf(), footprint, mass, drive, lidar })
 }
 
 fn child<'a, 'i>(node: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree::Node<'a, 'i>> {
@@ -244,11 +187,7 @@ fn child<'a, 'i>(node: roxmltree::Node<'a, 'i>, name: &str) -> Option<roxmltree:
 
 /// The link that is nobody's child.
 fn root_link(robot: &Robot) -> Option<String> {
-    robot
-        .links
-        .iter()
-        .find(|l| !robot.joints.iter().any(|j| j.child.link == l.name))
-        .map(|l| l.name.clone())
+    robot.links.iter().find(|l| !robot.joints.iter().any(|j| j.child.link == l.name)).map(|l| l.name.clone())
 }
 
 /// Pose (planar) and height of `link` in `base`, through the chain of parent joints.
@@ -266,44 +205,26 @@ fn link_in_base(robot: &Robot, base: &str, link: &str) -> Option<(Pose2, f64)> {
     let mut pose = Pose2::default();
     let mut z = 0.0;
     for j in chain.iter().rev() {
-        pose = pose.compose(&Pose2::new(
-            j.origin.xyz[0],
-            j.origin.xyz[1],
-            j.origin.rpy[2],
-        ));
+        pose = pose.compose(&Pose2::new(j.origin.xyz[0], j.origin.xyz[1], j.origin.rpy[2]));
         z += j.origin.xyz[2];
     }
     Some((pose, z))
 }
 
-fn parse_lidar(
-    path: &Path,
-    root: &roxmltree::Node,
-    robot: &Robot,
-    base: &str,
-) -> InputResult<LidarSpec> {
+fn parse_lidar(path: &Path, root: &roxmltree::Node, robot: &Robot, base: &str) -> InputResult<LidarSpec> {
     let err = |m: String| InputError::new(path, m);
-    let found = root
-        .children()
-        .filter(|n| n.has_tag_name("gazebo"))
-        .find_map(|g| {
-            let s = g.children().find(|c| {
-                c.has_tag_name("sensor")
-                    && matches!(c.attribute("type"), Some("ray") | Some("gpu_ray"))
-            })?;
-            Some((g, s))
-        });
+    let found = root.children().filter(|n| n.has_tag_name("gazebo")).find_map(|g| {
+        let s = g
+            .children()
+            .find(|c| c.has_tag_name("sensor") && matches!(c.attribute("type"), Some("ray") | Some("gpu_ray")))?;
+        Some((g, s))
+    });
     let (gz, sensor) = found.ok_or_else(|| {
         err("gazebo: no <gazebo reference=\"...\"><sensor type=\"ray\"> block (the LiDAR is required)".into())
     })?;
     let frame = gz
         .attribute("reference")
-        .ok_or_else(|| {
-            err(
-                "gazebo/sensor[type=ray]: the enclosing <gazebo> needs reference=\"<laser link>\""
-                    .into(),
-            )
-        })?
+        .ok_or_else(|| err("gazebo/sensor[type=ray]: the enclosing <gazebo> needs reference=\"<laser link>\"".into()))?
         .to_string();
     let here = format!("gazebo[reference={frame}]/sensor");
     let at = |p: &[&str]| -> Option<String> {
@@ -317,26 +238,20 @@ fn parse_lidar(
         match at(p) {
             None if required => Err(err(format!("{here}/{}: missing", p.join("/")))),
             None => Ok(None),
-            Some(t) => t.parse::<f64>().map(Some).map_err(|_| {
-                err(format!(
-                    "{here}/{}: expected a number, got \"{t}\"",
-                    p.join("/")
-                ))
-            }),
+            Some(t) => t
+                .parse::<f64>()
+                .map(Some)
+                .map_err(|_| err(format!("{here}/{}: expected a number, got \"{t}\"", p.join("/")))),
         }
     };
     let samples = num(&["ray", "scan", "horizontal", "samples"], true)?.unwrap();
     if samples < 1.0 || samples.fract() != 0.0 {
-        return Err(err(format!(
-            "{here}/ray/scan/horizontal/samples: must be a positive integer, got {samples}"
-        )));
+        return Err(err(format!("{here}/ray/scan/horizontal/samples: must be a positive integer, got {samples}")));
     }
     let min_angle = num(&["ray", "scan", "horizontal", "min_angle"], true)?.unwrap();
     let max_angle = num(&["ray", "scan", "horizontal", "max_angle"], true)?.unwrap();
     if !(min_angle.is_finite() && max_angle.is_finite()) {
-        return Err(err(format!(
-            "{here}/ray/scan/horizontal: min_angle and max_angle must be finite numbers"
-        )));
+        return Err(err(format!("{here}/ray/scan/horizontal: min_angle and max_angle must be finite numbers")));
     }
     if max_angle < min_angle {
         return Err(err(format!(
@@ -346,58 +261,38 @@ fn parse_lidar(
     let range_min = num(&["ray", "range", "min"], true)?.unwrap();
     let range_max = num(&["ray", "range", "max"], true)?.unwrap();
     if !(range_min >= 0.0 && range_max > range_min) {
-        return Err(err(format!(
-            "{here}/ray/range: need 0 <= min < max, got min {range_min}, max {range_max}"
-        )));
+        return Err(err(format!("{here}/ray/range: need 0 <= min < max, got min {range_min}, max {range_max}")));
     }
     let range_resolution = num(&["ray", "range", "resolution"], false)?.unwrap_or(0.0);
     let update_rate = num(&["update_rate"], false)?.unwrap_or(10.0);
     if update_rate.is_nan() || update_rate <= 0.0 {
-        return Err(err(format!(
-            "{here}/update_rate: must be positive, got {update_rate}"
-        )));
+        return Err(err(format!("{here}/update_rate: must be positive, got {update_rate}")));
     }
     let (mut noise_mean, mut noise_stddev) = (0.0, 0.0);
     if let Some(noise) = child(sensor, "ray").and_then(|r| child(r, "noise")) {
-        let kind = child(noise, "type")
-            .and_then(|t| t.text())
-            .map(|t| t.trim().to_string())
-            .unwrap_or_default();
+        let kind = child(noise, "type").and_then(|t| t.text()).map(|t| t.trim().to_string()).unwrap_or_default();
         if kind != "gaussian" && kind != "none" {
-            return Err(err(format!(
-                "{here}/ray/noise/type: expected \"gaussian\" or \"none\", got \"{kind}\""
-            )));
+            return Err(err(format!("{here}/ray/noise/type: expected \"gaussian\" or \"none\", got \"{kind}\"")));
         }
         if kind == "gaussian" {
             noise_mean = num(&["ray", "noise", "mean"], false)?.unwrap_or(0.0);
             noise_stddev = num(&["ray", "noise", "stddev"], false)?.unwrap_or(0.0);
             if noise_stddev < 0.0 {
-                return Err(err(format!(
-                    "{here}/ray/noise/stddev: must not be negative"
-                )));
+                return Err(err(format!("{here}/ray/noise/stddev: must not be negative")));
             }
         }
     }
-    let (link_pose, link_z) = link_in_base(robot, base, &frame).ok_or_else(|| {
-        err(format!(
-            "gazebo[reference={frame}]: no link \"{frame}\" connected to {base} by joints"
-        ))
-    })?;
+    let (link_pose, link_z) = link_in_base(robot, base, &frame)
+        .ok_or_else(|| err(format!("gazebo[reference={frame}]: no link \"{frame}\" connected to {base} by joints")))?;
     let (mut pose, mut height) = (link_pose, link_z);
     if let Some(p) = at(&["pose"]) {
         let v: Vec<f64> = p
             .split_whitespace()
             .map(|s| s.parse::<f64>())
             .collect::<Result<_, _>>()
-            .map_err(|_| {
-                err(format!(
-                    "{here}/pose: expected six numbers \"x y z roll pitch yaw\", got \"{p}\""
-                ))
-            })?;
+            .map_err(|_| err(format!("{here}/pose: expected six numbers \"x y z roll pitch yaw\", got \"{p}\"")))?;
         if v.len() != 6 {
-            return Err(err(format!(
-                "{here}/pose: expected six numbers \"x y z roll pitch yaw\", got \"{p}\""
-            )));
+            return Err(err(format!("{here}/pose: expected six numbers \"x y z roll pitch yaw\", got \"{p}\"")));
         }
         pose = pose.compose(&Pose2::new(v[0], v[1], v[5]));
         height += v[2];

@@ -131,10 +131,7 @@ fn positive(path: &Path, field: &str, v: f64) -> InputResult<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(InputError::new(
-            path,
-            format!("{field}: must be a positive number, got {v}"),
-        ))
+        Err(InputError::new(path, format!("{field}: must be a positive number, got {v}")))
     }
 }
 
@@ -152,10 +149,7 @@ fn existing(path: &Path, field: &str, rel: &str) -> InputResult<PathBuf> {
     if p.is_file() {
         Ok(p)
     } else {
-        Err(InputError::new(
-            path,
-            format!("{field}: file not found ({})", p.display()),
-        ))
+        Err(InputError::new(path, format!("{field}: file not found ({})", p.display())))
     }
 }
 
@@ -169,18 +163,12 @@ impl Scenario {
 
     /// Parses scenario text; relative paths are resolved against `path`'s folder.
     pub fn from_toml(path: &Path, text: &str) -> InputResult<Scenario> {
-        let f: ScenarioFile =
-            toml::from_str(text).map_err(|e| crate::world::toml_error(path, text, &e))?;
+        let f: ScenarioFile = toml::from_str(text).map_err(|e| crate::world::toml_error(path, text, &e))?;
         let world = existing(path, "world", &f.world)?;
         let time_limit = positive(path, "time_limit", f.time_limit)?;
         let map_resolution = positive(path, "map_resolution", f.map_resolution.unwrap_or(0.4))?;
-        let waypoint_tolerance = positive(
-            path,
-            "waypoint_tolerance",
-            f.waypoint_tolerance.unwrap_or(0.5),
-        )?;
-        let decision_timeout =
-            positive(path, "decision_timeout", f.decision_timeout.unwrap_or(20.0))?;
+        let waypoint_tolerance = positive(path, "waypoint_tolerance", f.waypoint_tolerance.unwrap_or(0.5))?;
+        let decision_timeout = positive(path, "decision_timeout", f.decision_timeout.unwrap_or(20.0))?;
         if !KNOWN_PLANNERS.contains(&f.planner.name.as_str()) {
             return Err(InputError::new(
                 path,
@@ -194,24 +182,14 @@ impl Scenario {
         let weights = match &f.planner.weights {
             Some(w) => Some(existing(path, "planner.weights", w)?),
             None if f.planner.name == "orion" => {
-                return Err(InputError::new(
-                    path,
-                    "planner.weights: required for planner \"orion\"",
-                ));
+                return Err(InputError::new(path, "planner.weights: required for planner \"orion\""));
             }
             None => None,
         };
         let rates = f.rates.as_ref();
-        let physics_hz = positive(
-            path,
-            "rates.physics_hz",
-            rates.and_then(|r| r.physics_hz).unwrap_or(50.0),
-        )?;
+        let physics_hz = positive(path, "rates.physics_hz", rates.and_then(|r| r.physics_hz).unwrap_or(50.0))?;
         if physics_hz < 50.0 {
-            return Err(InputError::new(
-                path,
-                format!("rates.physics_hz: must be at least 50, got {physics_hz}"),
-            ));
+            return Err(InputError::new(path, format!("rates.physics_hz: must be at least 50, got {physics_hz}")));
         }
         let lidar_hz = match rates.and_then(|r| r.lidar_hz) {
             Some(v) => Some(positive(path, "rates.lidar_hz", v)?),
@@ -237,16 +215,10 @@ impl Scenario {
         if lidar.samples == Some(0) {
             return Err(InputError::new(path, "lidar.samples: must be at least 1"));
         }
-        for (k, v) in [
-            ("lidar.range_min", lidar.range_min),
-            ("lidar.range_max", lidar.range_max),
-        ] {
+        for (k, v) in [("lidar.range_min", lidar.range_min), ("lidar.range_max", lidar.range_max)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(InputError::new(
-                        path,
-                        format!("{k}: must be a finite number >= 0, got {v}"),
-                    ));
+                    return Err(InputError::new(path, format!("{k}: must be a finite number >= 0, got {v}")));
                 }
             }
         }
@@ -255,10 +227,7 @@ impl Scenario {
             return Err(InputError::new(path, format!("lidar.noise.{k}: {m}")));
         }
         if f.robots.is_empty() {
-            return Err(InputError::new(
-                path,
-                "robots: at least one [[robots]] entry is required",
-            ));
+            return Err(InputError::new(path, "robots: at least one [[robots]] entry is required"));
         }
         let mut robots = Vec::new();
         for (i, r) in f.robots.iter().enumerate() {
@@ -279,10 +248,7 @@ impl Scenario {
             }
             let name = r.name.clone().unwrap_or_else(|| format!("robot_{i}"));
             if robots.iter().any(|o: &RobotSpec| o.name == name) {
-                return Err(InputError::new(
-                    path,
-                    format!("robots[{i}].name: \"{name}\" is used twice"),
-                ));
+                return Err(InputError::new(path, format!("robots[{i}].name: \"{name}\" is used twice")));
             }
             robots.push(RobotSpec {
                 name,
@@ -291,11 +257,10 @@ impl Scenario {
                 target: r.target.map(|t| (t[0], t[1])),
             });
         }
-        let name = f.name.clone().unwrap_or_else(|| {
-            path.file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_default()
-        });
+        let name = f
+            .name
+            .clone()
+            .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
         Ok(Scenario {
             path: path.to_path_buf(),
             name,
@@ -305,10 +270,7 @@ impl Scenario {
             map_resolution,
             waypoint_tolerance,
             decision_timeout,
-            planner: PlannerSpec {
-                name: f.planner.name.clone(),
-                weights,
-            },
+            planner: PlannerSpec { name: f.planner.name.clone(), weights },
             physics_hz,
             lidar,
             noise,
@@ -340,17 +302,10 @@ impl Scenario {
                 ));
             }
             if cfg.angle_max < cfg.angle_min {
-                return Err(InputError::new(
-                    path,
-                    format!("lidar: robots[{i}] ends up with angle_max < angle_min"),
-                ));
+                return Err(InputError::new(path, format!("lidar: robots[{i}] ends up with angle_max < angle_min")));
             }
         }
-        Ok(LoadedScenario {
-            scenario,
-            world,
-            models,
-        })
+        Ok(LoadedScenario { scenario, world, models })
     }
 
     /// Starts and targets inside the bounds and clear of ground-truth obstacles; robots apart.
@@ -428,9 +383,6 @@ impl Scenario {
 
     /// Physics settings at the scenario's rate.
     pub fn physics_config(&self) -> PhysicsConfig {
-        PhysicsConfig {
-            dt: 1.0 / self.physics_hz,
-            ..PhysicsConfig::default()
-        }
+        PhysicsConfig { dt: 1.0 / self.physics_hz, ..PhysicsConfig::default() }
     }
 }

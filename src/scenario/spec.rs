@@ -79,11 +79,7 @@ impl Default for NoiseOverrides {
 impl NoiseOverrides {
     /// The noise for a robot whose URDF noise is `urdf`.
     pub fn resolve(&self, urdf: LidarNoise) -> LidarNoise {
-        let mut n = if self.from_urdf {
-            urdf
-        } else {
-            LidarNoise::none()
-        };
+        let mut n = if self.from_urdf { urdf } else { LidarNoise::none() };
         macro_rules! take {
             ($($f:ident),*) => { $( if let Some(v) = self.$f { n.$f = v; } )* };
         }

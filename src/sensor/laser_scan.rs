@@ -73,11 +73,7 @@ impl LaserScan {
     /// The laser pose in `map` when beam `i` was measured (interpolated along the sweep).
     pub fn beam_origin(&self, i: usize) -> Pose2 {
         let n = self.ranges.len();
-        let t = if n > 1 {
-            i as f64 / (n - 1) as f64
-        } else {
-            0.0
-        };
+        let t = if n > 1 { i as f64 / (n - 1) as f64 } else { 0.0 };
         self.sensor_pose.interpolate(&self.sensor_pose_end, t)
     }
 }

@@ -85,11 +85,7 @@ pub fn scan(
     let (laser_start, time_increment, stamp) = if noise.motion_distortion {
         let ti = scan_time / n as f64;
         let start = sweep.base_start.compose(&cfg.mount);
-        (
-            start.interpolate(&laser_end, 1.0 / n as f64),
-            ti,
-            sweep.end_time - scan_time + ti,
-        )
+        (start.interpolate(&laser_end, 1.0 / n as f64), ti, sweep.end_time - scan_time + ti)
     } else {
         (laser_end, 0.0, sweep.end_time)
     };
@@ -103,13 +99,7 @@ pub fn scan(
             laser_end
         };
         let (z_ang, u_drop, u_spur, u_spur_r, z_rng): (f64, f64, f64, f64, f64) = if random {
-            (
-                rng.sample(StandardNormal),
-                rng.random(),
-                rng.random(),
-                rng.random(),
-                rng.sample(StandardNormal),
-            )
+            (rng.sample(StandardNormal), rng.random(), rng.random(), rng.random(), rng.sample(StandardNormal))
         } else {
             (0.0, 1.0, 1.0, 0.0, 0.0)
         };
@@ -118,9 +108,7 @@ pub fn scan(
             Vector::new(origin.x as f32, origin.y as f32),
             Vector::new(bearing.cos() as f32, bearing.sin() as f32),
         );
-        let truth = query
-            .cast_ray(&ray, cfg.range_max as f32, true)
-            .map(|(_, toi)| toi as f64);
+        let truth = query.cast_ray(&ray, cfg.range_max as f32, true).map(|(_, toi)| toi as f64);
         let mut r = if u_drop < noise.dropout { None } else { truth };
         if u_spur < noise.spurious {
             let hi = r.unwrap_or(cfg.range_max);

@@ -20,9 +20,7 @@ pub fn stream_rng(seed: u64, index: u64, purpose: &str) -> ChaCha8Rng {
         h ^= b as u64;
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
-    let base = splitmix64(seed)
-        ^ splitmix64(index.wrapping_add(0x5851_F42D_4C95_7F2D)).rotate_left(17)
-        ^ h;
+    let base = splitmix64(seed) ^ splitmix64(index.wrapping_add(0x5851_F42D_4C95_7F2D)).rotate_left(17) ^ h;
     let mut key = [0u8; 32];
     let mut s = base;
     for chunk in key.chunks_mut(8) {

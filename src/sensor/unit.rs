@@ -50,18 +50,8 @@ impl LidarUnit {
     /// `sim.sync_queries()` once before scanning a batch of robots.
     pub fn scan(&mut self, sim: &PhysicsSim, robot: RobotHandle) -> LaserScan {
         let now = sim.pose(robot);
-        let sweep = Sweep {
-            end_time: sim.time(),
-            base_start: self.last_pose,
-            base_end: now,
-        };
-        let s = scan(
-            &self.config,
-            &self.noise,
-            &sim.query_excluding(robot),
-            &sweep,
-            &mut self.rng,
-        );
+        let sweep = Sweep { end_time: sim.time(), base_start: self.last_pose, base_end: now };
+        let s = scan(&self.config, &self.noise, &sim.query_excluding(robot), &sweep, &mut self.rng);
         self.last_pose = now;
         self.next_time += self.config.scan_time();
         s

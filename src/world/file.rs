@@ -124,8 +124,8 @@ pub(crate) fn toml_error(path: &Path, text: &str, err: &toml::de::Error) -> Inpu
 /// Reads and validates a world file. Errors name the file and the field, e.g.
 /// `worlds/x.toml: shelves[2].size: must be positive`.
 pub fn load_world(path: &Path) -> InputResult<World> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| InputError::new(path, format!("cannot read world file: {e}")))?;
+    let text =
+        std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read world file: {e}")))?;
     parse_world(path, &text)
 }
 
@@ -140,28 +140,16 @@ fn rect_of(path: &Path, field: &str, r: &RectFile) -> InputResult<Rect> {
     check_finite(path, &format!("{field}.center"), &r.center)?;
     check_size(path, &format!("{field}.size"), &r.size)?;
     if !r.yaw.is_finite() {
-        return Err(InputError::new(
-            path,
-            format!("{field}.yaw: must be a finite number (radians)"),
-        ));
+        return Err(InputError::new(path, format!("{field}.yaw: must be a finite number (radians)")));
     }
-    Ok(Rect::new(
-        r.center[0],
-        r.center[1],
-        r.yaw,
-        r.size[0],
-        r.size[1],
-    ))
+    Ok(Rect::new(r.center[0], r.center[1], r.yaw, r.size[0], r.size[1]))
 }
 
 fn check_finite(path: &Path, field: &str, v: &[f64]) -> InputResult<()> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
     } else {
-        Err(InputError::new(
-            path,
-            format!("{field}: must be finite numbers"),
-        ))
+        Err(InputError::new(path, format!("{field}: must be finite numbers")))
     }
 }
 
@@ -169,10 +157,7 @@ fn check_size(path: &Path, field: &str, v: &[f64; 2]) -> InputResult<()> {
     if v.iter().all(|x| x.is_finite() && *x > 0.0) {
         Ok(())
     } else {
-        Err(InputError::new(
-            path,
-            format!("{field}: must be positive (metres), got {v:?}"),
-        ))
+        Err(InputError::new(path, format!("{field}: must be positive (metres), got {v:?}")))
     }
 }
 
@@ -196,10 +181,7 @@ fn expand(
         check_finite(path, &format!("{field}.step"), &row.step)?;
         check_size(path, &format!("{field}.size"), &row.size)?;
         if row.count == 0 {
-            return Err(InputError::new(
-                path,
-                format!("{field}.count: must be at least 1"),
-            ));
+            return Err(InputError::new(path, format!("{field}.count: must be at least 1")));
         }
         for k in 0..row.count {
             let rect = Rect::new(
@@ -233,17 +215,10 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
     check_finite(path, "bounds.min", &f.bounds.min)?;
     check_finite(path, "bounds.max", &f.bounds.max)?;
     if f.bounds.max[0] <= f.bounds.min[0] || f.bounds.max[1] <= f.bounds.min[1] {
-        return Err(InputError::new(
-            path,
-            "bounds: max must be greater than min on both axes",
-        ));
+        return Err(InputError::new(path, "bounds: max must be greater than min on both axes"));
     }
-    let bounds = Bounds {
-        min_x: f.bounds.min[0],
-        min_y: f.bounds.min[1],
-        max_x: f.bounds.max[0],
-        max_y: f.bounds.max[1],
-    };
+    let bounds =
+        Bounds { min_x: f.bounds.min[0], min_y: f.bounds.min[1], max_x: f.bounds.max[0], max_y: f.bounds.max[1] };
     let shelves = expand(path, "", &f.shelves, &f.shelf_rows, &bounds)?;
     let mut obstacles = Vec::new();
     for (i, r) in f.obstacles.iter().enumerate() {
@@ -258,17 +233,11 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
         check_finite(path, &format!("{field}.min"), &a.min)?;
         check_finite(path, &format!("{field}.max"), &a.max)?;
         if a.max[0] <= a.min[0] || a.max[1] <= a.min[1] {
-            return Err(InputError::new(
-                path,
-                format!("{field}: max must be greater than min"),
-            ));
+            return Err(InputError::new(path, format!("{field}: max must be greater than min")));
         }
         let rect = Rect::from_min_max(a.min[0], a.min[1], a.max[0], a.max[1]);
         check_inside(path, &field, &rect, &bounds)?;
-        start_areas.push(StartArea {
-            name: a.name.clone(),
-            rect,
-        });
+        start_areas.push(StartArea { name: a.name.clone(), rect });
     }
     let mut prior_changes = None;
     let prior = match &f.prior {
@@ -281,9 +250,8 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
                         "prior: mode \"derive\" takes no shelf lists (use mode = \"list\")",
                     ));
                 }
-                let seed = p.seed.ok_or_else(|| {
-                    InputError::new(path, "prior.seed: required when mode = \"derive\"")
-                })?;
+                let seed =
+                    p.seed.ok_or_else(|| InputError::new(path, "prior.seed: required when mode = \"derive\""))?;
                 let pert = Perturbation {
                     seed,
                     moved: p.moved.unwrap_or(0),
@@ -293,16 +261,10 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
                     min_gap: p.min_gap.unwrap_or(0.6),
                 };
                 if !(pert.max_shift.is_finite() && pert.max_shift > 0.0) {
-                    return Err(InputError::new(
-                        path,
-                        "prior.max_shift: must be positive (metres)",
-                    ));
+                    return Err(InputError::new(path, "prior.max_shift: must be positive (metres)"));
                 }
                 if !(pert.min_gap.is_finite() && pert.min_gap >= 0.0) {
-                    return Err(InputError::new(
-                        path,
-                        "prior.min_gap: must be zero or positive (metres)",
-                    ));
+                    return Err(InputError::new(path, "prior.min_gap: must be zero or positive (metres)"));
                 }
                 if pert.moved + pert.removed > shelves.len() {
                     return Err(InputError::new(
@@ -320,8 +282,7 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
                 prior
             }
             "list" => {
-                if p.seed.is_some() || p.moved.is_some() || p.added.is_some() || p.removed.is_some()
-                {
+                if p.seed.is_some() || p.moved.is_some() || p.added.is_some() || p.removed.is_some() {
                     return Err(InputError::new(
                         path,
                         "prior: mode \"list\" takes no perturbation counts (use mode = \"derive\")",
@@ -341,19 +302,9 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
             }
         },
     };
-    let name = f.name.clone().unwrap_or_else(|| {
-        path.file_stem()
-            .map(|s| s.to_string_lossy().into_owned())
-            .unwrap_or_default()
-    });
-    Ok(World {
-        name,
-        bounds,
-        walls: f.walls.unwrap_or(true),
-        shelves,
-        obstacles,
-        prior,
-        start_areas,
-        prior_changes,
-    })
+    let name = f
+        .name
+        .clone()
+        .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
+    Ok(World { name, bounds, walls: f.walls.unwrap_or(true), shelves, obstacles, prior, start_areas, prior_changes })
 }

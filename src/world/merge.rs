@@ -14,8 +14,7 @@ pub fn merge_occupied(map: &MapInfo, code: u8) -> Vec<Rect> {
     let (w, h) = (g.width, g.height);
     let mut covered = vec![false; w * h];
     let mut out = Vec::new();
-    let is_free_slot =
-        |covered: &Vec<bool>, c: usize, r: usize| g.data[r * w + c] == code && !covered[r * w + c];
+    let is_free_slot = |covered: &Vec<bool>, c: usize, r: usize| g.data[r * w + c] == code && !covered[r * w + c];
     for r in 0..h {
         let mut c = 0;
         while c < w {

@@ -67,20 +67,10 @@ pub fn perturb(
             return false;
         }
         let grown = cand.inflated(p.min_gap);
-        let others = prior
-            .iter()
-            .enumerate()
-            .filter(|(k, _)| Some(*k) != skip)
-            .filter_map(|(_, r)| r.as_ref());
-        !others
-            .chain(extra.iter())
-            .chain(keep_clear.iter())
-            .any(|o| grown.overlaps(o, 0.0))
+        let others = prior.iter().enumerate().filter(|(k, _)| Some(*k) != skip).filter_map(|(_, r)| r.as_ref());
+        !others.chain(extra.iter()).chain(keep_clear.iter()).any(|o| grown.overlaps(o, 0.0))
     };
-    let mut report = PerturbationReport {
-        removed,
-        ..Default::default()
-    };
+    let mut report = PerturbationReport { removed, ..Default::default() };
     let mut moved = Vec::new();
     for &i in &to_move {
         let base = truth[i];
@@ -90,11 +80,7 @@ pub fn perturb(
             if dx.hypot(dy) < 0.25 * p.max_shift {
                 continue; // too small to be a real discrepancy at map resolution
             }
-            let cand = Rect {
-                cx: base.cx + dx,
-                cy: base.cy + dy,
-                ..base
-            };
+            let cand = Rect { cx: base.cx + dx, cy: base.cy + dy, ..base };
             if fits(&cand, &prior, Some(i), &[]) {
                 prior[i] = Some(cand);
                 moved.push(i);

@@ -12,11 +12,7 @@ pub const DEFAULT_RESOLUTION: f64 = 0.4;
 /// does not count, so cell-aligned rectangles map back onto exactly their cells.
 /// The grid origin is the bounds' minimum corner; the grid covers the bounds rounded up to
 /// whole cells.
-pub fn rasterize<'a>(
-    rects: impl IntoIterator<Item = &'a Rect>,
-    bounds: &Bounds,
-    cell_size: f64,
-) -> MapInfo {
+pub fn rasterize<'a>(rects: impl IntoIterator<Item = &'a Rect>, bounds: &Bounds, cell_size: f64) -> MapInfo {
     assert!(cell_size > 0.0, "cell size must be positive");
     let width = ((bounds.width() / cell_size) - 1e-9).ceil().max(1.0) as usize;
     let height = ((bounds.height() / cell_size) - 1e-9).ceil().max(1.0) as usize;
@@ -36,10 +32,7 @@ pub fn rasterize<'a>(
                 let cx0 = ox + c as f64 * cell_size;
                 let cy0 = oy + r as f64 * cell_size;
                 let hit = if axis_aligned {
-                    x0 < cx0 + cell_size - EPS
-                        && x1 > cx0 + EPS
-                        && y0 < cy0 + cell_size - EPS
-                        && y1 > cy0 + EPS
+                    x0 < cx0 + cell_size - EPS && x1 > cx0 + EPS && y0 < cy0 + cell_size - EPS && y1 > cy0 + EPS
                 } else {
                     let cell = Rect::from_min_max(cx0, cy0, cx0 + cell_size, cy0 + cell_size);
                     rect.overlaps(&cell, EPS)
@@ -50,10 +43,5 @@ pub fn rasterize<'a>(
             }
         }
     }
-    MapInfo {
-        grid,
-        origin_x: ox,
-        origin_y: oy,
-        cell_size,
-    }
+    MapInfo { grid, origin_x: ox, origin_y: oy, cell_size }
 }

@@ -13,43 +13,25 @@ pub struct Rect {
 
 impl Rect {
     pub fn new(cx: f64, cy: f64, yaw: f64, size_x: f64, size_y: f64) -> Self {
-        Rect {
-            cx,
-            cy,
-            yaw,
-            size_x,
-            size_y,
-        }
+        Rect { cx, cy, yaw, size_x, size_y }
     }
 
     /// An axis-aligned rectangle from its corners.
     pub fn from_min_max(min_x: f64, min_y: f64, max_x: f64, max_y: f64) -> Self {
-        Rect::new(
-            (min_x + max_x) / 2.0,
-            (min_y + max_y) / 2.0,
-            0.0,
-            max_x - min_x,
-            max_y - min_y,
-        )
+        Rect::new((min_x + max_x) / 2.0, (min_y + max_y) / 2.0, 0.0, max_x - min_x, max_y - min_y)
     }
 
     /// The four corners, counter-clockwise.
     pub fn corners(&self) -> [(f64, f64); 4] {
         let (s, c) = self.yaw.sin_cos();
         let (hx, hy) = (self.size_x / 2.0, self.size_y / 2.0);
-        [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
-            .map(|(x, y)| (self.cx + c * x - s * y, self.cy + s * x + c * y))
+        [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)].map(|(x, y)| (self.cx + c * x - s * y, self.cy + s * x + c * y))
     }
 
     /// The axis-aligned bounding box `(min_x, min_y, max_x, max_y)`.
     pub fn aabb(&self) -> (f64, f64, f64, f64) {
         let cs = self.corners();
-        let mut b = (
-            f64::INFINITY,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NEG_INFINITY,
-        );
+        let mut b = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
         for (x, y) in cs {
             b.0 = b.0.min(x);
             b.1 = b.1.min(y);
@@ -99,11 +81,7 @@ impl Rect {
 
     /// The same rectangle grown by `margin` on every side.
     pub fn inflated(&self, margin: f64) -> Rect {
-        Rect {
-            size_x: self.size_x + 2.0 * margin,
-            size_y: self.size_y + 2.0 * margin,
-            ..*self
-        }
+        Rect { size_x: self.size_x + 2.0 * margin, size_y: self.size_y + 2.0 * margin, ..*self }
     }
 
     /// Distance from a point to the rectangle (0 inside).

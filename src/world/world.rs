@@ -93,11 +93,7 @@ impl World {
     /// ground-truth obstacle.
     pub fn is_clear(&self, x: f64, y: f64, radius: f64) -> bool {
         let b = &self.bounds;
-        if x - radius < b.min_x
-            || x + radius > b.max_x
-            || y - radius < b.min_y
-            || y + radius > b.max_y
-        {
+        if x - radius < b.min_x || x + radius > b.max_x || y - radius < b.min_y || y + radius > b.max_y {
             return false;
         }
         self.truth().all(|r| r.distance_to_point(x, y) > radius)

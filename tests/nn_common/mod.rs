@@ -13,8 +13,5 @@ pub fn fixtures() -> PathBuf {
             return p;
         }
     }
-    panic!(
-        "shared/fixtures/orion-reference not found next to {}",
-        root.display()
-    );
+    panic!("shared/fixtures/orion-reference not found next to {}", root.display());
 }

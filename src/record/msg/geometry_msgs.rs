@@ -60,8 +60,7 @@ impl Quaternion {
 
     /// The yaw of a rotation about z (the inverse of [`Quaternion::from_yaw`]).
     pub fn yaw(&self) -> f64 {
-        (2.0 * (self.w * self.z + self.x * self.y))
-            .atan2(1.0 - 2.0 * (self.y * self.y + self.z * self.z))
+        (2.0 * (self.w * self.z + self.x * self.y)).atan2(1.0 - 2.0 * (self.y * self.y + self.z * self.z))
     }
 }
 
@@ -138,8 +137,7 @@ impl<'de> Deserialize<'de> for Covariance {
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<Covariance, A::Error> {
                 let mut c = [0.0; 36];
                 for (i, slot) in c.iter_mut().enumerate() {
-                    *slot =
-                        seq.next_element()?.ok_or_else(|| A::Error::invalid_length(i, &self))?;
+                    *slot = seq.next_element()?.ok_or_else(|| A::Error::invalid_length(i, &self))?;
                 }
                 Ok(Covariance(c))
             }
@@ -224,6 +222,5 @@ pub struct TransformStamped {
 
 impl TransformStamped {
     pub const TYPE: &'static str = "geometry_msgs/TransformStamped";
-    pub const DEFINITION: &'static str =
-        "std_msgs/Header header\nstring child_frame_id\nTransform transform\n";
+    pub const DEFINITION: &'static str = "std_msgs/Header header\nstring child_frame_id\nTransform transform\n";
 }

@@ -12,8 +12,8 @@ pub mod visualization_msgs;
 
 pub use builtin_interfaces::{Duration, Time};
 pub use geometry_msgs::{
-    Covariance, Point, PointStamped, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform,
-    TransformStamped, Twist, TwistWithCovariance, Vector3,
+    Covariance, Point, PointStamped, Pose, PoseStamped, PoseWithCovariance, Quaternion, Transform, TransformStamped,
+    Twist, TwistWithCovariance, Vector3,
 };
 pub use nav_msgs::{MapMetaData, OccupancyGrid, Odometry, Path};
 pub use rosgraph_msgs::Clock;

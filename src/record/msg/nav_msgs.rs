@@ -33,8 +33,7 @@ pub struct Path {
 
 impl Path {
     pub const TYPE: &'static str = "nav_msgs/Path";
-    pub const DEFINITION: &'static str =
-        "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n";
+    pub const DEFINITION: &'static str = "std_msgs/Header header\ngeometry_msgs/PoseStamped[] poses\n";
 }
 
 /// `nav_msgs/msg/MapMetaData`: `origin` is the pose of the corner of cell (0, 0) in the
