@@ -12,11 +12,17 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Solve one MovingAI MAPF instance with a classical solver.
+    Mapf(cli::mapf::Args),
+    /// Benchmarks (release build).
+    Bench(cli::bench::Args),
 }
 
 fn main() {
     let cli = Cli::parse();
     let result: anyhow::Result<()> = match cli.command {
+        Command::Mapf(args) => cli::mapf::run(args),
+        Command::Bench(args) => cli::bench::run(args),
     };
     if let Err(err) = result {
         let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };

@@ -1,0 +1,131 @@
+//! `orion-sim bench <what>`: speed benchmarks (run them from a release build).
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use crate::error::InputError;
+use crate::mapf::{solve, SolveOptions, Solver};
+
+/// Run a benchmark.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    pub what: Bench,
+}
+
+/// The benchmarks.
+#[derive(clap::Subcommand, Debug)]
+pub enum Bench {
+    /// Classical MAPF solvers on the MovingAI warehouse instances vs the reference timings.
+    Mapf(MapfArgs),
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.what {
+        Bench::Mapf(a) => run_mapf(a),
+    }
+}
+
+/// Options of `bench mapf`.
+#[derive(clap::Args, Debug)]
+pub struct MapfArgs {
+    /// Folder with `warehouse-10-20-10-2-1.map` and its `-random-N.scen` files.
+    #[arg(long, default_value = "../shared/data/movingai")]
+    pub data: PathBuf,
+    /// Agent counts.
+    #[arg(long, value_delimiter = ',', default_value = "10,50,100,200,500")]
+    pub ks: Vec<usize>,
+    /// Solvers.
+    #[arg(long, value_delimiter = ',', value_enum, default_value = "eecbs,lns2")]
+    pub solvers: Vec<Solver>,
+    /// Scenario numbers.
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5,6,7,8,9,10,11,12,13,14,15")]
+    pub scens: Vec<usize>,
+    /// Per-instance time limit in seconds.
+    #[arg(long = "time-limit", default_value_t = 30.0)]
+    pub time_limit: f64,
+    /// EECBS suboptimality bound.
+    #[arg(long, default_value_t = 1.2)]
+    pub w: f64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// Reference solver times on this map, one core (docs/mapf.md), in ms.
+fn reference_ms(solver: Solver, k: usize) -> Option<f64> {
+    match (solver, k) {
+        (Solver::Eecbs, 10) => Some(2.0),
+        (Solver::Eecbs, 50) => Some(28.0),
+        (Solver::Eecbs, 100) => Some(129.0),
+        (Solver::Lns2, 10) => Some(1.4),
+        (Solver::Lns2, 50) => Some(7.0),
+        (Solver::Lns2, 100) => Some(29.0),
+        _ => None,
+    }
+}
+
+fn run_mapf(args: MapfArgs) -> anyhow::Result<()> {
+    if !(args.time_limit > 0.0) {
+        return Err(InputError::new("--time-limit", "must be positive").into());
+    }
+    let map = args.data.join("warehouse-10-20-10-2-1.map");
+    println!(
+        "{:>5} {:>6} {:>7} {:>10} {:>10} {:>10} {:>8} {:>8} {:>9}",
+        "k", "solver", "solved", "mean_ms", "median_ms", "max_ms", "ref_ms", "ratio", "soc/lb"
+    );
+    for &k in &args.ks {
+        for &solver in &args.solvers {
+            let mut times = Vec::new();
+            let mut ratios = Vec::new();
+            let mut failures = Vec::new();
+            let mut attempted = 0;
+            for &s in &args.scens {
+                let scen = args.data.join(format!("warehouse-10-20-10-2-1-random-{s}.scen"));
+                let (graph, starts, goals) = super::mapf::load_instance(&map, &scen, k)?;
+                attempted += 1;
+                let opts = SolveOptions {
+                    solver,
+                    w: args.w,
+                    time_limit: Some(Duration::from_secs_f64(args.time_limit)),
+                    seed: args.seed,
+                    goal_blocking: true,
+                    anytime: false,
+                };
+                match solve(&graph, &starts, &goals, &opts) {
+                    Ok(sol) => {
+                        times.push(sol.elapsed.as_secs_f64() * 1e3);
+                        ratios.push(sol.soc as f64 / sol.lower_bound as f64);
+                    }
+                    Err(e) => failures.push(format!("scen {s}: {e}")),
+                }
+            }
+            let mut sorted = times.clone();
+            sorted.sort_by(f64::total_cmp);
+            let mean = |v: &[f64]| if v.is_empty() { f64::NAN } else { v.iter().sum::<f64>() / v.len() as f64 };
+            let m = mean(&times);
+            let median = if sorted.is_empty() { f64::NAN } else { sorted[sorted.len() / 2] };
+            let max = sorted.last().copied().unwrap_or(f64::NAN);
+            let (rs, ratio) = match reference_ms(solver, k) {
+                Some(r) => (format!("{r:.1}"), format!("{:.2}", m / r)),
+                None => ("-".into(), "-".into()),
+            };
+            println!(
+                "{:>5} {:>6} {:>7} {:>10.2} {:>10.2} {:>10.2} {:>8} {:>8} {:>9.4}",
+                k,
+                solver.name(),
+                format!("{}/{}", times.len(), attempted),
+                m,
+                median,
+                max,
+                rs,
+                ratio,
+                mean(&ratios)
+            );
+            for f in failures {
+                println!("      {f}");
+            }
+        }
+    }
+    Ok(())
+}
