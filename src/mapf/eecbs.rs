@@ -11,6 +11,12 @@ pub const MAX_NODES: usize = 500_000;
 
 const NONE: usize = usize::MAX;
 
+/// Focal bound of the root's single-agent searches. The root takes, per agent, the path with
+/// the fewest conflicts among its *shortest* paths, so that the whole suboptimality budget w is
+/// spent on resolving conflicts (a root that detours around conflicts inside the bound is
+/// conflict-free, accepted at once, and needlessly suboptimal on easy instances).
+const ROOT_W: f64 = 1.0;
+
 struct HlNode {
     parent: usize,
     /// The constraint this node added to its parent's (none at the root).
@@ -53,6 +59,8 @@ struct Eecbs<'i, 'a> {
     lists: Lists,
     table: PathTable,
     table_paths: Vec<Option<Rc<Vec<usize>>>>,
+    /// Goal vertices of all agents (low-level tie-breaking away from target conflicts).
+    goal_mask: Vec<bool>,
     /// Online estimates of the one-step errors in cost and in distance-to-go (conflicts).
     err_cost_sum: f64,
     err_d_sum: f64,
@@ -63,7 +71,8 @@ struct Eecbs<'i, 'a> {
 /// (the smallest `lb` among unexpanded nodes when the solution was chosen); the solution's
 /// SoC is at most `w` times that bound.
 ///
-/// Low level: focal search (bound `w`) minimising collisions with the other agents' paths.
+/// Low level: focal search (bound `w`; 1 at the root, see [`ROOT_W`]) minimising collisions
+/// with the other agents' paths, ties broken away from other agents' goals.
 /// High level: EES with CLEANUP (by lower bound), OPEN (by f̂ = cost + ĥ) and FOCAL (by the
 /// number of conflicts among nodes with f̂ ≤ w·min f̂), ĥ learned online from the one-step
 /// errors as in the paper. Conflicts are split earliest first; a child that keeps the cost and
@@ -77,6 +86,13 @@ pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<us
         lists: Lists::default(),
         table: PathTable::new(inst.graph.num_vertices(), k, inst.goal_blocking),
         table_paths: vec![None; k],
+        goal_mask: {
+            let mut m = vec![false; inst.graph.num_vertices()];
+            for &g in inst.goals {
+                m[g] = true;
+            }
+            m
+        },
         err_cost_sum: 0.0,
         err_d_sum: 0.0,
         err_count: 0,
@@ -102,14 +118,15 @@ pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<us
 }
 
 impl Eecbs<'_, '_> {
-    fn low_level(&self, agent: usize, cons: &AgentConstraints, deadline: &Deadline) -> Result<Option<super::FoundPath>, SolverFailure> {
+    fn low_level(&self, agent: usize, cons: &AgentConstraints, w: f64, deadline: &Deadline) -> Result<Option<super::FoundPath>, SolverFailure> {
         let search = SpaceTimeAStar {
             graph: self.inst.graph,
             h: &self.inst.h[agent],
             table: &self.table,
             agent,
             constraints: Some(cons),
-            avoid: Avoid::Focal(self.w),
+            tie_avoid: Some(&self.goal_mask),
+            avoid: Avoid::Focal(w),
             deadline,
         };
         match search.search(self.inst.starts[agent], self.inst.goals[agent]) {
@@ -135,7 +152,7 @@ impl Eecbs<'_, '_> {
         let (mut paths, mut costs, mut lbs) = (Vec::with_capacity(k), Vec::with_capacity(k), Vec::with_capacity(k));
         for i in 0..k {
             let cons = AgentConstraints::new(self.inst.goals[i], []);
-            let Some(found) = self.low_level(i, &cons, deadline)? else {
+            let Some(found) = self.low_level(i, &cons, ROOT_W, deadline)? else {
                 return Err(SolverFailure::Failed(format!("agent {i} has no path")));
             };
             self.table.insert(i, &found.path);
@@ -271,7 +288,7 @@ impl Eecbs<'_, '_> {
         let mut children: Vec<HlNode> = Vec::with_capacity(2);
         for (agent, constraint) in conflict.constraints() {
             let with_new = self.constraints_for(id, agent, constraint);
-            let Some(found) = self.low_level(agent, &with_new, deadline)? else {
+            let Some(found) = self.low_level(agent, &with_new, self.w, deadline)? else {
                 continue;
             };
             let parent = &self.nodes[id];
@@ -325,3 +342,4 @@ impl Eecbs<'_, '_> {
         Ok(())
     }
 }
+

@@ -96,6 +96,7 @@ impl Lns2<'_, '_> {
             table: &self.table,
             agent: a,
             constraints: None,
+            tie_avoid: None,
             avoid,
             deadline,
         };

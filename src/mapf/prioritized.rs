@@ -31,6 +31,7 @@ pub fn plan_order(
                 table,
                 agent: i,
                 constraints: None,
+                tie_avoid: None,
                 avoid: Avoid::Hard,
                 deadline,
             }

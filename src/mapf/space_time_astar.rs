@@ -55,6 +55,9 @@ pub struct SpaceTimeAStar<'a> {
     pub agent: usize,
     pub constraints: Option<&'a AgentConstraints>,
     pub avoid: Avoid,
+    /// Vertices to steer clear of when it costs nothing (ties after collisions and f): the
+    /// goals of the other agents, where a path that passes after their arrival would collide.
+    pub tie_avoid: Option<&'a [bool]>,
     pub deadline: &'a Deadline,
 }
 
@@ -63,6 +66,8 @@ struct Node {
     v: u32,
     t: u32,
     c: u32,
+    /// Visits to `tie_avoid` vertices (a tie-breaker only).
+    p: u32,
     terminal: bool,
     parent: u32,
     g: Cost,
@@ -88,22 +93,22 @@ impl<'a> SpaceTimeAStar<'a> {
         let mut best: FxMap<u64, u32> = FxMap::default();
         let key = |v: usize, t: usize| -> u64 { (v as u64) * (cap as u64 + 1) + t.min(cap) as u64 };
         let c0 = if hard { 0 } else { self.table.vertex_count(start, 0, self.agent) as u32 };
-        nodes.push(Node { v: start as u32, t: 0, c: c0, terminal: false, parent: NONE, g: 0, f: self.h[start] });
+        nodes.push(Node { v: start as u32, t: 0, c: c0, p: 0, terminal: false, parent: NONE, g: 0, f: self.h[start] });
         best.insert(key(start, 0), 0);
 
         // Lexicographic modes use one heap; focal mode uses OPEN (by f) and FOCAL (by collisions).
-        let mut heap: BinaryHeap<Reverse<(u32, Cost, Cost, u32)>> = BinaryHeap::new();
+        let mut heap: BinaryHeap<Reverse<(u32, Cost, u32, Cost, u32)>> = BinaryHeap::new();
         let mut open: BTreeSet<(Cost, u32)> = BTreeSet::new();
         let w = match self.avoid {
             Avoid::Focal(w) => Some(w.max(1.0)),
             _ => None,
         };
-        let focal_key = |n: &Node, id: u32| Reverse((n.c, n.f, Cost::MAX - n.g, id));
+        let focal_key = |n: &Node, id: u32| Reverse((n.c, n.f, n.p, Cost::MAX - n.g, id));
         let lex_key = |n: &Node, id: u32| {
             if hard {
-                Reverse((0, n.f, Cost::MAX - n.g, id))
+                Reverse((0, n.f, n.p, Cost::MAX - n.g, id))
             } else {
-                Reverse((n.c, n.f, Cost::MAX - n.g, id))
+                Reverse((n.c, n.f, n.p, Cost::MAX - n.g, id))
             }
         };
         let bound_of = |fmin: Cost, w: f64| -> Cost { (fmin as f64 * w).floor() as Cost };
@@ -120,7 +125,7 @@ impl<'a> SpaceTimeAStar<'a> {
         let mut expansions = 0usize;
         let agent = self.agent;
 
-        while let Some(Reverse((_, _, _, id))) = heap.pop() {
+        while let Some(Reverse((_, _, _, _, id))) = heap.pop() {
             let n = nodes[id as usize];
             if !in_open[id as usize] {
                 continue;
@@ -185,6 +190,7 @@ impl<'a> SpaceTimeAStar<'a> {
                     v: u as u32,
                     t: nt as u32,
                     c: if hard { 0 } else { n.c + dc as u32 },
+                    p: n.p + self.tie_avoid.is_some_and(|m| u != v && u != goal && m[u]) as u32,
                     terminal: false,
                     parent: id,
                     g: n.g + step,
@@ -194,8 +200,8 @@ impl<'a> SpaceTimeAStar<'a> {
                 if let Some(&old) = best.get(&k) {
                     let o = &nodes[old as usize];
                     let better = match self.avoid {
-                        Avoid::SoftFirst => (child.c, child.g) < (o.c, o.g),
-                        _ => (child.g, child.c) < (o.g, o.c),
+                        Avoid::SoftFirst => (child.c, child.g, child.p) < (o.c, o.g, o.p),
+                        _ => (child.g, child.c, child.p) < (o.g, o.c, o.p),
                     };
                     if !better {
                         continue;
