@@ -1,0 +1,191 @@
+//! MovingAI warehouse benchmark: lower bounds, EECBS and LNS2 against the reference costs.
+//!
+//! Data: `../shared/data/movingai` (or `$ORION_SHARED_DIR/data/movingai`). Full sweeps over
+//! scenarios 1–15 at k = 10, 50, 100 run by default; `MAPF_FULL=1` adds k = 200 for EECBS/LNS2.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use orion_sim::mapf::*;
+
+fn data_dir() -> PathBuf {
+    let shared = std::env::var_os("ORION_SHARED_DIR")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")));
+    let d = shared.join("data/movingai");
+    assert!(d.is_dir(), "benchmark data not found at {} (set ORION_SHARED_DIR)", d.display());
+    d
+}
+
+struct Reference {
+    rows: Vec<std::collections::HashMap<String, String>>,
+}
+
+impl Reference {
+    fn load() -> Self {
+        let text = std::fs::read_to_string(data_dir().join("reference-costs.csv")).expect("reference-costs.csv");
+        let mut lines = text.lines();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
+        let rows = lines
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| header.iter().cloned().zip(l.split(',').map(str::to_string)).collect())
+            .collect();
+        Reference { rows }
+    }
+    fn get(&self, scen: usize, col: &str) -> Option<u64> {
+        let row = self.rows.iter().find(|r| r["scen"] == scen.to_string()).expect("scenario row");
+        row.get(col).and_then(|v| v.trim().parse().ok())
+    }
+}
+
+struct Bench {
+    map: MovingAiMap,
+    graph: Graph,
+}
+
+impl Bench {
+    fn load() -> Self {
+        let map = MovingAiMap::load(data_dir().join("warehouse-10-20-10-2-1.map")).expect("map");
+        let graph = map.to_graph();
+        Bench { map, graph }
+    }
+    fn instance(&self, scen: usize, k: usize) -> (Vec<usize>, Vec<usize>) {
+        let s = Scenario::load(data_dir().join(format!("warehouse-10-20-10-2-1-random-{scen}.scen"))).expect("scen");
+        s.instance(&self.map, &self.graph, k).expect("instance")
+    }
+    fn solve(&self, scen: usize, k: usize, solver: Solver) -> (Solution, Vec<usize>, Vec<usize>) {
+        let (starts, goals) = self.instance(scen, k);
+        let opts = SolveOptions { solver, time_limit: Some(Duration::from_secs(60)), ..SolveOptions::default() };
+        let sol = solve(&self.graph, &starts, &goals, &opts).unwrap_or_else(|e| panic!("scen {scen} k {k}: {e}"));
+        // Independent re-check (solve() validates too; this guards the returned numbers).
+        let stats = validate(&self.graph, &starts, &goals, &sol.paths, true).expect("valid");
+        assert_eq!(stats.soc, sol.soc);
+        assert_eq!(stats.makespan, sol.makespan);
+        (sol, starts, goals)
+    }
+}
+
+const SCENS: std::ops::RangeInclusive<usize> = 1..=15;
+
+#[test]
+fn lower_bound_matches_reference() {
+    let b = Bench::load();
+    let r = Reference::load();
+    for k in [10, 50, 100] {
+        for s in SCENS {
+            let (starts, goals) = b.instance(s, k);
+            let inst = Instance::new(&b.graph, &starts, &goals, true).unwrap();
+            assert_eq!(Some(inst.lower_bound()), r.get(s, &format!("k{k}_lb")), "scen {s} k {k}");
+        }
+    }
+}
+
+fn check_eecbs(k: usize) {
+    let b = Bench::load();
+    let r = Reference::load();
+    for s in SCENS {
+        let (sol, _, _) = b.solve(s, k, Solver::Eecbs);
+        let lb = sol.solver_lower_bound.expect("EECBS reports its lower bound");
+        assert!(lb >= sol.lower_bound, "scen {s} k {k}: EECBS bound {lb} below the BFS bound {}", sol.lower_bound);
+        assert!(sol.soc as f64 <= 1.2 * lb as f64, "scen {s} k {k}: soc {} > 1.2 x {lb}", sol.soc);
+        if let Some(opt) = r.get(s, &format!("k{k}_opt")) {
+            assert!(sol.soc >= opt, "scen {s} k {k}: soc {} below the optimum {opt}", sol.soc);
+            assert!(lb <= opt, "scen {s} k {k}: lower bound {lb} above the optimum {opt}");
+            if k == 10 {
+                assert_eq!(sol.soc, opt, "scen {s} k 10: EECBS should be optimal");
+            }
+        }
+    }
+}
+
+#[test]
+fn eecbs_k10_is_optimal() {
+    check_eecbs(10);
+}
+
+#[test]
+fn eecbs_k50_bounded() {
+    check_eecbs(50);
+}
+
+#[test]
+fn eecbs_k100_bounded() {
+    check_eecbs(100);
+}
+
+fn check_lns2(k: usize) {
+    let b = Bench::load();
+    let r = Reference::load();
+    let (mut ours, mut theirs) = (0.0, 0.0);
+    for s in SCENS {
+        let (sol, _, _) = b.solve(s, k, Solver::Lns2);
+        let lb = r.get(s, &format!("k{k}_lb")).unwrap() as f64;
+        ours += sol.soc as f64 / lb;
+        theirs += r.get(s, &format!("k{k}_lns2")).unwrap() as f64 / lb;
+        if let Some(opt) = r.get(s, &format!("k{k}_opt")) {
+            assert!(sol.soc >= opt, "scen {s} k {k}: soc {} below the optimum {opt}", sol.soc);
+        }
+    }
+    let n = SCENS.count() as f64;
+    let (ours, theirs) = (ours / n, theirs / n);
+    eprintln!("LNS2 k={k}: mean soc/lb {ours:.4}, reference {theirs:.4}");
+    assert!((ours - theirs).abs() <= 0.02, "k {k}: mean soc/lb {ours:.4} vs reference {theirs:.4}");
+}
+
+#[test]
+fn lns2_k10_matches_reference_distribution() {
+    check_lns2(10);
+}
+
+#[test]
+fn lns2_k50_matches_reference_distribution() {
+    check_lns2(50);
+}
+
+#[test]
+fn lns2_k100_matches_reference_distribution() {
+    check_lns2(100);
+}
+
+#[test]
+fn other_solvers_valid_at_k50() {
+    let b = Bench::load();
+    for s in [1, 7, 13] {
+        for solver in [Solver::Astar, Solver::Sipp, Solver::Pp] {
+            let (sol, _, _) = b.solve(s, 50, solver);
+            assert!(sol.soc >= sol.lower_bound);
+        }
+        // PIBT is incomplete on this map: when it fails it must say so, not return bad paths.
+        let (starts, goals) = b.instance(s, 50);
+        let opts = SolveOptions { solver: Solver::Pibt, time_limit: Some(Duration::from_secs(20)), ..SolveOptions::default() };
+        match solve(&b.graph, &starts, &goals, &opts) {
+            Ok(sol) => assert!(validate(&b.graph, &starts, &goals, &sol.paths, true).is_ok()),
+            Err(MapfError::Failed { .. }) | Err(MapfError::TimeLimit { .. }) => {}
+            Err(e) => panic!("unexpected PIBT error {e}"),
+        }
+    }
+}
+
+#[test]
+fn full_sweep_k200_when_requested() {
+    if std::env::var_os("MAPF_FULL").is_none() {
+        eprintln!("set MAPF_FULL=1 to run the k=200 sweep");
+        return;
+    }
+    let b = Bench::load();
+    for s in SCENS {
+        for solver in [Solver::Eecbs, Solver::Lns2] {
+            let (sol, _, _) = b.solve(s, 200, solver);
+            if let Some(lb) = sol.solver_lower_bound {
+                assert!(sol.soc as f64 <= 1.2 * lb as f64);
+            }
+        }
+    }
+}
+
+#[test]
+fn scenario_has_rows_for_scaling() {
+    // The bench scales to k = 500 and 1000; the files must hold that many rows.
+    let s = Scenario::load(data_dir().join("warehouse-10-20-10-2-1-random-1.scen")).unwrap();
+    assert!(s.agents.len() >= 1000, "only {} rows", s.agents.len());
+}
