@@ -15,7 +15,10 @@ impl Deadline {
     /// A deadline `limit` from now (`None` = no limit).
     pub fn after(limit: Option<Duration>) -> Self {
         let start = Instant::now();
-        Deadline { start, end: limit.map(|l| start + l) }
+        Deadline {
+            start,
+            end: limit.map(|l| start + l),
+        }
     }
 
     /// Whether the deadline has passed.

@@ -18,20 +18,34 @@ pub struct Instance<'a> {
 impl<'a> Instance<'a> {
     /// Checks the instance and computes the heuristics. Fails on out-of-range or duplicate
     /// starts, on duplicate goals when goals block (unsolvable), and on unreachable goals.
-    pub fn new(graph: &'a Graph, starts: &'a [usize], goals: &'a [usize], goal_blocking: bool) -> Result<Self, MapfError> {
+    pub fn new(
+        graph: &'a Graph,
+        starts: &'a [usize],
+        goals: &'a [usize],
+        goal_blocking: bool,
+    ) -> Result<Self, MapfError> {
         let n = graph.num_vertices();
         if starts.len() != goals.len() {
-            return Err(MapfError::InvalidInstance(format!("{} starts but {} goals", starts.len(), goals.len())));
+            return Err(MapfError::InvalidInstance(format!(
+                "{} starts but {} goals",
+                starts.len(),
+                goals.len()
+            )));
         }
         for (i, (&s, &g)) in starts.iter().zip(goals).enumerate() {
             if s >= n || g >= n {
-                return Err(MapfError::InvalidInstance(format!("agent {i}: start {s} or goal {g} is not a vertex (0..{n})")));
+                return Err(MapfError::InvalidInstance(format!(
+                    "agent {i}: start {s} or goal {g} is not a vertex (0..{n})"
+                )));
             }
         }
         let mut seen = vec![usize::MAX; n];
         for (i, &s) in starts.iter().enumerate() {
             if seen[s] != usize::MAX {
-                return Err(MapfError::InvalidInstance(format!("agents {} and {i} share start vertex {s}", seen[s])));
+                return Err(MapfError::InvalidInstance(format!(
+                    "agents {} and {i} share start vertex {s}",
+                    seen[s]
+                )));
             }
             seen[s] = i;
         }
@@ -58,11 +72,21 @@ impl<'a> Instance<'a> {
                 h.push(graph.distances_to(g));
             }
         }
-        let unreachable: Vec<usize> = (0..starts.len()).filter(|&i| h[i][starts[i]] == UNREACHABLE).collect();
+        let unreachable: Vec<usize> = (0..starts.len())
+            .filter(|&i| h[i][starts[i]] == UNREACHABLE)
+            .collect();
         if !unreachable.is_empty() {
-            return Err(MapfError::Unreachable { agents: unreachable });
+            return Err(MapfError::Unreachable {
+                agents: unreachable,
+            });
         }
-        Ok(Instance { graph, starts, goals, goal_blocking, h })
+        Ok(Instance {
+            graph,
+            starts,
+            goals,
+            goal_blocking,
+            h,
+        })
     }
 
     pub fn num_agents(&self) -> usize {
@@ -71,6 +95,8 @@ impl<'a> Instance<'a> {
 
     /// Sum over agents of the single-agent shortest-path cost: a lower bound on any solution.
     pub fn lower_bound(&self) -> Cost {
-        (0..self.num_agents()).map(|i| self.h[i][self.starts[i]]).sum()
+        (0..self.num_agents())
+            .map(|i| self.h[i][self.starts[i]])
+            .sum()
     }
 }
