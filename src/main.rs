@@ -25,14 +25,7 @@ fn main() {
         Command::Bench(args) => cli::bench::run(args),
     };
     if let Err(err) = result {
-        let code = if err
-            .chain()
-            .any(|e| e.downcast_ref::<InputError>().is_some())
-        {
-            2
-        } else {
-            1
-        };
+        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
         eprintln!("error: {err:#}");
         std::process::exit(code);
     }

@@ -4,21 +4,10 @@ use std::time::Duration;
 
 use orion_sim::mapf::*;
 
-const ALL: [Solver; 6] = [
-    Solver::Astar,
-    Solver::Sipp,
-    Solver::Pp,
-    Solver::Pibt,
-    Solver::Eecbs,
-    Solver::Lns2,
-];
+const ALL: [Solver; 6] = [Solver::Astar, Solver::Sipp, Solver::Pp, Solver::Pibt, Solver::Eecbs, Solver::Lns2];
 
 fn opts(solver: Solver) -> SolveOptions {
-    SolveOptions {
-        solver,
-        time_limit: Some(Duration::from_secs(10)),
-        ..SolveOptions::default()
-    }
+    SolveOptions { solver, time_limit: Some(Duration::from_secs(10)), ..SolveOptions::default() }
 }
 
 /// A path graph 0 - 1 - ... - (n-1).
@@ -38,38 +27,20 @@ fn validator_catches_every_violation() {
     let ok = vec![vec![0, 1, 2], vec![3]];
     assert!(validate(&g, &s, &[2, 3], &ok, true).is_ok());
     let swap = vec![vec![0, 1, 2], vec![3, 2, 1]];
-    assert!(matches!(
-        validate(&g, &s, &t, &swap, true),
-        Err(ValidationError::Swap { .. })
-    ));
+    assert!(matches!(validate(&g, &s, &t, &swap, true), Err(ValidationError::Swap { .. })));
     let vertex = vec![vec![0, 1, 2], vec![3, 3, 2]];
-    assert!(matches!(
-        validate(&g, &[0, 3], &[2, 2], &vertex, false),
-        Err(ValidationError::Vertex { v: 2, t: 2, .. })
-    ));
+    assert!(matches!(validate(&g, &[0, 3], &[2, 2], &vertex, false), Err(ValidationError::Vertex { v: 2, t: 2, .. })));
     // Without goal blocking an agent that has left does not conflict.
     let gone = vec![vec![0, 1], vec![3, 2, 1]];
     assert!(validate(&g, &[0, 3], &[1, 1], &gone, false).is_ok());
     assert!(validate(&g, &[0, 3], &[1, 1], &gone, true).is_err());
     let jump = vec![vec![0, 2], vec![3]];
-    assert!(matches!(
-        validate(&g, &[0, 3], &[2, 3], &jump, true),
-        Err(ValidationError::Move { .. })
-    ));
+    assert!(matches!(validate(&g, &[0, 3], &[2, 3], &jump, true), Err(ValidationError::Move { .. })));
     let start = vec![vec![1, 2], vec![3]];
-    assert!(matches!(
-        validate(&g, &[0, 3], &[2, 3], &start, true),
-        Err(ValidationError::Start { .. })
-    ));
+    assert!(matches!(validate(&g, &[0, 3], &[2, 3], &start, true), Err(ValidationError::Start { .. })));
     let goal = vec![vec![0, 1], vec![3]];
-    assert!(matches!(
-        validate(&g, &[0, 3], &[2, 3], &goal, true),
-        Err(ValidationError::Goal { .. })
-    ));
-    assert!(matches!(
-        validate(&g, &[0, 3], &[2, 3], &[vec![0, 1, 2]], true),
-        Err(ValidationError::PathCount { .. })
-    ));
+    assert!(matches!(validate(&g, &[0, 3], &[2, 3], &goal, true), Err(ValidationError::Goal { .. })));
+    assert!(matches!(validate(&g, &[0, 3], &[2, 3], &[vec![0, 1, 2]], true), Err(ValidationError::PathCount { .. })));
 }
 
 #[test]
@@ -97,8 +68,7 @@ fn every_solver_solves_a_crossing() {
     let starts = [id(0, 2), id(4, 2), id(2, 0), id(2, 4)];
     let goals = [id(4, 2), id(0, 2), id(2, 4), id(2, 0)];
     for solver in ALL {
-        let sol =
-            solve(&g, &starts, &goals, &opts(solver)).unwrap_or_else(|e| panic!("{solver:?}: {e}"));
+        let sol = solve(&g, &starts, &goals, &opts(solver)).unwrap_or_else(|e| panic!("{solver:?}: {e}"));
         let st = validate(&g, &starts, &goals, &sol.paths, true).unwrap();
         assert_eq!(st.soc, sol.soc);
         assert_eq!(sol.lower_bound, 16);
@@ -114,10 +84,7 @@ fn swap_in_a_corridor_fails_cleanly() {
     let g = line(3);
     let (starts, goals) = ([0, 2], [2, 0]);
     for solver in ALL {
-        let o = SolveOptions {
-            time_limit: Some(Duration::from_millis(300)),
-            ..opts(solver)
-        };
+        let o = SolveOptions { time_limit: Some(Duration::from_millis(300)), ..opts(solver) };
         match solve(&g, &starts, &goals, &o) {
             Err(MapfError::Failed { .. }) | Err(MapfError::TimeLimit { .. }) => {}
             other => panic!("{solver:?}: expected a failure, got {other:?}"),
@@ -134,10 +101,7 @@ fn unreachable_goals_are_named() {
     let e = solve(&g, &[0, 0], &[1, 1], &opts(Solver::Lns2)).unwrap_err();
     assert!(matches!(e, MapfError::InvalidInstance(_)));
     let e = solve(&g, &[0, 2], &[1, 1], &opts(Solver::Lns2)).unwrap_err();
-    assert!(matches!(
-        e,
-        MapfError::InvalidInstance(_) | MapfError::Unreachable { .. }
-    ));
+    assert!(matches!(e, MapfError::InvalidInstance(_) | MapfError::Unreachable { .. }));
     let e = solve(&g, &[0, 9], &[1, 1], &opts(Solver::Lns2)).unwrap_err();
     assert!(matches!(e, MapfError::InvalidInstance(_)));
 }
@@ -149,31 +113,18 @@ fn goal_blocking_switch() {
     let g = line(3);
     let (starts, goals) = ([0, 2], [1, 0]);
     for solver in [Solver::Astar, Solver::Sipp, Solver::Eecbs, Solver::Lns2] {
-        let free = SolveOptions {
-            goal_blocking: false,
-            ..opts(solver)
-        };
+        let free = SolveOptions { goal_blocking: false, ..opts(solver) };
         let sol = solve(&g, &starts, &goals, &free).unwrap_or_else(|e| panic!("{solver:?}: {e}"));
         assert!(validate(&g, &starts, &goals, &sol.paths, false).is_ok());
-        assert!(
-            validate(&g, &starts, &goals, &sol.paths, true).is_err(),
-            "{solver:?} needs the switch"
-        );
-        let blocked = SolveOptions {
-            time_limit: Some(Duration::from_millis(300)),
-            ..opts(solver)
-        };
+        assert!(validate(&g, &starts, &goals, &sol.paths, true).is_err(), "{solver:?} needs the switch");
+        let blocked = SolveOptions { time_limit: Some(Duration::from_millis(300)), ..opts(solver) };
         assert!(solve(&g, &starts, &goals, &blocked).is_err(), "{solver:?}");
     }
 }
 
 /// A small ORION-style lattice: nodes every 4 m, edges to the 5x5 neighbourhood (24 offsets)
 /// unless a blocked node lies on the segment... here: all nodes free except a wall column.
-fn lattice(
-    nx: usize,
-    ny: usize,
-    blocked: impl Fn(usize, usize) -> bool,
-) -> (Graph, Vec<(usize, usize)>) {
+fn lattice(nx: usize, ny: usize, blocked: impl Fn(usize, usize) -> bool) -> (Graph, Vec<(usize, usize)>) {
     let mut ids = vec![usize::MAX; nx * ny];
     let mut cells = Vec::new();
     let mut pos = Vec::new();
@@ -215,8 +166,7 @@ fn metric_lattice_costs_are_lengths() {
     let starts = [find(0, 0), find(7, 0), find(0, 5), find(7, 5)];
     let goals = [find(7, 1), find(0, 1), find(7, 4), find(0, 4)];
     for solver in ALL {
-        let sol =
-            solve(&g, &starts, &goals, &opts(solver)).unwrap_or_else(|e| panic!("{solver:?}: {e}"));
+        let sol = solve(&g, &starts, &goals, &opts(solver)).unwrap_or_else(|e| panic!("{solver:?}: {e}"));
         let st = validate(&g, &starts, &goals, &sol.paths, true).unwrap();
         assert_eq!(st.soc, sol.soc);
         assert!(sol.soc >= sol.lower_bound);
@@ -239,30 +189,10 @@ fn metric_lattice_costs_are_lengths() {
 fn seeded_solvers_are_deterministic() {
     let g = open_grid(6, 6);
     let starts: Vec<usize> = (0..6).map(|c| g.vertex_at_cell(0, c).unwrap()).collect();
-    let goals: Vec<usize> = (0..6)
-        .map(|c| g.vertex_at_cell(5, 5 - c).unwrap())
-        .collect();
+    let goals: Vec<usize> = (0..6).map(|c| g.vertex_at_cell(5, 5 - c).unwrap()).collect();
     for solver in [Solver::Lns2, Solver::Pibt, Solver::Pp] {
-        let a = solve(
-            &g,
-            &starts,
-            &goals,
-            &SolveOptions {
-                seed: 7,
-                ..opts(solver)
-            },
-        )
-        .unwrap();
-        let b = solve(
-            &g,
-            &starts,
-            &goals,
-            &SolveOptions {
-                seed: 7,
-                ..opts(solver)
-            },
-        )
-        .unwrap();
+        let a = solve(&g, &starts, &goals, &SolveOptions { seed: 7, ..opts(solver) }).unwrap();
+        let b = solve(&g, &starts, &goals, &SolveOptions { seed: 7, ..opts(solver) }).unwrap();
         assert_eq!(a.paths, b.paths, "{solver:?}");
     }
 }
@@ -278,11 +208,7 @@ fn sipp_and_space_time_astar_agree_on_cost() {
     let col: Vec<usize> = (0..7).rev().map(|r| id(r, 4)).collect();
     table.insert(2, &col);
     let dl = Deadline::after(None);
-    for (s, t) in [
-        (id(3, 0), id(3, 6)),
-        (id(0, 0), id(6, 6)),
-        (id(6, 0), id(0, 5)),
-    ] {
+    for (s, t) in [(id(3, 0), id(3, 6)), (id(0, 0), id(6, 6)), (id(6, 0), id(0, 5))] {
         let h = g.distances_to(t);
         let a = SpaceTimeAStar {
             graph: &g,
@@ -296,15 +222,7 @@ fn sipp_and_space_time_astar_agree_on_cost() {
         }
         .search(s, t)
         .unwrap();
-        let b = Sipp {
-            graph: &g,
-            h: &h,
-            table: &table,
-            agent: 0,
-            deadline: &dl,
-        }
-        .search(s, t)
-        .unwrap();
+        let b = Sipp { graph: &g, h: &h, table: &table, agent: 0, deadline: &dl }.search(s, t).unwrap();
         assert_eq!(a.cost, b.cost, "{s} -> {t}");
         for p in [&a.path, &b.path] {
             let all = vec![p.clone(), table.path(1).to_vec(), table.path(2).to_vec()];

@@ -13,11 +13,7 @@ fn data_dir() -> PathBuf {
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")));
     let d = shared.join("data/movingai");
-    assert!(
-        d.is_dir(),
-        "benchmark data not found at {} (set ORION_SHARED_DIR)",
-        d.display()
-    );
+    assert!(d.is_dir(), "benchmark data not found at {} (set ORION_SHARED_DIR)", d.display());
     d
 }
 
@@ -27,33 +23,17 @@ struct Reference {
 
 impl Reference {
     fn load() -> Self {
-        let text = std::fs::read_to_string(data_dir().join("reference-costs.csv"))
-            .expect("reference-costs.csv");
+        let text = std::fs::read_to_string(data_dir().join("reference-costs.csv")).expect("reference-costs.csv");
         let mut lines = text.lines();
-        let header: Vec<String> = lines
-            .next()
-            .unwrap()
-            .split(',')
-            .map(str::to_string)
-            .collect();
+        let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_string).collect();
         let rows = lines
             .filter(|l| !l.trim().is_empty())
-            .map(|l| {
-                header
-                    .iter()
-                    .cloned()
-                    .zip(l.split(',').map(str::to_string))
-                    .collect()
-            })
+            .map(|l| header.iter().cloned().zip(l.split(',').map(str::to_string)).collect())
             .collect();
         Reference { rows }
     }
     fn get(&self, scen: usize, col: &str) -> Option<u64> {
-        let row = self
-            .rows
-            .iter()
-            .find(|r| r["scen"] == scen.to_string())
-            .expect("scenario row");
+        let row = self.rows.iter().find(|r| r["scen"] == scen.to_string()).expect("scenario row");
         row.get(col).and_then(|v| v.trim().parse().ok())
     }
 }
@@ -70,20 +50,13 @@ impl Bench {
         Bench { map, graph }
     }
     fn instance(&self, scen: usize, k: usize) -> (Vec<usize>, Vec<usize>) {
-        let s =
-            Scenario::load(data_dir().join(format!("warehouse-10-20-10-2-1-random-{scen}.scen")))
-                .expect("scen");
+        let s = Scenario::load(data_dir().join(format!("warehouse-10-20-10-2-1-random-{scen}.scen"))).expect("scen");
         s.instance(&self.map, &self.graph, k).expect("instance")
     }
     fn solve(&self, scen: usize, k: usize, solver: Solver) -> (Solution, Vec<usize>, Vec<usize>) {
         let (starts, goals) = self.instance(scen, k);
-        let opts = SolveOptions {
-            solver,
-            time_limit: Some(Duration::from_secs(60)),
-            ..SolveOptions::default()
-        };
-        let sol = solve(&self.graph, &starts, &goals, &opts)
-            .unwrap_or_else(|e| panic!("scen {scen} k {k}: {e}"));
+        let opts = SolveOptions { solver, time_limit: Some(Duration::from_secs(60)), ..SolveOptions::default() };
+        let sol = solve(&self.graph, &starts, &goals, &opts).unwrap_or_else(|e| panic!("scen {scen} k {k}: {e}"));
         // Independent re-check (solve() validates too; this guards the returned numbers).
         let stats = validate(&self.graph, &starts, &goals, &sol.paths, true).expect("valid");
         assert_eq!(stats.soc, sol.soc);
@@ -102,11 +75,7 @@ fn lower_bound_matches_reference() {
         for s in SCENS {
             let (starts, goals) = b.instance(s, k);
             let inst = Instance::new(&b.graph, &starts, &goals, true).unwrap();
-            assert_eq!(
-                Some(inst.lower_bound()),
-                r.get(s, &format!("k{k}_lb")),
-                "scen {s} k {k}"
-            );
+            assert_eq!(Some(inst.lower_bound()), r.get(s, &format!("k{k}_lb")), "scen {s} k {k}");
         }
     }
 }
@@ -116,29 +85,12 @@ fn check_eecbs(k: usize) {
     let r = Reference::load();
     for s in SCENS {
         let (sol, _, _) = b.solve(s, k, Solver::Eecbs);
-        let lb = sol
-            .solver_lower_bound
-            .expect("EECBS reports its lower bound");
-        assert!(
-            lb >= sol.lower_bound,
-            "scen {s} k {k}: EECBS bound {lb} below the BFS bound {}",
-            sol.lower_bound
-        );
-        assert!(
-            sol.soc as f64 <= 1.2 * lb as f64,
-            "scen {s} k {k}: soc {} > 1.2 x {lb}",
-            sol.soc
-        );
+        let lb = sol.solver_lower_bound.expect("EECBS reports its lower bound");
+        assert!(lb >= sol.lower_bound, "scen {s} k {k}: EECBS bound {lb} below the BFS bound {}", sol.lower_bound);
+        assert!(sol.soc as f64 <= 1.2 * lb as f64, "scen {s} k {k}: soc {} > 1.2 x {lb}", sol.soc);
         if let Some(opt) = r.get(s, &format!("k{k}_opt")) {
-            assert!(
-                sol.soc >= opt,
-                "scen {s} k {k}: soc {} below the optimum {opt}",
-                sol.soc
-            );
-            assert!(
-                lb <= opt,
-                "scen {s} k {k}: lower bound {lb} above the optimum {opt}"
-            );
+            assert!(sol.soc >= opt, "scen {s} k {k}: soc {} below the optimum {opt}", sol.soc);
+            assert!(lb <= opt, "scen {s} k {k}: lower bound {lb} above the optimum {opt}");
             if k == 10 {
                 assert_eq!(sol.soc, opt, "scen {s} k 10: EECBS should be optimal");
             }
@@ -171,20 +123,13 @@ fn check_lns2(k: usize) {
         ours += sol.soc as f64 / lb;
         theirs += r.get(s, &format!("k{k}_lns2")).unwrap() as f64 / lb;
         if let Some(opt) = r.get(s, &format!("k{k}_opt")) {
-            assert!(
-                sol.soc >= opt,
-                "scen {s} k {k}: soc {} below the optimum {opt}",
-                sol.soc
-            );
+            assert!(sol.soc >= opt, "scen {s} k {k}: soc {} below the optimum {opt}", sol.soc);
         }
     }
     let n = SCENS.count() as f64;
     let (ours, theirs) = (ours / n, theirs / n);
     eprintln!("LNS2 k={k}: mean soc/lb {ours:.4}, reference {theirs:.4}");
-    assert!(
-        (ours - theirs).abs() <= 0.02,
-        "k {k}: mean soc/lb {ours:.4} vs reference {theirs:.4}"
-    );
+    assert!((ours - theirs).abs() <= 0.02, "k {k}: mean soc/lb {ours:.4} vs reference {theirs:.4}");
 }
 
 #[test]
@@ -212,11 +157,8 @@ fn other_solvers_valid_at_k50() {
         }
         // PIBT is incomplete on this map: when it fails it must say so, not return bad paths.
         let (starts, goals) = b.instance(s, 50);
-        let opts = SolveOptions {
-            solver: Solver::Pibt,
-            time_limit: Some(Duration::from_secs(20)),
-            ..SolveOptions::default()
-        };
+        let opts =
+            SolveOptions { solver: Solver::Pibt, time_limit: Some(Duration::from_secs(20)), ..SolveOptions::default() };
         match solve(&b.graph, &starts, &goals, &opts) {
             Ok(sol) => assert!(validate(&b.graph, &starts, &goals, &sol.paths, true).is_ok()),
             Err(MapfError::Failed { .. }) | Err(MapfError::TimeLimit { .. }) => {}

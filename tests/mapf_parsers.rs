@@ -29,18 +29,12 @@ fn good_map_parses() {
 fn malformed_maps_name_file_and_line() {
     for (text, needle) in [
         ("type octile\nheight 2\nwidth 3\nmap\n..T\n..\n", "line 6"),
-        (
-            "type octile\nheight 2\nwidth 3\nmap\n..X\n...\n",
-            "unknown terrain",
-        ),
+        ("type octile\nheight 2\nwidth 3\nmap\n..X\n...\n", "unknown terrain"),
         ("type octile\nheight two\nwidth 3\nmap\n", "height"),
         ("type octile\nwidth 3\nmap\n...\n", "height"),
         ("type octile\nheight 3\nwidth 3\nmap\n...\n...\n", "3"),
         ("type octile\nheight 1\nwidth 3\n", "map"),
-        (
-            "type octile\nheight 1\nwidth 3\nmap\n...\n...\n",
-            "more than",
-        ),
+        ("type octile\nheight 1\nwidth 3\nmap\n...\n...\n", "more than"),
     ] {
         let e = map_err(text);
         assert_eq!(e.path, Path::new("bad.map"));
@@ -63,23 +57,14 @@ fn malformed_scens_name_file_and_line() {
     assert_eq!(s.agents.len(), 1);
     assert_eq!((s.agents[0].start_col, s.agents[0].goal_row), (0, 1));
     for (text, needle) in [
-        (
-            "version 1\n0\tm.map\t3\t2\t0\t0\t2\n",
-            "line 2: expected 9 fields",
-        ),
+        ("version 1\n0\tm.map\t3\t2\t0\t0\t2\n", "line 2: expected 9 fields"),
         ("version 1\n0\tm.map\t3\t2\tx\t0\t2\t1\t3.0\n", "start x"),
-        (
-            "version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\tlong\n",
-            "optimal length",
-        ),
+        ("version 1\n0\tm.map\t3\t2\t0\t0\t2\t1\tlong\n", "optimal length"),
         ("version 1\n0\tm.map\t3\t2\t0\t-1\t2\t1\t3.0\n", "start y"),
     ] {
         let e = scen_err(text);
         assert_eq!(e.path, Path::new("bad.scen"));
-        assert!(
-            e.to_string().contains(needle),
-            "`{e}` should mention `{needle}`"
-        );
+        assert!(e.to_string().contains(needle), "`{e}` should mention `{needle}`");
     }
 }
 
@@ -88,32 +73,16 @@ fn scenario_cells_checked_against_map() {
     let m = MovingAiMap::parse(Path::new("ok.map"), GOOD_MAP).unwrap();
     let g = m.to_graph();
     // Goal (x=2, y=0) is an obstacle.
-    let s = Scenario::parse(
-        Path::new("s.scen"),
-        "version 1\n0\tm\t3\t2\t0\t0\t2\t0\t2\n",
-    )
-    .unwrap();
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t3\t2\t0\t0\t2\t0\t2\n").unwrap();
     let e = s.instance(&m, &g, 1).unwrap_err();
     assert!(e.to_string().contains("s.scen: line 2: goal"), "{e}");
     // Too many agents requested.
-    let s = Scenario::parse(
-        Path::new("s.scen"),
-        "version 1\n0\tm\t3\t2\t0\t0\t2\t1\t2\n",
-    )
-    .unwrap();
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t3\t2\t0\t0\t2\t1\t2\n").unwrap();
     let e = s.instance(&m, &g, 2).unwrap_err();
     assert!(e.to_string().contains("only 1 rows"), "{e}");
     // Outside the map.
-    let s = Scenario::parse(
-        Path::new("s.scen"),
-        "version 1\n0\tm\t3\t2\t7\t0\t2\t1\t2\n",
-    )
-    .unwrap();
-    assert!(s
-        .instance(&m, &g, 1)
-        .unwrap_err()
-        .to_string()
-        .contains("start"));
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t3\t2\t7\t0\t2\t1\t2\n").unwrap();
+    assert!(s.instance(&m, &g, 1).unwrap_err().to_string().contains("start"));
 }
 
 #[test]
@@ -125,15 +94,7 @@ fn cli_reports_bad_input_with_exit_code_2() {
     std::fs::write(&map, "type octile\nheight 2\nwidth 3\nmap\n..T\n..\n").unwrap();
     std::fs::write(&scen, "version 1\n0\tm\t3\t2\t0\t0\t2\t1\t3\n").unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_orion-sim"))
-        .args([
-            "mapf",
-            "--map",
-            map.to_str().unwrap(),
-            "--scen",
-            scen.to_str().unwrap(),
-            "-k",
-            "1",
-        ])
+        .args(["mapf", "--map", map.to_str().unwrap(), "--scen", scen.to_str().unwrap(), "-k", "1"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
@@ -144,36 +105,19 @@ fn cli_reports_bad_input_with_exit_code_2() {
     std::fs::write(&map, GOOD_MAP).unwrap();
     let paths = dir.join("paths.txt");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_orion-sim"))
-        .args([
-            "mapf",
-            "--map",
-            map.to_str().unwrap(),
-            "--scen",
-            scen.to_str().unwrap(),
-            "-k",
-            "1",
-        ])
+        .args(["mapf", "--map", map.to_str().unwrap(), "--scen", scen.to_str().unwrap(), "-k", "1"])
         .args(["--solver", "lns2", "--paths", paths.to_str().unwrap()])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(
-        stdout.contains("soc: 3")
-            && stdout.contains("lower_bound: 3")
-            && stdout.contains("makespan: 3"),
+        stdout.contains("soc: 3") && stdout.contains("lower_bound: 3") && stdout.contains("makespan: 3"),
         "{stdout}"
     );
     let written = std::fs::read_to_string(&paths).unwrap();
     let line = written.trim();
-    assert!(
-        line.starts_with("Agent 0: (0,0)->") && line.ends_with("->(1,2)->"),
-        "{line}"
-    );
+    assert!(line.starts_with("Agent 0: (0,0)->") && line.ends_with("->(1,2)->"), "{line}");
     assert_eq!(line.matches("->").count(), 4, "{line}");
     std::fs::remove_dir_all(&dir).ok();
 }

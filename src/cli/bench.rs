@@ -39,11 +39,7 @@ pub struct MapfArgs {
     #[arg(long, value_delimiter = ',', value_enum, default_value = "eecbs,lns2")]
     pub solvers: Vec<Solver>,
     /// Scenario numbers.
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "1,2,3,4,5,6,7,8,9,10,11,12,13,14,15"
-    )]
+    #[arg(long, value_delimiter = ',', default_value = "1,2,3,4,5,6,7,8,9,10,11,12,13,14,15")]
     pub scens: Vec<usize>,
     /// Per-instance time limit in seconds.
     #[arg(long = "time-limit", default_value_t = 30.0)]
@@ -85,9 +81,7 @@ fn run_mapf(args: MapfArgs) -> anyhow::Result<()> {
             let mut failures = Vec::new();
             let mut attempted = 0;
             for &s in &args.scens {
-                let scen = args
-                    .data
-                    .join(format!("warehouse-10-20-10-2-1-random-{s}.scen"));
+                let scen = args.data.join(format!("warehouse-10-20-10-2-1-random-{s}.scen"));
                 let (graph, starts, goals) = super::mapf::load_instance(&map, &scen, k)?;
                 attempted += 1;
                 let opts = SolveOptions {
@@ -116,11 +110,7 @@ fn run_mapf(args: MapfArgs) -> anyhow::Result<()> {
                 }
             };
             let m = mean(&times);
-            let median = if sorted.is_empty() {
-                f64::NAN
-            } else {
-                sorted[sorted.len() / 2]
-            };
+            let median = if sorted.is_empty() { f64::NAN } else { sorted[sorted.len() / 2] };
             let max = sorted.last().copied().unwrap_or(f64::NAN);
             let (rs, ratio) = match reference_ms(solver, k) {
                 Some(r) => (format!("{r:.1}"), format!("{:.2}", m / r)),

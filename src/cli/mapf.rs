@@ -45,11 +45,7 @@ pub struct Args {
 }
 
 /// Loads a map and the first `k` agents of a scenario as graph vertices.
-pub fn load_instance(
-    map: &PathBuf,
-    scen: &PathBuf,
-    k: usize,
-) -> anyhow::Result<(Graph, Vec<usize>, Vec<usize>)> {
+pub fn load_instance(map: &PathBuf, scen: &PathBuf, k: usize) -> anyhow::Result<(Graph, Vec<usize>, Vec<usize>)> {
     let map = MovingAiMap::load(map)?;
     let scen = Scenario::load(scen)?;
     let graph = map.to_graph();
@@ -64,10 +60,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if !(args.time_limit > 0.0) || !args.time_limit.is_finite() {
         return Err(InputError::new(
             "--time-limit",
-            format!(
-                "must be a positive number of seconds, got {}",
-                args.time_limit
-            ),
+            format!("must be a positive number of seconds, got {}", args.time_limit),
         )
         .into());
     }
@@ -89,14 +82,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(lb) = sol.solver_lower_bound {
         println!("solver_lower_bound: {lb}");
     }
-    println!(
-        "soc_over_lb: {:.4}",
-        sol.soc as f64 / sol.lower_bound.max(1) as f64
-    );
+    println!("soc_over_lb: {:.4}", sol.soc as f64 / sol.lower_bound.max(1) as f64);
     println!("time_ms: {:.3}", sol.elapsed.as_secs_f64() * 1e3);
     if let Some(out) = &args.paths {
-        let file = std::fs::File::create(out)
-            .with_context(|| format!("cannot create {}", out.display()))?;
+        let file = std::fs::File::create(out).with_context(|| format!("cannot create {}", out.display()))?;
         let mut w = std::io::BufWriter::new(file);
         for (i, p) in sol.paths.iter().enumerate() {
             let cells: Vec<String> = p

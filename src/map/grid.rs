@@ -26,11 +26,7 @@ pub struct Grid {
 impl Grid {
     /// A grid filled with one value.
     pub fn filled(width: usize, height: usize, value: u8) -> Self {
-        Grid {
-            width,
-            height,
-            data: vec![value; width * height],
-        }
+        Grid { width, height, data: vec![value; width * height] }
     }
 
     #[inline]

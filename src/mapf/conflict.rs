@@ -29,14 +29,12 @@ impl Conflict {
     /// The two constraints that split the conflict: the first for `a`, the second for `b`.
     pub fn constraints(&self) -> [(usize, Constraint); 2] {
         match self.kind {
-            ConflictKind::Vertex { v, t } => [
-                (self.a, Constraint::Vertex { v, t }),
-                (self.b, Constraint::Vertex { v, t }),
-            ],
-            ConflictKind::Swap { u, v, t } => [
-                (self.a, Constraint::Edge { u, v, t }),
-                (self.b, Constraint::Edge { u: v, v: u, t }),
-            ],
+            ConflictKind::Vertex { v, t } => {
+                [(self.a, Constraint::Vertex { v, t }), (self.b, Constraint::Vertex { v, t })]
+            }
+            ConflictKind::Swap { u, v, t } => {
+                [(self.a, Constraint::Edge { u, v, t }), (self.b, Constraint::Edge { u: v, v: u, t })]
+            }
         }
     }
 }

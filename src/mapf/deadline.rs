@@ -15,10 +15,7 @@ impl Deadline {
     /// A deadline `limit` from now (`None` = no limit).
     pub fn after(limit: Option<Duration>) -> Self {
         let start = Instant::now();
-        Deadline {
-            start,
-            end: limit.map(|l| start + l),
-        }
+        Deadline { start, end: limit.map(|l| start + l) }
     }
 
     /// Whether the deadline has passed.

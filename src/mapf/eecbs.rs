@@ -4,9 +4,7 @@ use std::collections::BTreeSet;
 use std::rc::Rc;
 
 use super::space_time_astar::{Avoid, SearchFailure, SpaceTimeAStar};
-use super::{
-    AgentConstraints, Conflict, Constraint, Cost, Deadline, Instance, PathTable, SolverFailure,
-};
+use super::{AgentConstraints, Conflict, Constraint, Cost, Deadline, Instance, PathTable, SolverFailure};
 
 /// Largest number of high-level nodes before giving up (bounds memory when no limit is set).
 pub const MAX_NODES: usize = 500_000;
@@ -79,11 +77,7 @@ struct Eecbs<'i, 'a> {
 /// number of conflicts among nodes with f̂ ≤ w·min f̂), ĥ learned online from the one-step
 /// errors as in the paper. Conflicts are split earliest first; a child that keeps the cost and
 /// has fewer conflicts is adopted by its parent instead of branching (bypassing).
-pub fn solve(
-    inst: &Instance,
-    w: f64,
-    deadline: &Deadline,
-) -> Result<(Vec<Vec<usize>>, Cost), SolverFailure> {
+pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<usize>>, Cost), SolverFailure> {
     let k = inst.num_agents();
     let mut s = Eecbs {
         inst,
@@ -109,27 +103,15 @@ pub fn solve(
             return Err(SolverFailure::Timeout);
         }
         let Some(id) = s.select() else {
-            return Err(SolverFailure::Failed(
-                "every constraint tree branch is infeasible".into(),
-            ));
+            return Err(SolverFailure::Failed("every constraint tree branch is infeasible".into()));
         };
         if s.nodes[id].conflicts.is_empty() {
-            let lb = s
-                .lists
-                .cleanup
-                .first()
-                .map_or(s.nodes[id].lb, |&(l, _)| l.min(s.nodes[id].lb));
-            let paths = s.nodes[id]
-                .paths
-                .iter()
-                .map(|p| p.as_ref().clone())
-                .collect();
+            let lb = s.lists.cleanup.first().map_or(s.nodes[id].lb, |&(l, _)| l.min(s.nodes[id].lb));
+            let paths = s.nodes[id].paths.iter().map(|p| p.as_ref().clone()).collect();
             return Ok((paths, lb));
         }
         if s.nodes.len() > MAX_NODES {
-            return Err(SolverFailure::Failed(format!(
-                "more than {MAX_NODES} high-level nodes"
-            )));
+            return Err(SolverFailure::Failed(format!("more than {MAX_NODES} high-level nodes")));
         }
         s.expand(id, deadline)?;
     }
@@ -164,10 +146,7 @@ impl Eecbs<'_, '_> {
     fn sync_table(&mut self, node: usize) {
         for i in 0..self.inst.num_agents() {
             let p = &self.nodes[node].paths[i];
-            if self.table_paths[i]
-                .as_ref()
-                .is_none_or(|q| !Rc::ptr_eq(p, q))
-            {
+            if self.table_paths[i].as_ref().is_none_or(|q| !Rc::ptr_eq(p, q)) {
                 self.table.insert(i, p);
                 self.table_paths[i] = Some(p.clone());
             }
@@ -176,11 +155,7 @@ impl Eecbs<'_, '_> {
 
     fn root(&mut self, deadline: &Deadline) -> Result<(), SolverFailure> {
         let k = self.inst.num_agents();
-        let (mut paths, mut costs, mut lbs) = (
-            Vec::with_capacity(k),
-            Vec::with_capacity(k),
-            Vec::with_capacity(k),
-        );
+        let (mut paths, mut costs, mut lbs) = (Vec::with_capacity(k), Vec::with_capacity(k), Vec::with_capacity(k));
         for i in 0..k {
             let cons = AgentConstraints::new(self.inst.goals[i], []);
             let Some(found) = self.low_level(i, &cons, ROOT_W, deadline)? else {
@@ -301,12 +276,7 @@ impl Eecbs<'_, '_> {
     }
 
     /// `agent`'s constraints at `node` (collected along the path to the root) plus `extra`.
-    fn constraints_for(
-        &self,
-        mut node: usize,
-        agent: usize,
-        extra: Constraint,
-    ) -> AgentConstraints {
+    fn constraints_for(&self, mut node: usize, agent: usize, extra: Constraint) -> AgentConstraints {
         let mut list = vec![extra];
         while node != NONE {
             if let Some((a, c)) = self.nodes[node].constraint {
@@ -337,12 +307,8 @@ impl Eecbs<'_, '_> {
                 continue;
             };
             let parent = &self.nodes[id];
-            let mut conflicts: Vec<Conflict> = parent
-                .conflicts
-                .iter()
-                .filter(|c| c.a != agent && c.b != agent)
-                .copied()
-                .collect();
+            let mut conflicts: Vec<Conflict> =
+                parent.conflicts.iter().filter(|c| c.a != agent && c.b != agent).copied().collect();
             self.table.conflicts_of(agent, &found.path, &mut conflicts);
             let mut paths = parent.paths.clone();
             let mut costs = parent.costs.clone();
@@ -367,10 +333,7 @@ impl Eecbs<'_, '_> {
         }
         // Learn the one-step errors from the best child.
         let (pc, pd) = (self.nodes[id].cost, self.nodes[id].d());
-        let best = children
-            .iter()
-            .min_by_key(|c| (c.cost, c.d()))
-            .expect("non-empty");
+        let best = children.iter().min_by_key(|c| (c.cost, c.d())).expect("non-empty");
         self.err_cost_sum += best.cost as f64 - pc as f64;
         self.err_d_sum += best.d() as f64 - (pd as f64 - 1.0);
         self.err_count += 1;

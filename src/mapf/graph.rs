@@ -50,15 +50,7 @@ impl Graph {
             }
             offsets.push(targets.len() as u32);
         }
-        Graph {
-            offsets,
-            targets,
-            costs,
-            wait_cost,
-            unit,
-            cells: None,
-            positions: None,
-        }
+        Graph { offsets, targets, costs, wait_cost, unit, cells: None, positions: None }
     }
 
     /// A 4-connected unit-cost grid. `passable(row, col)` says which cells are vertices; vertices
@@ -110,11 +102,7 @@ impl Graph {
     /// `positions` (metres), undirected `edges` given by the caller, each costing its Euclidean
     /// length. Waiting one step costs `wait_cost_m` metres, or the shortest edge when `None`, so
     /// that standing still is never free but never dearer than the cheapest move.
-    pub fn metric(
-        positions: Vec<[f64; 2]>,
-        edges: &[(usize, usize)],
-        wait_cost_m: Option<f64>,
-    ) -> Self {
+    pub fn metric(positions: Vec<[f64; 2]>, edges: &[(usize, usize)], wait_cost_m: Option<f64>) -> Self {
         let n = positions.len();
         let mut adj = vec![Vec::new(); n];
         let mut min_cost = Cost::MAX;
@@ -155,10 +143,7 @@ impl Graph {
     #[inline]
     pub fn neighbors(&self, v: usize) -> impl Iterator<Item = (usize, Cost)> + '_ {
         let (a, b) = (self.offsets[v] as usize, self.offsets[v + 1] as usize);
-        self.targets[a..b]
-            .iter()
-            .zip(&self.costs[a..b])
-            .map(|(&t, &c)| (t as usize, c))
+        self.targets[a..b].iter().zip(&self.costs[a..b]).map(|(&t, &c)| (t as usize, c))
     }
 
     /// The cost of the move `u → v`, `None` when they are not adjacent (waits are not edges).
@@ -180,9 +165,7 @@ impl Graph {
 
     /// (row, col) of a grid vertex.
     pub fn cell(&self, v: usize) -> Option<(usize, usize)> {
-        self.cells
-            .as_ref()
-            .map(|c| (c[v].0 as usize, c[v].1 as usize))
+        self.cells.as_ref().map(|c| (c[v].0 as usize, c[v].1 as usize))
     }
 
     /// Position (metres) of a metric vertex.

@@ -26,11 +26,7 @@ impl<'a> Instance<'a> {
     ) -> Result<Self, MapfError> {
         let n = graph.num_vertices();
         if starts.len() != goals.len() {
-            return Err(MapfError::InvalidInstance(format!(
-                "{} starts but {} goals",
-                starts.len(),
-                goals.len()
-            )));
+            return Err(MapfError::InvalidInstance(format!("{} starts but {} goals", starts.len(), goals.len())));
         }
         for (i, (&s, &g)) in starts.iter().zip(goals).enumerate() {
             if s >= n || g >= n {
@@ -42,10 +38,7 @@ impl<'a> Instance<'a> {
         let mut seen = vec![usize::MAX; n];
         for (i, &s) in starts.iter().enumerate() {
             if seen[s] != usize::MAX {
-                return Err(MapfError::InvalidInstance(format!(
-                    "agents {} and {i} share start vertex {s}",
-                    seen[s]
-                )));
+                return Err(MapfError::InvalidInstance(format!("agents {} and {i} share start vertex {s}", seen[s])));
             }
             seen[s] = i;
         }
@@ -72,21 +65,11 @@ impl<'a> Instance<'a> {
                 h.push(graph.distances_to(g));
             }
         }
-        let unreachable: Vec<usize> = (0..starts.len())
-            .filter(|&i| h[i][starts[i]] == UNREACHABLE)
-            .collect();
+        let unreachable: Vec<usize> = (0..starts.len()).filter(|&i| h[i][starts[i]] == UNREACHABLE).collect();
         if !unreachable.is_empty() {
-            return Err(MapfError::Unreachable {
-                agents: unreachable,
-            });
+            return Err(MapfError::Unreachable { agents: unreachable });
         }
-        Ok(Instance {
-            graph,
-            starts,
-            goals,
-            goal_blocking,
-            h,
-        })
+        Ok(Instance { graph, starts, goals, goal_blocking, h })
     }
 
     pub fn num_agents(&self) -> usize {
@@ -95,8 +78,6 @@ impl<'a> Instance<'a> {
 
     /// Sum over agents of the single-agent shortest-path cost: a lower bound on any solution.
     pub fn lower_bound(&self) -> Cost {
-        (0..self.num_agents())
-            .map(|i| self.h[i][self.starts[i]])
-            .sum()
+        (0..self.num_agents()).map(|i| self.h[i][self.starts[i]]).sum()
     }
 }

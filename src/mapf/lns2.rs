@@ -48,12 +48,7 @@ struct Lns2<'i, 'a> {
 ///    with the same collision-first search, keep the result if the number of colliding pairs
 ///    did not grow (and cost did not grow at equal collisions), reward the strategy by the
 ///    reduction.
-pub fn solve(
-    inst: &Instance,
-    seed: u64,
-    anytime: bool,
-    deadline: &Deadline,
-) -> Result<Vec<Vec<usize>>, SolverFailure> {
+pub fn solve(inst: &Instance, seed: u64, anytime: bool, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
     let mut s = Lns2 {
         inst,
@@ -96,12 +91,7 @@ fn has_limit(deadline: &Deadline) -> bool {
 }
 
 impl Lns2<'_, '_> {
-    fn search(
-        &self,
-        a: usize,
-        avoid: Avoid,
-        deadline: &Deadline,
-    ) -> Result<Option<super::FoundPath>, SolverFailure> {
+    fn search(&self, a: usize, avoid: Avoid, deadline: &Deadline) -> Result<Option<super::FoundPath>, SolverFailure> {
         let s = SpaceTimeAStar {
             graph: self.inst.graph,
             h: &self.inst.h[a],
@@ -174,9 +164,7 @@ impl Lns2<'_, '_> {
     }
 
     fn colliding_agents(&self) -> Vec<usize> {
-        (0..self.inst.num_agents())
-            .filter(|&a| !self.adj[a].is_empty())
-            .collect()
+        (0..self.inst.num_agents()).filter(|&a| !self.adj[a].is_empty()).collect()
     }
 
     /// Adds agents near the set's paths (found by random walks along them) until it has `N`.
@@ -216,11 +204,8 @@ impl Lns2<'_, '_> {
                 let mut comp = vec![seed_agent];
                 let mut i = 0;
                 while i < comp.len() {
-                    let mut next: Vec<usize> = self.adj[comp[i]]
-                        .iter()
-                        .copied()
-                        .filter(|b| !comp.contains(b))
-                        .collect();
+                    let mut next: Vec<usize> =
+                        self.adj[comp[i]].iter().copied().filter(|b| !comp.contains(b)).collect();
                     next.sort_unstable();
                     comp.extend(next);
                     i += 1;
@@ -235,9 +220,7 @@ impl Lns2<'_, '_> {
                         steps += 1;
                         let mut nb: Vec<usize> = self.adj[cur].iter().copied().collect();
                         nb.sort_unstable();
-                        cur = *nb
-                            .choose(&mut self.rng)
-                            .expect("component member has a neighbour");
+                        cur = *nb.choose(&mut self.rng).expect("component member has a neighbour");
                         if !set.contains(&cur) {
                             set.push(cur);
                         }
@@ -250,17 +233,14 @@ impl Lns2<'_, '_> {
                 let path: FxSet<usize> = self.table.path(seed_agent).iter().copied().collect();
                 let mut cands: Vec<usize> = (0..self.inst.num_agents())
                     .filter(|&b| b != seed_agent)
-                    .filter(|&b| {
-                        path.contains(&self.inst.goals[b]) || self.table.path(b).contains(&goal)
-                    })
+                    .filter(|&b| path.contains(&self.inst.goals[b]) || self.table.path(b).contains(&goal))
                     .collect();
                 cands.shuffle(&mut self.rng);
                 set.extend(cands.into_iter().take(NEIGHBOURHOOD - 1));
                 self.grow_by_walks(&mut set);
             }
             Destroy::Random => {
-                let mut cands: Vec<usize> =
-                    colliding.into_iter().filter(|&b| b != seed_agent).collect();
+                let mut cands: Vec<usize> = colliding.into_iter().filter(|&b| b != seed_agent).collect();
                 cands.shuffle(&mut self.rng);
                 set.extend(cands.into_iter().take(NEIGHBOURHOOD - 1));
                 while set.len() < NEIGHBOURHOOD.min(self.inst.num_agents()) {
@@ -278,10 +258,8 @@ impl Lns2<'_, '_> {
         let si = self.choose_strategy();
         let original = self.neighbourhood(STRATEGIES[si]);
         let old_pairs = self.pairs_touching(&original);
-        let old: Vec<(Vec<usize>, Cost)> = original
-            .iter()
-            .map(|&a| (self.table.path(a).to_vec(), self.costs[a]))
-            .collect();
+        let old: Vec<(Vec<usize>, Cost)> =
+            original.iter().map(|&a| (self.table.path(a).to_vec(), self.costs[a])).collect();
         for &a in &original {
             self.table.remove(a);
         }
@@ -337,10 +315,8 @@ impl Lns2<'_, '_> {
             let mut set: Vec<usize> = (0..k).collect();
             set.shuffle(&mut self.rng);
             set.truncate(NEIGHBOURHOOD.min(k));
-            let old: Vec<(Vec<usize>, Cost)> = set
-                .iter()
-                .map(|&a| (self.table.path(a).to_vec(), self.costs[a]))
-                .collect();
+            let old: Vec<(Vec<usize>, Cost)> =
+                set.iter().map(|&a| (self.table.path(a).to_vec(), self.costs[a])).collect();
             let old_cost: Cost = old.iter().map(|o| o.1).sum();
             for &a in &set {
                 self.table.remove(a);
@@ -358,11 +334,7 @@ impl Lns2<'_, '_> {
                     }
                 }
             }
-            let new_cost: Cost = set
-                .iter()
-                .filter(|&&a| self.table.has_path(a))
-                .map(|&a| self.costs[a])
-                .sum();
+            let new_cost: Cost = set.iter().filter(|&&a| self.table.has_path(a)).map(|&a| self.costs[a]).sum();
             if !ok || new_cost >= old_cost {
                 self.restore(&set, old);
             }

@@ -20,18 +20,15 @@ impl MovingAiMap {
     /// Reads and parses a `.map` file.
     pub fn load(path: impl AsRef<Path>) -> InputResult<Self> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| InputError::new(path, format!("cannot read map file: {e}")))?;
+        let text =
+            std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read map file: {e}")))?;
         Self::parse(path, &text)
     }
 
     /// Parses `.map` text; `path` only names the file in errors.
     pub fn parse(path: &Path, text: &str) -> InputResult<Self> {
         let err = |line: usize, msg: String| InputError::new(path, format!("line {line}: {msg}"));
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
+        let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.trim_end_matches('\r')));
         let (mut height, mut width) = (None, None);
         loop {
             let Some((ln, line)) = lines.next() else {
@@ -41,25 +38,14 @@ impl MovingAiMap {
             match (parts.next(), parts.next()) {
                 (Some("type"), _) => {}
                 (Some("height"), Some(v)) => {
-                    height = Some(
-                        v.parse::<usize>()
-                            .map_err(|_| err(ln, format!("height `{v}` is not a number")))?,
-                    )
+                    height = Some(v.parse::<usize>().map_err(|_| err(ln, format!("height `{v}` is not a number")))?)
                 }
                 (Some("width"), Some(v)) => {
-                    width = Some(
-                        v.parse::<usize>()
-                            .map_err(|_| err(ln, format!("width `{v}` is not a number")))?,
-                    )
+                    width = Some(v.parse::<usize>().map_err(|_| err(ln, format!("width `{v}` is not a number")))?)
                 }
                 (Some("map"), None) => break,
                 (None, _) => {}
-                _ => {
-                    return Err(err(
-                        ln,
-                        format!("unexpected header line `{line}` (expected type/height/width/map)"),
-                    ))
-                }
+                _ => return Err(err(ln, format!("unexpected header line `{line}` (expected type/height/width/map)"))),
             }
         }
         let height = height.ok_or_else(|| InputError::new(path, "header has no `height`"))?;
@@ -74,19 +60,10 @@ impl MovingAiMap {
                 if line.trim().is_empty() {
                     continue;
                 }
-                return Err(err(
-                    ln,
-                    format!("more than the {height} grid rows the header declares"),
-                ));
+                return Err(err(ln, format!("more than the {height} grid rows the header declares")));
             }
             if line.chars().count() != width {
-                return Err(err(
-                    ln,
-                    format!(
-                        "grid row has {} cells, header says width {width}",
-                        line.chars().count()
-                    ),
-                ));
+                return Err(err(ln, format!("grid row has {} cells, header says width {width}", line.chars().count())));
             }
             for ch in line.chars() {
                 match ch {
@@ -98,17 +75,9 @@ impl MovingAiMap {
             rows += 1;
         }
         if rows != height {
-            return Err(InputError::new(
-                path,
-                format!("grid has {rows} rows, header says height {height}"),
-            ));
+            return Err(InputError::new(path, format!("grid has {rows} rows, header says height {height}")));
         }
-        Ok(MovingAiMap {
-            path: path.to_path_buf(),
-            height,
-            width,
-            free,
-        })
+        Ok(MovingAiMap { path: path.to_path_buf(), height, width, free })
     }
 
     /// Whether cell (row, col) is free.
@@ -118,9 +87,7 @@ impl MovingAiMap {
 
     /// The 4-connected unit-cost graph over the free cells.
     pub fn to_graph(&self) -> Graph {
-        Graph::grid4(self.height, self.width, |r, c| {
-            self.free[r * self.width + c]
-        })
+        Graph::grid4(self.height, self.width, |r, c| self.free[r * self.width + c])
     }
 }
 
@@ -163,25 +130,21 @@ impl Scenario {
                 continue;
             }
             let fields: Vec<&str> = line.split('\t').collect();
-            let fields = if fields.len() == 9 {
-                fields
-            } else {
-                line.split_whitespace().collect()
-            };
+            let fields = if fields.len() == 9 { fields } else { line.split_whitespace().collect() };
             if fields.len() != 9 {
                 return Err(InputError::new(
                     path,
-                    format!("line {ln}: expected 9 fields (bucket map width height sx sy gx gy length), found {}", fields.len()),
+                    format!(
+                        "line {ln}: expected 9 fields (bucket map width height sx sy gx gy length), found {}",
+                        fields.len()
+                    ),
                 ));
             }
             let num = |idx: usize, name: &str| -> InputResult<usize> {
                 fields[idx].trim().parse::<usize>().map_err(|_| {
                     InputError::new(
                         path,
-                        format!(
-                            "line {ln}: field `{name}` = `{}` is not a non-negative integer",
-                            fields[idx]
-                        ),
+                        format!("line {ln}: field `{name}` = `{}` is not a non-negative integer", fields[idx]),
                     )
                 })
             };
@@ -189,13 +152,7 @@ impl Scenario {
             let _ = num(2, "width")?;
             let _ = num(3, "height")?;
             let optimal_length = fields[8].trim().parse::<f64>().map_err(|_| {
-                InputError::new(
-                    path,
-                    format!(
-                        "line {ln}: field `optimal length` = `{}` is not a number",
-                        fields[8]
-                    ),
-                )
+                InputError::new(path, format!("line {ln}: field `optimal length` = `{}` is not a number", fields[8]))
             })?;
             agents.push(ScenAgent {
                 line: ln,
@@ -206,27 +163,16 @@ impl Scenario {
                 optimal_length,
             });
         }
-        Ok(Scenario {
-            path: path.to_path_buf(),
-            agents,
-        })
+        Ok(Scenario { path: path.to_path_buf(), agents })
     }
 
     /// Start and goal vertices of the first `k` agents on `graph` (built from `map`). Errors name
     /// the scenario line when there are fewer than `k` rows or a cell is blocked/outside the map.
-    pub fn instance(
-        &self,
-        map: &MovingAiMap,
-        graph: &Graph,
-        k: usize,
-    ) -> InputResult<(Vec<usize>, Vec<usize>)> {
+    pub fn instance(&self, map: &MovingAiMap, graph: &Graph, k: usize) -> InputResult<(Vec<usize>, Vec<usize>)> {
         if k > self.agents.len() {
             return Err(InputError::new(
                 &self.path,
-                format!(
-                    "asked for {k} agents but the scenario has only {} rows",
-                    self.agents.len()
-                ),
+                format!("asked for {k} agents but the scenario has only {} rows", self.agents.len()),
             ));
         }
         let mut starts = Vec::with_capacity(k);
@@ -236,15 +182,10 @@ impl Scenario {
                 if !map.is_free(row, col) {
                     return Err(InputError::new(
                         &self.path,
-                        format!(
-                            "line {}: {what} (x={col}, y={row}) is outside the map or blocked",
-                            a.line
-                        ),
+                        format!("line {}: {what} (x={col}, y={row}) is outside the map or blocked", a.line),
                     ));
                 }
-                Ok(graph
-                    .vertex_at_cell(row, col)
-                    .expect("free cell has a vertex"))
+                Ok(graph.vertex_at_cell(row, col).expect("free cell has a vertex"))
             };
             starts.push(cell(a.start_row, a.start_col, "start")?);
             goals.push(cell(a.goal_row, a.goal_col, "goal")?);

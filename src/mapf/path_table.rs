@@ -97,14 +97,8 @@ impl PathTable {
     #[inline]
     pub fn vertex_count(&self, v: usize, t: usize, skip: usize) -> usize {
         let (t, s) = (t as u32, skip as u32);
-        self.visits[v]
-            .iter()
-            .filter(|&&(tv, b)| tv == t && b != s)
-            .count()
-            + self.tails[v]
-                .iter()
-                .filter(|&&(from, b)| from <= t && b != s)
-                .count()
+        self.visits[v].iter().filter(|&&(tv, b)| tv == t && b != s).count()
+            + self.tails[v].iter().filter(|&&(from, b)| from <= t && b != s).count()
     }
 
     /// How many agents other than `skip` move `v → u` between `t` and `t + 1` (a swap with `u → v`).
@@ -121,10 +115,7 @@ impl PathTable {
     /// that stays at `v` forever from `t` on would collide with).
     pub fn future_count(&self, v: usize, t: usize, skip: usize) -> usize {
         let (t, s) = (t as u32, skip as u32);
-        self.visits[v]
-            .iter()
-            .filter(|&&(tv, b)| tv >= t && b != s)
-            .count()
+        self.visits[v].iter().filter(|&&(tv, b)| tv >= t && b != s).count()
             + self.tails[v].iter().filter(|&&(_, b)| b != s).count()
     }
 
@@ -132,18 +123,10 @@ impl PathTable {
     /// is occupied forever (a tail), if any.
     pub fn occupied_times(&self, v: usize, skip: usize) -> (Vec<usize>, Option<usize>) {
         let s = skip as u32;
-        let mut times: Vec<usize> = self.visits[v]
-            .iter()
-            .filter(|e| e.1 != s)
-            .map(|e| e.0 as usize)
-            .collect();
+        let mut times: Vec<usize> = self.visits[v].iter().filter(|e| e.1 != s).map(|e| e.0 as usize).collect();
         times.sort_unstable();
         times.dedup();
-        let tail = self.tails[v]
-            .iter()
-            .filter(|e| e.1 != s)
-            .map(|e| e.0 as usize)
-            .min();
+        let tail = self.tails[v].iter().filter(|e| e.1 != s).map(|e| e.0 as usize).min();
         (times, tail)
     }
 
@@ -154,33 +137,20 @@ impl PathTable {
         for (t, &v) in path.iter().enumerate() {
             for &(tv, b) in &self.visits[v] {
                 if tv as usize == t && b != a {
-                    out.push(Conflict {
-                        a: agent,
-                        b: b as usize,
-                        kind: ConflictKind::Vertex { v, t },
-                    });
+                    out.push(Conflict { a: agent, b: b as usize, kind: ConflictKind::Vertex { v, t } });
                 }
             }
             for &(from, b) in &self.tails[v] {
                 if from as usize <= t && b != a {
-                    out.push(Conflict {
-                        a: agent,
-                        b: b as usize,
-                        kind: ConflictKind::Vertex { v, t },
-                    });
+                    out.push(Conflict { a: agent, b: b as usize, kind: ConflictKind::Vertex { v, t } });
                 }
             }
             if t + 1 < path.len() {
                 let w = path[t + 1];
                 if w != v {
                     for &(tw, b) in &self.visits[w] {
-                        if tw as usize == t && b != a && self.position(b as usize, t + 1) == Some(v)
-                        {
-                            out.push(Conflict {
-                                a: agent,
-                                b: b as usize,
-                                kind: ConflictKind::Swap { u: v, v: w, t },
-                            });
+                        if tw as usize == t && b != a && self.position(b as usize, t + 1) == Some(v) {
+                            out.push(Conflict { a: agent, b: b as usize, kind: ConflictKind::Swap { u: v, v: w, t } });
                         }
                     }
                 }
@@ -193,10 +163,7 @@ impl PathTable {
                         out.push(Conflict {
                             a: agent,
                             b: b as usize,
-                            kind: ConflictKind::Vertex {
-                                v: g,
-                                t: tv as usize,
-                            },
+                            kind: ConflictKind::Vertex { v: g, t: tv as usize },
                         });
                     }
                 }

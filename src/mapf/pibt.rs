@@ -17,11 +17,7 @@ const NONE: usize = usize::MAX;
 /// PIBT reaches every goal on graphs where each pair of adjacent vertices lies on a cycle but
 /// does not guarantee all agents rest at their goals at once, so a step cap (20 × |V|, at least
 /// 1000) turns a livelock into a clear failure.
-pub fn solve(
-    inst: &Instance,
-    seed: u64,
-    deadline: &Deadline,
-) -> Result<Vec<Vec<usize>>, SolverFailure> {
+pub fn solve(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
     let n = inst.graph.num_vertices();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -36,14 +32,8 @@ pub fn solve(
     let mut reserved = vec![NONE; n];
     let mut next = vec![NONE; k];
     let max_steps = (20 * n).max(1000);
-    let mut state = Pibt {
-        inst,
-        pos: &mut pos,
-        occupant: &mut occupant,
-        reserved: &mut reserved,
-        next: &mut next,
-        rng: &mut rng,
-    };
+    let mut state =
+        Pibt { inst, pos: &mut pos, occupant: &mut occupant, reserved: &mut reserved, next: &mut next, rng: &mut rng };
     for step in 0..max_steps {
         if (0..k).all(|i| state.pos[i] == inst.goals[i]) {
             for (i, hist) in history.iter_mut().enumerate() {
@@ -55,9 +45,7 @@ pub fn solve(
             return Err(SolverFailure::Timeout);
         }
         let mut order: Vec<usize> = (0..k).collect();
-        order.sort_by(|&a, &b| {
-            (elapsed[b] as f64 + tie[b]).total_cmp(&(elapsed[a] as f64 + tie[a]))
-        });
+        order.sort_by(|&a, &b| (elapsed[b] as f64 + tie[b]).total_cmp(&(elapsed[a] as f64 + tie[a])));
         for &a in &order {
             if state.next[a] == NONE {
                 state.decide(a, NONE);
@@ -77,16 +65,10 @@ pub fn solve(
             state.pos[i] = to;
             state.occupant[to] = i;
             state.next[i] = NONE;
-            elapsed[i] = if to == inst.goals[i] {
-                0
-            } else {
-                elapsed[i] + 1
-            };
+            elapsed[i] = if to == inst.goals[i] { 0 } else { elapsed[i] + 1 };
         }
     }
-    Err(SolverFailure::Failed(format!(
-        "agents were not all at their goals after {max_steps} steps"
-    )))
+    Err(SolverFailure::Failed(format!("agents were not all at their goals after {max_steps} steps")))
 }
 
 struct Pibt<'s, 'a> {
@@ -104,16 +86,11 @@ impl Pibt<'_, '_> {
     fn decide(&mut self, a: usize, parent: usize) -> bool {
         let here = self.pos[a];
         let h = &self.inst.h[a];
-        let mut cands: Vec<usize> = std::iter::once(here)
-            .chain(self.inst.graph.neighbors(here).map(|(v, _)| v))
-            .collect();
+        let mut cands: Vec<usize> =
+            std::iter::once(here).chain(self.inst.graph.neighbors(here).map(|(v, _)| v)).collect();
         cands.shuffle(self.rng);
         cands.sort_by_key(|&v| h[v]);
-        let parent_pos = if parent == NONE {
-            NONE
-        } else {
-            self.pos[parent]
-        };
+        let parent_pos = if parent == NONE { NONE } else { self.pos[parent] };
         for v in cands {
             if self.reserved[v] != NONE || v == parent_pos {
                 continue;

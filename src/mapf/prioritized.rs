@@ -36,14 +36,8 @@ pub fn plan_order(
                 deadline,
             }
             .search(inst.starts[i], inst.goals[i]),
-            LowLevel::Sipp => Sipp {
-                graph: inst.graph,
-                h: &inst.h[i],
-                table,
-                agent: i,
-                deadline,
-            }
-            .search(inst.starts[i], inst.goals[i]),
+            LowLevel::Sipp => Sipp { graph: inst.graph, h: &inst.h[i], table, agent: i, deadline }
+                .search(inst.starts[i], inst.goals[i]),
         };
         match found {
             Ok(p) => table.insert(i, &p.path),
@@ -59,11 +53,7 @@ fn collect(table: &PathTable, k: usize) -> Vec<Vec<usize>> {
 
 /// Prioritized planning in agent index order. Incomplete: fails when some agent, given the
 /// earlier paths, has no path at all.
-pub fn solve_fixed(
-    inst: &Instance,
-    low: LowLevel,
-    deadline: &Deadline,
-) -> Result<Vec<Vec<usize>>, SolverFailure> {
+pub fn solve_fixed(inst: &Instance, low: LowLevel, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
     let order: Vec<usize> = (0..k).collect();
     let mut table = PathTable::new(inst.graph.num_vertices(), k, inst.goal_blocking);
@@ -78,11 +68,7 @@ pub fn solve_fixed(
 
 /// Prioritized planning with SIPP: index order first, then seeded random orders until one
 /// succeeds or the deadline passes (without a deadline it stops after 100 orders).
-pub fn solve_restarts(
-    inst: &Instance,
-    seed: u64,
-    deadline: &Deadline,
-) -> Result<Vec<Vec<usize>>, SolverFailure> {
+pub fn solve_restarts(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut order: Vec<usize> = (0..k).collect();
@@ -105,7 +91,5 @@ pub fn solve_restarts(
             return Err(SolverFailure::Timeout);
         }
     }
-    Err(SolverFailure::Failed(
-        "no priority order out of 100 tried gives every agent a path".into(),
-    ))
+    Err(SolverFailure::Failed("no priority order out of 100 tried gives every agent a path".into()))
 }

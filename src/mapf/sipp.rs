@@ -35,11 +35,7 @@ struct Node {
 
 impl<'a> Sipp<'a> {
     /// Safe intervals of `v` (inclusive bounds; `INF` = open-ended), cached per search.
-    fn intervals<'c>(
-        &self,
-        cache: &'c mut FxMap<usize, Vec<(usize, usize)>>,
-        v: usize,
-    ) -> &'c [(usize, usize)] {
+    fn intervals<'c>(&self, cache: &'c mut FxMap<usize, Vec<(usize, usize)>>, v: usize) -> &'c [(usize, usize)] {
         cache.entry(v).or_insert_with(|| {
             let (times, tail) = self.table.occupied_times(v, self.agent);
             let mut out = Vec::new();
@@ -78,13 +74,7 @@ impl<'a> Sipp<'a> {
             _ => return Err(SearchFailure::NoPath),
         };
         let goal_blocking = self.table.goal_blocking();
-        let mut nodes = vec![Node {
-            v: start as u32,
-            iv: iv0,
-            t: 0,
-            g: 0,
-            parent: u32::MAX,
-        }];
+        let mut nodes = vec![Node { v: start as u32, iv: iv0, t: 0, g: 0, parent: u32::MAX }];
         let mut best: FxMap<(u32, u32), usize> = FxMap::default();
         best.insert((start as u32, iv0), 0);
         let mut heap = BinaryHeap::from([Reverse((self.h[start], 0usize, 0u32))]);
@@ -132,13 +122,7 @@ impl<'a> Sipp<'a> {
                     }
                     best.insert(key, ta);
                     let cid = nodes.len() as u32;
-                    nodes.push(Node {
-                        v: v as u32,
-                        iv: k as u32,
-                        t: ta,
-                        g,
-                        parent: id,
-                    });
+                    nodes.push(Node { v: v as u32, iv: k as u32, t: ta, g, parent: id });
                     heap.push(Reverse((g + self.h[v], ta, cid)));
                 }
             }
@@ -164,11 +148,6 @@ impl<'a> Sipp<'a> {
         }
         trim_goal_waits(&mut path, goal);
         let cost = path_cost(self.graph, &path);
-        FoundPath {
-            path,
-            cost,
-            lower_bound: cost,
-            collisions: 0,
-        }
+        FoundPath { path, cost, lower_bound: cost, collisions: 0 }
     }
 }

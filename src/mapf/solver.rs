@@ -84,10 +84,7 @@ impl Solution {
     /// Each agent's vertex at the next timestep (its start when it is already at its goal):
     /// what a per-step replanning planner executes before planning again.
     pub fn next_vertices(&self) -> Vec<usize> {
-        self.paths
-            .iter()
-            .map(|p| p.get(1).copied().unwrap_or(p[0]))
-            .collect()
+        self.paths.iter().map(|p| p.get(1).copied().unwrap_or(p[0])).collect()
     }
 }
 
@@ -104,16 +101,10 @@ pub enum MapfError {
     TimeLimit { solver: &'static str, limit_s: f64 },
     /// The solver gave up (search space exhausted, step cap reached); the instance may still be solvable.
     #[error("{solver} failed: {reason}")]
-    Failed {
-        solver: &'static str,
-        reason: String,
-    },
+    Failed { solver: &'static str, reason: String },
     /// A solver returned an invalid solution (a bug; reported rather than hidden).
     #[error("{solver} returned an invalid solution: {reason}")]
-    Invalid {
-        solver: &'static str,
-        reason: String,
-    },
+    Invalid { solver: &'static str, reason: String },
 }
 
 /// Solves a MAPF instance on `graph`: agent `i` goes from `starts[i]` to `goals[i]` (vertex ids).
@@ -121,12 +112,7 @@ pub enum MapfError {
 ///
 /// This is the function the CLI and the per-step replanning planner call. It never hangs: with
 /// a time limit it returns [`MapfError::TimeLimit`]; without one, every search space is finite.
-pub fn solve(
-    graph: &Graph,
-    starts: &[usize],
-    goals: &[usize],
-    opts: &SolveOptions,
-) -> Result<Solution, MapfError> {
+pub fn solve(graph: &Graph, starts: &[usize], goals: &[usize], opts: &SolveOptions) -> Result<Solution, MapfError> {
     let deadline = Deadline::after(opts.time_limit);
     let inst = Instance::new(graph, starts, goals, opts.goal_blocking)?;
     let timeout = || MapfError::TimeLimit {
@@ -135,9 +121,7 @@ pub fn solve(
     };
     let mut solver_lb = None;
     let paths = match opts.solver {
-        Solver::Astar => {
-            super::prioritized::solve_fixed(&inst, super::LowLevel::SpaceTimeAStar, &deadline)
-        }
+        Solver::Astar => super::prioritized::solve_fixed(&inst, super::LowLevel::SpaceTimeAStar, &deadline),
         Solver::Sipp => super::prioritized::solve_fixed(&inst, super::LowLevel::Sipp, &deadline),
         Solver::Pp => super::prioritized::solve_restarts(&inst, opts.seed, &deadline),
         Solver::Pibt => super::pibt::solve(&inst, opts.seed, &deadline),
@@ -151,19 +135,12 @@ pub fn solve(
         Ok(p) => p,
         Err(super::SolverFailure::Timeout) => return Err(timeout()),
         Err(super::SolverFailure::Failed(reason)) => {
-            return Err(MapfError::Failed {
-                solver: opts.solver.name(),
-                reason,
-            })
+            return Err(MapfError::Failed { solver: opts.solver.name(), reason })
         }
     };
     let elapsed = deadline.elapsed();
-    let stats = validate(graph, starts, goals, &paths, opts.goal_blocking).map_err(|e| {
-        MapfError::Invalid {
-            solver: opts.solver.name(),
-            reason: e.to_string(),
-        }
-    })?;
+    let stats = validate(graph, starts, goals, &paths, opts.goal_blocking)
+        .map_err(|e| MapfError::Invalid { solver: opts.solver.name(), reason: e.to_string() })?;
     Ok(Solution {
         paths,
         soc: stats.soc,

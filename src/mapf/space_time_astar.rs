@@ -92,21 +92,8 @@ impl<'a> SpaceTimeAStar<'a> {
         let mut nodes: Vec<Node> = Vec::with_capacity(1024);
         let mut best: FxMap<u64, u32> = FxMap::default();
         let key = |v: usize, t: usize| -> u64 { (v as u64) * (cap as u64 + 1) + t.min(cap) as u64 };
-        let c0 = if hard {
-            0
-        } else {
-            self.table.vertex_count(start, 0, self.agent) as u32
-        };
-        nodes.push(Node {
-            v: start as u32,
-            t: 0,
-            c: c0,
-            p: 0,
-            terminal: false,
-            parent: NONE,
-            g: 0,
-            f: self.h[start],
-        });
+        let c0 = if hard { 0 } else { self.table.vertex_count(start, 0, self.agent) as u32 };
+        nodes.push(Node { v: start as u32, t: 0, c: c0, p: 0, terminal: false, parent: NONE, g: 0, f: self.h[start] });
         best.insert(key(start, 0), 0);
 
         // Lexicographic modes use one heap; focal mode uses OPEN (by f) and FOCAL (by collisions).
@@ -158,22 +145,13 @@ impl<'a> SpaceTimeAStar<'a> {
                 return Ok(self.finish(&nodes, id, fmin, n.c as usize, goal));
             }
             if v == goal && t >= earliest {
-                let future = if self.table.goal_blocking() {
-                    self.table.future_count(goal, t + 1, agent)
-                } else {
-                    0
-                };
+                let future = if self.table.goal_blocking() { self.table.future_count(goal, t + 1, agent) } else { 0 };
                 if future == 0 {
                     return Ok(self.finish(&nodes, id, fmin, n.c as usize, goal));
                 }
                 if !hard {
                     // Finishing here costs `future` more collisions: queue that as its own node.
-                    let term = Node {
-                        terminal: true,
-                        c: n.c + future as u32,
-                        parent: id,
-                        ..n
-                    };
+                    let term = Node { terminal: true, c: n.c + future as u32, parent: id, ..n };
                     let tid = nodes.len() as u32;
                     nodes.push(term);
                     in_open.push(true);
@@ -190,11 +168,7 @@ impl<'a> SpaceTimeAStar<'a> {
             }
             // Successors: wait (only while the world still changes) and moves.
             let nt = t + 1;
-            let wait = if t < cap {
-                Some((v, self.graph.wait_cost()))
-            } else {
-                None
-            };
+            let wait = if t < cap { Some((v, self.graph.wait_cost())) } else { None };
             for (u, step) in wait.into_iter().chain(self.graph.neighbors(v)) {
                 let hu = self.h[u];
                 if hu == super::graph::UNREACHABLE {
@@ -282,14 +256,7 @@ impl<'a> SpaceTimeAStar<'a> {
         Err(SearchFailure::NoPath)
     }
 
-    fn finish(
-        &self,
-        nodes: &[Node],
-        id: u32,
-        fmin: Cost,
-        collisions: usize,
-        goal: usize,
-    ) -> FoundPath {
+    fn finish(&self, nodes: &[Node], id: u32, fmin: Cost, collisions: usize, goal: usize) -> FoundPath {
         let mut path = Vec::with_capacity(nodes[id as usize].t as usize + 1);
         let mut cur = id;
         let mut last_t = u32::MAX;
@@ -304,12 +271,7 @@ impl<'a> SpaceTimeAStar<'a> {
         path.reverse();
         trim_goal_waits(&mut path, goal);
         let cost = path_cost(self.graph, &path);
-        FoundPath {
-            path,
-            cost,
-            lower_bound: fmin.min(cost),
-            collisions,
-        }
+        FoundPath { path, cost, lower_bound: fmin.min(cost), collisions }
     }
 }
 
@@ -323,12 +285,6 @@ pub fn trim_goal_waits(path: &mut Vec<usize>, goal: usize) {
 /// Cost of a (trimmed) path: its moves and waits.
 pub fn path_cost(graph: &Graph, path: &[usize]) -> Cost {
     path.windows(2)
-        .map(|w| {
-            if w[0] == w[1] {
-                graph.wait_cost()
-            } else {
-                graph.edge_cost(w[0], w[1]).unwrap_or(Cost::MAX / 4)
-            }
-        })
+        .map(|w| if w[0] == w[1] { graph.wait_cost() } else { graph.edge_cost(w[0], w[1]).unwrap_or(Cost::MAX / 4) })
         .sum()
 }

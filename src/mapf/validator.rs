@@ -23,39 +23,15 @@ pub enum ValidationError {
     #[error("agent {agent}: empty path")]
     Empty { agent: usize },
     #[error("agent {agent}: starts at {got}, its start is {expected}")]
-    Start {
-        agent: usize,
-        expected: usize,
-        got: usize,
-    },
+    Start { agent: usize, expected: usize, got: usize },
     #[error("agent {agent}: ends at {got}, its goal is {expected}")]
-    Goal {
-        agent: usize,
-        expected: usize,
-        got: usize,
-    },
+    Goal { agent: usize, expected: usize, got: usize },
     #[error("agent {agent}: illegal move {from} -> {to} at t={t}")]
-    Move {
-        agent: usize,
-        from: usize,
-        to: usize,
-        t: usize,
-    },
+    Move { agent: usize, from: usize, to: usize, t: usize },
     #[error("vertex conflict: agents {a} and {b} at vertex {v} at t={t}")]
-    Vertex {
-        a: usize,
-        b: usize,
-        v: usize,
-        t: usize,
-    },
+    Vertex { a: usize, b: usize, v: usize, t: usize },
     #[error("swap conflict: agents {a} and {b} on edge {u}-{v} at t={t}")]
-    Swap {
-        a: usize,
-        b: usize,
-        u: usize,
-        v: usize,
-        t: usize,
-    },
+    Swap { a: usize, b: usize, u: usize, v: usize, t: usize },
 }
 
 /// Checks starts, goals, legal moves (edges or waits), vertex and swap conflicts, and recomputes
@@ -70,10 +46,7 @@ pub fn validate(
 ) -> Result<SolutionStats, ValidationError> {
     let k = starts.len();
     if paths.len() != k {
-        return Err(ValidationError::PathCount {
-            expected: k,
-            got: paths.len(),
-        });
+        return Err(ValidationError::PathCount { expected: k, got: paths.len() });
     }
     let mut costs = Vec::with_capacity(k);
     let mut makespan = 0;
@@ -82,18 +55,10 @@ pub fn validate(
             return Err(ValidationError::Empty { agent: i });
         };
         if first != starts[i] {
-            return Err(ValidationError::Start {
-                agent: i,
-                expected: starts[i],
-                got: first,
-            });
+            return Err(ValidationError::Start { agent: i, expected: starts[i], got: first });
         }
         if last != goals[i] {
-            return Err(ValidationError::Goal {
-                agent: i,
-                expected: goals[i],
-                got: last,
-            });
+            return Err(ValidationError::Goal { agent: i, expected: goals[i], got: last });
         }
         // The last arrival: after it the agent never leaves its goal.
         let mut arrival = p.len() - 1;
@@ -106,12 +71,7 @@ pub fn validate(
             let step = if u == v {
                 graph.wait_cost()
             } else {
-                graph.edge_cost(u, v).ok_or(ValidationError::Move {
-                    agent: i,
-                    from: u,
-                    to: v,
-                    t,
-                })?
+                graph.edge_cost(u, v).ok_or(ValidationError::Move { agent: i, from: u, to: v, t })?
             };
             if t < arrival {
                 cost += step;
@@ -144,22 +104,12 @@ pub fn validate(
             if let Some(w) = at(i, t + 1) {
                 if w != v {
                     if let Some(&j) = moves.get(&(w, v)) {
-                        return Err(ValidationError::Swap {
-                            a: j,
-                            b: i,
-                            u: v,
-                            v: w,
-                            t,
-                        });
+                        return Err(ValidationError::Swap { a: j, b: i, u: v, v: w, t });
                     }
                     moves.insert((v, w), i);
                 }
             }
         }
     }
-    Ok(SolutionStats {
-        soc: costs.iter().sum(),
-        makespan,
-        costs,
-    })
+    Ok(SolutionStats { soc: costs.iter().sum(), makespan, costs })
 }
