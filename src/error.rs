@@ -15,10 +15,7 @@ pub struct InputError {
 
 impl InputError {
     pub fn new(path: impl AsRef<Path>, message: impl Into<String>) -> Self {
-        InputError {
-            path: path.as_ref().to_path_buf(),
-            message: message.into(),
-        }
+        InputError { path: path.as_ref().to_path_buf(), message: message.into() }
     }
 }
 

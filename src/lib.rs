@@ -3,7 +3,6 @@
 //!
 //! See ARCHITECTURE.md for the bird's-eye view and the codemap.
 
-pub mod cli;
 pub mod control;
 pub mod episode;
 pub mod error;
@@ -21,3 +20,4 @@ pub mod robot;
 pub mod scenario;
 pub mod sensor;
 pub mod world;
+pub mod cli;
