@@ -119,6 +119,12 @@ impl PathTable {
             + self.tails[v].iter().filter(|&&(_, b)| b != s).count()
     }
 
+    /// The last time an agent other than `skip` visits `v` (tails excluded).
+    pub fn last_visit(&self, v: usize, skip: usize) -> Option<usize> {
+        let s = skip as u32;
+        self.visits[v].iter().filter(|e| e.1 != s).map(|e| e.0 as usize).max()
+    }
+
     /// Sorted times at which agents other than `skip` occupy `v`, and the time from which `v`
     /// is occupied forever (a tail), if any.
     pub fn occupied_times(&self, v: usize, skip: usize) -> (Vec<usize>, Option<usize>) {

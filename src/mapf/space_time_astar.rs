@@ -89,26 +89,42 @@ impl<'a> SpaceTimeAStar<'a> {
         let cmax = self.constraints.map_or(0, |c| c.max_time());
         let cap = self.table.horizon().max(cmax) + 1;
         let earliest = self.constraints.map_or(0, |c| c.earliest_finish());
+        // On unit graphs cost = finishing time, so a finishing-time floor tightens f: CBS goal
+        // constraints always; without collision budget (hard, collision-first), also the last
+        // time another agent visits the goal. Focal's f must stay a bound on paths that may
+        // collide, so it only takes the constraint floor.
+        let floor: Cost = if !self.graph.is_unit() {
+            0
+        } else {
+            let last_visit = match self.avoid {
+                Avoid::Focal(_) => None,
+                _ if self.table.goal_blocking() => self.table.last_visit(goal, self.agent),
+                _ => None,
+            };
+            earliest.max(last_visit.map_or(0, |t| t + 1)) as Cost
+        };
         let mut nodes: Vec<Node> = Vec::with_capacity(1024);
         let mut best: FxMap<u64, u32> = FxMap::default();
         let key = |v: usize, t: usize| -> u64 { (v as u64) * (cap as u64 + 1) + t.min(cap) as u64 };
         let c0 = if hard { 0 } else { self.table.vertex_count(start, 0, self.agent) as u32 };
-        nodes.push(Node { v: start as u32, t: 0, c: c0, p: 0, terminal: false, parent: NONE, g: 0, f: self.h[start] });
+        nodes.push(Node { v: start as u32, t: 0, c: c0, p: 0, terminal: false, parent: NONE, g: 0, f: self.h[start].max(floor) });
         best.insert(key(start, 0), 0);
 
         // Lexicographic modes use one heap; focal mode uses OPEN (by f) and FOCAL (by collisions).
-        let mut heap: BinaryHeap<Reverse<(u32, Cost, u32, Cost, u32)>> = BinaryHeap::new();
+        let mut heap: BinaryHeap<Reverse<(u32, Cost, u32, Cost, Cost, u32)>> = BinaryHeap::new();
         let mut open: BTreeSet<(Cost, u32)> = BTreeSet::new();
         let w = match self.avoid {
             Avoid::Focal(w) => Some(w.max(1.0)),
             _ => None,
         };
-        let focal_key = |n: &Node, id: u32| Reverse((n.c, n.f, n.p, Cost::MAX - n.g, id));
+        let h = self.h;
+        // Ties: fewer visits of avoided vertices, closer to the goal, deeper.
+        let focal_key = |n: &Node, id: u32| Reverse((n.c, n.f, n.p, h[n.v as usize], Cost::MAX - n.g, id));
         let lex_key = |n: &Node, id: u32| {
             if hard {
-                Reverse((0, n.f, n.p, Cost::MAX - n.g, id))
+                Reverse((0, n.f, n.p, h[n.v as usize], Cost::MAX - n.g, id))
             } else {
-                Reverse((n.c, n.f, n.p, Cost::MAX - n.g, id))
+                Reverse((n.c, n.f, n.p, h[n.v as usize], Cost::MAX - n.g, id))
             }
         };
         let bound_of = |fmin: Cost, w: f64| -> Cost { (fmin as f64 * w).floor() as Cost };
@@ -125,7 +141,7 @@ impl<'a> SpaceTimeAStar<'a> {
         let mut expansions = 0usize;
         let agent = self.agent;
 
-        while let Some(Reverse((_, _, _, _, id))) = heap.pop() {
+        while let Some(Reverse((_, _, _, _, _, id))) = heap.pop() {
             let n = nodes[id as usize];
             if !in_open[id as usize] {
                 continue;
@@ -151,7 +167,7 @@ impl<'a> SpaceTimeAStar<'a> {
                 }
                 if !hard {
                     // Finishing here costs `future` more collisions: queue that as its own node.
-                    let term = Node { terminal: true, c: n.c + future as u32, parent: id, ..n };
+                    let term = Node { terminal: true, c: n.c + future as u32, parent: id, f: n.g, ..n };
                     let tid = nodes.len() as u32;
                     nodes.push(term);
                     in_open.push(true);
@@ -194,7 +210,7 @@ impl<'a> SpaceTimeAStar<'a> {
                     terminal: false,
                     parent: id,
                     g: n.g + step,
-                    f: n.g + step + hu,
+                    f: (n.g + step + hu).max(floor),
                 };
                 let k = key(u, nt);
                 if let Some(&old) = best.get(&k) {
