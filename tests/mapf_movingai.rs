@@ -190,3 +190,50 @@ fn scenario_has_rows_for_scaling() {
     let s = Scenario::load(data_dir().join("warehouse-10-20-10-2-1-random-1.scen")).unwrap();
     assert!(s.agents.len() >= 1000, "only {} rows", s.agents.len());
 }
+
+#[test]
+fn sipps_matches_collision_first_space_time_astar() {
+    // Both minimise (collisions, cost) against the same table; they must agree on both numbers,
+    // here along a sequential soft planning pass (the LNS2 initial solution) at k = 150.
+    use rand::seq::SliceRandom;
+    use rand::SeedableRng;
+    let b = Bench::load();
+    let k = 150;
+    for s in [2, 9] {
+        let (st, go) = b.instance(s, k);
+        let inst = Instance::new(&b.graph, &st, &go, true).unwrap();
+        let dl = Deadline::after(None);
+        for hard in [false, true] {
+            let mut table = PathTable::new(b.graph.num_vertices(), k, true);
+            let mut order: Vec<usize> = (0..k).collect();
+            order.shuffle(&mut rand_chacha::ChaCha8Rng::seed_from_u64(s as u64));
+            for &a in &order {
+                let avoid = if hard { Avoid::Hard } else { Avoid::SoftFirst };
+                let x = SpaceTimeAStar {
+                    graph: &b.graph,
+                    h: &inst.h[a],
+                    table: &table,
+                    agent: a,
+                    constraints: None,
+                    avoid,
+                    tie_avoid: None,
+                    deadline: &dl,
+                }
+                .search(st[a], go[a]);
+                let y = Sipps { graph: &b.graph, h: &inst.h[a], table: &table, agent: a, hard, deadline: &dl }
+                    .search(st[a], go[a]);
+                match (x, y) {
+                    (Ok(x), Ok(y)) => {
+                        assert_eq!((x.collisions, x.cost), (y.collisions, y.cost), "scen {s} agent {a} hard {hard}");
+                        let mut c = Vec::new();
+                        table.conflicts_of(a, &y.path, &mut c);
+                        assert_eq!(c.len(), y.collisions, "reported collisions are real");
+                        table.insert(a, &y.path);
+                    }
+                    (Err(_), Err(_)) => {}
+                    (x, y) => panic!("scen {s} agent {a}: A* {:?} vs SIPPS {:?}", x.map(|p| p.cost), y.map(|p| p.cost)),
+                }
+            }
+        }
+    }
+}

@@ -7,7 +7,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::hash::FxSet;
 use super::space_time_astar::{Avoid, SearchFailure, SpaceTimeAStar};
-use super::{Cost, Deadline, Instance, PathTable, SolverFailure};
+use super::{Cost, Deadline, Instance, PathTable, Sipps, SolverFailure};
 
 /// Agents replanned per iteration (the paper's N).
 pub const NEIGHBOURHOOD: usize = 8;
@@ -92,6 +92,21 @@ fn has_limit(deadline: &Deadline) -> bool {
 
 impl Lns2<'_, '_> {
     fn search(&self, a: usize, avoid: Avoid, deadline: &Deadline) -> Result<Option<super::FoundPath>, SolverFailure> {
+        if self.inst.graph.is_unit() {
+            let s = Sipps {
+                graph: self.inst.graph,
+                h: &self.inst.h[a],
+                table: &self.table,
+                agent: a,
+                hard: avoid == Avoid::Hard,
+                deadline,
+            };
+            return match s.search(self.inst.starts[a], self.inst.goals[a]) {
+                Ok(p) => Ok(Some(p)),
+                Err(SearchFailure::NoPath) => Ok(None),
+                Err(SearchFailure::Timeout) => Err(SolverFailure::Timeout),
+            };
+        }
         let s = SpaceTimeAStar {
             graph: self.inst.graph,
             h: &self.inst.h[a],

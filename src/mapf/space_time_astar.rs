@@ -107,7 +107,16 @@ impl<'a> SpaceTimeAStar<'a> {
         let mut best: FxMap<u64, u32> = FxMap::default();
         let key = |v: usize, t: usize| -> u64 { (v as u64) * (cap as u64 + 1) + t.min(cap) as u64 };
         let c0 = if hard { 0 } else { self.table.vertex_count(start, 0, self.agent) as u32 };
-        nodes.push(Node { v: start as u32, t: 0, c: c0, p: 0, terminal: false, parent: NONE, g: 0, f: self.h[start].max(floor) });
+        nodes.push(Node {
+            v: start as u32,
+            t: 0,
+            c: c0,
+            p: 0,
+            terminal: false,
+            parent: NONE,
+            g: 0,
+            f: self.h[start].max(floor),
+        });
         best.insert(key(start, 0), 0);
 
         // Lexicographic modes use one heap; focal mode uses OPEN (by f) and FOCAL (by collisions).
