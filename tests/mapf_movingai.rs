@@ -237,3 +237,21 @@ fn sipps_matches_collision_first_space_time_astar() {
         }
     }
 }
+
+#[test]
+fn lns2_anytime_improves_without_breaking_validity() {
+    let b = Bench::load();
+    let (starts, goals) = b.instance(4, 50);
+    let first = solve(&b.graph, &starts, &goals, &SolveOptions { solver: Solver::Lns2, ..SolveOptions::default() }).unwrap();
+    let opts = SolveOptions {
+        solver: Solver::Lns2,
+        anytime: true,
+        time_limit: Some(Duration::from_millis(1500)),
+        ..SolveOptions::default()
+    };
+    let better = solve(&b.graph, &starts, &goals, &opts).unwrap();
+    validate(&b.graph, &starts, &goals, &better.paths, true).unwrap();
+    eprintln!("LNS2 anytime: first {} -> {} (lb {})", first.soc, better.soc, first.lower_bound);
+    assert!(better.soc < first.soc, "1.5 s of improvement should lower the cost ({} vs {})", better.soc, first.soc);
+    assert!(better.soc >= Reference::load().get(4, "k50_opt").unwrap());
+}
