@@ -242,7 +242,8 @@ fn sipps_matches_collision_first_space_time_astar() {
 fn lns2_anytime_improves_without_breaking_validity() {
     let b = Bench::load();
     let (starts, goals) = b.instance(4, 50);
-    let first = solve(&b.graph, &starts, &goals, &SolveOptions { solver: Solver::Lns2, ..SolveOptions::default() }).unwrap();
+    let first =
+        solve(&b.graph, &starts, &goals, &SolveOptions { solver: Solver::Lns2, ..SolveOptions::default() }).unwrap();
     let opts = SolveOptions {
         solver: Solver::Lns2,
         anytime: true,

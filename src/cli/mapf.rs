@@ -82,6 +82,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(lb) = sol.solver_lower_bound {
         println!("solver_lower_bound: {lb}");
     }
+    if let Some(n) = sol.high_level_nodes {
+        println!("high_level_nodes: {n}");
+    }
     println!("soc_over_lb: {:.4}", sol.soc as f64 / sol.lower_bound.max(1) as f64);
     println!("time_ms: {:.3}", sol.elapsed.as_secs_f64() * 1e3);
     if let Some(out) = &args.paths {

@@ -4,7 +4,7 @@ use std::collections::BTreeSet;
 use std::rc::Rc;
 
 use super::space_time_astar::{Avoid, SearchFailure, SpaceTimeAStar};
-use super::{AgentConstraints, Conflict, Constraint, Cost, Deadline, Instance, PathTable, SolverFailure};
+use super::{AgentConstraints, Conflict, ConflictKind, Constraint, Cost, Deadline, Instance, PathTable, SolverFailure};
 
 /// Largest number of high-level nodes before giving up (bounds memory when no limit is set).
 pub const MAX_NODES: usize = 500_000;
@@ -61,6 +61,10 @@ struct Eecbs<'i, 'a> {
     table_paths: Vec<Option<Rc<Vec<usize>>>>,
     /// Goal vertices of all agents (low-level tie-breaking away from target conflicts).
     goal_mask: Vec<bool>,
+    /// Per agent (unit graphs): distance from its start, and how many vertices lie on its
+    /// shortest paths at each time (a width of 1 marks a vertex every shortest path uses).
+    from_start: Vec<Vec<Cost>>,
+    layer_width: Vec<Vec<u32>>,
     /// Online estimates of the one-step errors in cost and in distance-to-go (conflicts).
     err_cost_sum: f64,
     err_d_sum: f64,
@@ -69,15 +73,15 @@ struct Eecbs<'i, 'a> {
 
 /// Runs EECBS with suboptimality bound `w`. Returns the paths and the proven lower bound
 /// (the smallest `lb` among unexpanded nodes when the solution was chosen); the solution's
-/// SoC is at most `w` times that bound.
+/// SoC is at most `w` times that bound, and the number of high-level nodes generated.
 ///
 /// Low level: focal search (bound `w`; 1 at the root, see [`ROOT_W`]) minimising collisions
 /// with the other agents' paths, ties broken away from other agents' goals.
 /// High level: EES with CLEANUP (by lower bound), OPEN (by f̂ = cost + ĥ) and FOCAL (by the
 /// number of conflicts among nodes with f̂ ≤ w·min f̂), ĥ learned online from the one-step
-/// errors as in the paper. Conflicts are split earliest first; a child that keeps the cost and
+/// errors as in the paper. Conflicts are split cardinal first (see `choose_conflict`); a child that keeps the cost and
 /// has fewer conflicts is adopted by its parent instead of branching (bypassing).
-pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<usize>>, Cost), SolverFailure> {
+pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<usize>>, Cost, usize), SolverFailure> {
     let k = inst.num_agents();
     let mut s = Eecbs {
         inst,
@@ -96,7 +100,23 @@ pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<us
         err_cost_sum: 0.0,
         err_d_sum: 0.0,
         err_count: 0,
+        from_start: Vec::new(),
+        layer_width: Vec::new(),
     };
+    if inst.graph.is_unit() {
+        for i in 0..k {
+            let ds = inst.graph.distances_to(inst.starts[i]);
+            let c = inst.h[i][inst.starts[i]];
+            let mut width = vec![0u32; c as usize + 1];
+            for v in 0..inst.graph.num_vertices() {
+                if ds[v] != super::UNREACHABLE && inst.h[i][v] != super::UNREACHABLE && ds[v] + inst.h[i][v] == c {
+                    width[ds[v] as usize] += 1;
+                }
+            }
+            s.from_start.push(ds);
+            s.layer_width.push(width);
+        }
+    }
     s.root(deadline)?;
     loop {
         if deadline.expired() {
@@ -108,7 +128,7 @@ pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<us
         if s.nodes[id].conflicts.is_empty() {
             let lb = s.lists.cleanup.first().map_or(s.nodes[id].lb, |&(l, _)| l.min(s.nodes[id].lb));
             let paths = s.nodes[id].paths.iter().map(|p| p.as_ref().clone()).collect();
-            return Ok((paths, lb));
+            return Ok((paths, lb, s.nodes.len()));
         }
         if s.nodes.len() > MAX_NODES {
             return Err(SolverFailure::Failed(format!("more than {MAX_NODES} high-level nodes")));
@@ -289,11 +309,43 @@ impl Eecbs<'_, '_> {
         AgentConstraints::new(self.inst.goals[agent], list)
     }
 
+    /// Whether agent `a` at `node` surely cannot avoid (v, t) without a cost increase: its path
+    /// is a shortest path and every shortest path passes v at t, or it sits at its goal v by t
+    /// (a target conflict: the constraint makes it finish later).
+    fn must_use(&self, node: usize, a: usize, v: usize, t: usize) -> bool {
+        let n = &self.nodes[node];
+        let len = n.paths[a].len();
+        if self.inst.goal_blocking && v == self.inst.goals[a] && t + 1 >= len {
+            return true;
+        }
+        if self.layer_width.is_empty() {
+            return false;
+        }
+        let c = self.inst.h[a][self.inst.starts[a]];
+        n.costs[a] == c
+            && self.from_start[a][v] == t as Cost
+            && self.inst.h[a][v] + t as Cost == c
+            && self.layer_width[a][t] == 1
+    }
+
+    /// Conflict prioritisation: cardinal (both agents' costs must rise) before semi-cardinal
+    /// before the rest, detected cheaply from shortest-path layers; then the earliest.
     fn choose_conflict(&self, node: usize) -> Conflict {
+        let rank = |c: &Conflict| -> usize {
+            match c.kind {
+                ConflictKind::Vertex { v, t } => {
+                    self.must_use(node, c.a, v, t) as usize + self.must_use(node, c.b, v, t) as usize
+                }
+                ConflictKind::Swap { u, v, t } => {
+                    (self.must_use(node, c.a, u, t) && self.must_use(node, c.a, v, t + 1)) as usize
+                        + (self.must_use(node, c.b, v, t) && self.must_use(node, c.b, u, t + 1)) as usize
+                }
+            }
+        };
         *self.nodes[node]
             .conflicts
             .iter()
-            .min_by_key(|c| (c.time(), c.a.min(c.b), c.a.max(c.b)))
+            .min_by_key(|c| (2 - rank(c), c.time(), c.a.min(c.b), c.a.max(c.b)))
             .expect("has conflicts")
     }
 

@@ -15,8 +15,10 @@ const NONE: usize = usize::MAX;
 /// and, if another undecided agent stands there, passes its priority on so that one moves out
 /// first (backtracking when it cannot). Vertex and swap conflicts never occur by construction.
 /// PIBT reaches every goal on graphs where each pair of adjacent vertices lies on a cycle but
-/// does not guarantee all agents rest at their goals at once, so a step cap (20 × |V|, at least
-/// 1000) turns a livelock into a clear failure.
+/// does not guarantee all agents rest at their goals at once: two agents that must pass each
+/// other in a corridor can push each other back and forth forever (seen on the MovingAI
+/// warehouse from k = 50 on). A step cap (20 × |V|, at least 1000) turns that livelock into a
+/// clear failure.
 pub fn solve(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
     let n = inst.graph.num_vertices();
@@ -89,7 +91,9 @@ impl Pibt<'_, '_> {
         let mut cands: Vec<usize> =
             std::iter::once(here).chain(self.inst.graph.neighbors(here).map(|(v, _)| v)).collect();
         cands.shuffle(self.rng);
-        cands.sort_by_key(|&v| h[v]);
+        // Closer to the goal first; among equals, a vertex nobody stands on (fewer pushes).
+        let occ = &self.occupant;
+        cands.sort_by_key(|&v| (h[v], (occ[v] != NONE && occ[v] != a) as u8));
         let parent_pos = if parent == NONE { NONE } else { self.pos[parent] };
         for v in cands {
             if self.reserved[v] != NONE || v == parent_pos {

@@ -76,6 +76,8 @@ pub struct Solution {
     pub lower_bound: Cost,
     /// The solver's own proven lower bound on the optimal SoC, where it has one (EECBS).
     pub solver_lower_bound: Option<Cost>,
+    /// High-level (constraint tree) nodes generated, for EECBS.
+    pub high_level_nodes: Option<usize>,
     /// Wall time spent in the solver.
     pub elapsed: Duration,
 }
@@ -120,13 +122,15 @@ pub fn solve(graph: &Graph, starts: &[usize], goals: &[usize], opts: &SolveOptio
         limit_s: opts.time_limit.map_or(f64::INFINITY, |d| d.as_secs_f64()),
     };
     let mut solver_lb = None;
+    let mut high_level_nodes = None;
     let paths = match opts.solver {
         Solver::Astar => super::prioritized::solve_fixed(&inst, super::LowLevel::SpaceTimeAStar, &deadline),
         Solver::Sipp => super::prioritized::solve_fixed(&inst, super::LowLevel::Sipp, &deadline),
         Solver::Pp => super::prioritized::solve_restarts(&inst, opts.seed, &deadline),
         Solver::Pibt => super::pibt::solve(&inst, opts.seed, &deadline),
-        Solver::Eecbs => super::eecbs::solve(&inst, opts.w, &deadline).map(|(p, lb)| {
+        Solver::Eecbs => super::eecbs::solve(&inst, opts.w, &deadline).map(|(p, lb, nodes)| {
             solver_lb = Some(lb);
+            high_level_nodes = Some(nodes);
             p
         }),
         Solver::Lns2 => super::lns2::solve(&inst, opts.seed, opts.anytime, &deadline),
@@ -147,6 +151,7 @@ pub fn solve(graph: &Graph, starts: &[usize], goals: &[usize], opts: &SolveOptio
         makespan: stats.makespan,
         lower_bound: inst.lower_bound(),
         solver_lower_bound: solver_lb,
+        high_level_nodes,
         elapsed,
     })
 }
