@@ -256,3 +256,23 @@ fn lns2_anytime_improves_without_breaking_validity() {
     assert!(better.soc < first.soc, "1.5 s of improvement should lower the cost ({} vs {})", better.soc, first.soc);
     assert!(better.soc >= Reference::load().get(4, "k50_opt").unwrap());
 }
+
+#[test]
+fn time_limits_are_honoured() {
+    // A short limit on a hard instance: a clear TimeLimit (or a solution), well within bounds.
+    let b = Bench::load();
+    let (starts, goals) = b.instance(3, 400);
+    for solver in [Solver::Eecbs, Solver::Lns2, Solver::Pp, Solver::Pibt] {
+        let opts = SolveOptions { solver, time_limit: Some(Duration::from_millis(200)), ..SolveOptions::default() };
+        let t0 = std::time::Instant::now();
+        let r = solve(&b.graph, &starts, &goals, &opts);
+        let wall = t0.elapsed();
+        match r {
+            Ok(sol) => assert!(validate(&b.graph, &starts, &goals, &sol.paths, true).is_ok()),
+            Err(MapfError::TimeLimit { .. }) | Err(MapfError::Failed { .. }) => {}
+            Err(e) => panic!("{solver:?}: {e}"),
+        }
+        // Generous: the dev profile on a loaded CI machine, plus heuristic set-up and validation.
+        assert!(wall < Duration::from_secs(5), "{solver:?} took {wall:?} with a 200 ms limit");
+    }
+}
