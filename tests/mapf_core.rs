@@ -123,7 +123,7 @@ fn goal_blocking_switch() {
 }
 
 /// A small ORION-style lattice: nodes every 4 m, edges to the 5x5 neighbourhood (24 offsets)
-/// unless a blocked node lies on the segment... here: all nodes free except a wall column.
+/// between free nodes (obstacles are removed nodes; no line-of-sight test in this fixture).
 fn lattice(nx: usize, ny: usize, blocked: impl Fn(usize, usize) -> bool) -> (Graph, Vec<(usize, usize)>) {
     let mut ids = vec![usize::MAX; nx * ny];
     let mut cells = Vec::new();
@@ -141,11 +141,11 @@ fn lattice(nx: usize, ny: usize, blocked: impl Fn(usize, usize) -> bool) -> (Gra
     for (i, &(x, y)) in cells.iter().enumerate() {
         for dy in -2i64..=2 {
             for dx in -2i64..=2 {
-                let (X, Y) = (x as i64 + dx, y as i64 + dy);
-                if (dx, dy) == (0, 0) || X < 0 || Y < 0 || X >= nx as i64 || Y >= ny as i64 {
+                let (nx2, ny2) = (x as i64 + dx, y as i64 + dy);
+                if (dx, dy) == (0, 0) || nx2 < 0 || ny2 < 0 || nx2 >= nx as i64 || ny2 >= ny as i64 {
                     continue;
                 }
-                let j = ids[Y as usize * nx + X as usize];
+                let j = ids[ny2 as usize * nx + nx2 as usize];
                 if j != usize::MAX && j > i {
                     edges.push((i, j));
                 }
@@ -229,6 +229,28 @@ fn sipp_and_space_time_astar_agree_on_cost() {
             let starts = [s, id(0, 3), id(6, 4)];
             let goals = [t, id(6, 3), id(0, 4)];
             validate(&g, &starts, &goals, &all, true).unwrap();
+        }
+    }
+}
+
+#[test]
+fn per_step_replanning_reaches_goals_on_a_lattice() {
+    // The partially-known-map deployment: plan, execute each agent's first waypoint, replan.
+    let (g, cells) = lattice(9, 7, |x, y| (x == 3 || x == 5) && (1..6).contains(&y));
+    let find = |x, y| cells.iter().position(|&c| c == (x, y)).unwrap();
+    let goals = [find(8, 6), find(0, 0), find(8, 0), find(0, 6), find(4, 3)];
+    for solver in [Solver::Eecbs, Solver::Lns2, Solver::Pibt] {
+        let mut pos = vec![find(0, 0), find(8, 6), find(0, 6), find(8, 0), find(4, 0)];
+        let mut steps = 0;
+        while pos != goals {
+            let sol = solve(&g, &pos, &goals, &opts(solver)).unwrap_or_else(|e| panic!("{solver:?} step {steps}: {e}"));
+            let next = sol.next_vertices();
+            // The executed step itself is conflict-free.
+            let step: Vec<Vec<usize>> = pos.iter().zip(&next).map(|(&a, &b)| vec![a, b]).collect();
+            validate(&g, &pos, &next, &step, true).unwrap();
+            pos = next;
+            steps += 1;
+            assert!(steps < 40, "{solver:?} did not converge");
         }
     }
 }
