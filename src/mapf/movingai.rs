@@ -148,9 +148,10 @@ impl Scenario {
                     )
                 })
             };
-            let _ = num(0, "bucket")?;
-            let _ = num(2, "width")?;
-            let _ = num(3, "height")?;
+            // Bucket and map size are not used, but a malformed value means a malformed file.
+            num(0, "bucket")?;
+            num(2, "map width")?;
+            num(3, "map height")?;
             let optimal_length = fields[8].trim().parse::<f64>().map_err(|_| {
                 InputError::new(path, format!("line {ln}: field `optimal length` = `{}` is not a number", fields[8]))
             })?;

@@ -60,7 +60,6 @@ pub fn solve(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<
                 state.occupant[from] = NONE;
             }
             history[i].push(to);
-            let _ = from;
         }
         for i in 0..k {
             let to = state.next[i];
