@@ -1,5 +1,6 @@
 //! Classical multi-agent path finding on a generic graph: EECBS, MAPF-LNS2, PIBT, prioritized
-//! planning (space-time A*, SIPP), MovingAI parsers and an independent validator.
+//! planning (space-time A*, SIPP, collision-first SIPPS), MovingAI parsers and an independent
+//! validator. Entry point: [`solve`].
 
 pub mod conflict;
 pub mod constraints;

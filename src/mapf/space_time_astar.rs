@@ -12,7 +12,8 @@ use super::{AgentConstraints, Cost, Deadline, Graph, PathTable};
 pub enum Avoid {
     /// Never share a vertex or swap with them (prioritized planning).
     Hard,
-    /// Minimise the number of collisions with them first, then cost (LNS2's repair search).
+    /// Minimise the number of collisions with them first, then cost (LNS2's repair objective;
+    /// on unit graphs LNS2 uses the equivalent, faster [`super::Sipps`]).
     SoftFirst,
     /// Bounded-suboptimal focal search: cost ≤ w · (lower bound), fewest collisions among those
     /// (the EECBS low level).
