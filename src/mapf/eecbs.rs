@@ -6,8 +6,14 @@ use std::rc::Rc;
 use super::space_time_astar::{Avoid, SearchFailure, SpaceTimeAStar};
 use super::{AgentConstraints, Conflict, ConflictKind, Constraint, Cost, Deadline, Instance, PathTable, SolverFailure};
 
-/// Largest number of high-level nodes before giving up (bounds memory when no limit is set).
-pub const MAX_NODES: usize = 500_000;
+/// Memory budget of the constraint tree: each node holds a path handle, cost and lower bound
+/// per agent, so the node cap shrinks with k (about 1 GB; 400 000 nodes at k = 100).
+pub const NODE_MEMORY_BYTES: usize = 1 << 30;
+
+/// Largest number of high-level nodes for `k` agents before giving up.
+pub fn max_nodes(k: usize) -> usize {
+    (NODE_MEMORY_BYTES / (24 * k + 128)).max(1000)
+}
 
 const NONE: usize = usize::MAX;
 
@@ -130,8 +136,8 @@ pub fn solve(inst: &Instance, w: f64, deadline: &Deadline) -> Result<(Vec<Vec<us
             let paths = s.nodes[id].paths.iter().map(|p| p.as_ref().clone()).collect();
             return Ok((paths, lb, s.nodes.len()));
         }
-        if s.nodes.len() > MAX_NODES {
-            return Err(SolverFailure::Failed(format!("more than {MAX_NODES} high-level nodes")));
+        if s.nodes.len() > max_nodes(k) {
+            return Err(SolverFailure::Failed(format!("more than {} high-level nodes", max_nodes(k))));
         }
         s.expand(id, deadline)?;
     }

@@ -17,7 +17,7 @@ const NONE: usize = usize::MAX;
 /// PIBT reaches every goal on graphs where each pair of adjacent vertices lies on a cycle but
 /// does not guarantee all agents rest at their goals at once: two agents that must pass each
 /// other in a corridor can push each other back and forth forever (seen on the MovingAI
-/// warehouse from k = 50 on). A step cap (20 × |V|, at least 1000) turns that livelock into a
+/// warehouse from k = 50 on). A step cap (4 × |V|, at least 1000) turns that livelock into a
 /// clear failure.
 pub fn solve(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<usize>>, SolverFailure> {
     let k = inst.num_agents();
@@ -33,7 +33,7 @@ pub fn solve(inst: &Instance, seed: u64, deadline: &Deadline) -> Result<Vec<Vec<
     }
     let mut reserved = vec![NONE; n];
     let mut next = vec![NONE; k];
-    let max_steps = (20 * n).max(1000);
+    let max_steps = (4 * n).max(1000);
     let mut state =
         Pibt { inst, pos: &mut pos, occupant: &mut occupant, reserved: &mut reserved, next: &mut next, rng: &mut rng };
     for step in 0..max_steps {
