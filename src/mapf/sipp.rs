@@ -74,10 +74,16 @@ impl<'a> Sipp<'a> {
             _ => return Err(SearchFailure::NoPath),
         };
         let goal_blocking = self.table.goal_blocking();
+        // Unit graphs: the agent cannot rest at its goal before the last visit of another agent
+        // there, so no path costs less than that time + 1 (a consistent tightening of f).
+        let floor: Cost = match (goal_blocking && self.graph.is_unit(), self.table.last_visit(goal, self.agent)) {
+            (true, Some(t)) => t as Cost + 1,
+            _ => 0,
+        };
         let mut nodes = vec![Node { v: start as u32, iv: iv0, t: 0, g: 0, parent: u32::MAX }];
         let mut best: FxMap<(u32, u32), usize> = FxMap::default();
         best.insert((start as u32, iv0), 0);
-        let mut heap = BinaryHeap::from([Reverse((self.h[start], 0usize, 0u32))]);
+        let mut heap = BinaryHeap::from([Reverse((self.h[start].max(floor), 0usize, 0u32))]);
         let mut expansions = 0usize;
         while let Some(Reverse((_, t_key, id))) = heap.pop() {
             let n = nodes[id as usize];
@@ -123,7 +129,7 @@ impl<'a> Sipp<'a> {
                     best.insert(key, ta);
                     let cid = nodes.len() as u32;
                     nodes.push(Node { v: v as u32, iv: k as u32, t: ta, g, parent: id });
-                    heap.push(Reverse((g + self.h[v], ta, cid)));
+                    heap.push(Reverse(((g + self.h[v]).max(floor), ta, cid)));
                 }
             }
         }
