@@ -42,7 +42,8 @@ impl Conflict {
 /// A negative constraint on one agent.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Constraint {
-    /// Not at `v` at time `t`. At the agent's goal this also forbids finishing at or before `t`.
+    /// Not at `v` at time `t`. At the agent's goal (with goal blocking) this also forbids
+    /// finishing at or before `t`.
     Vertex { v: usize, t: usize },
     /// Not moving `u → v` between `t` and `t + 1`.
     Edge { u: usize, v: usize, t: usize },

@@ -91,8 +91,7 @@ impl<'a> SpaceTimeAStar<'a> {
         let cap = self.table.horizon().max(cmax) + 1;
         // A goal constraint at t forbids *finishing* by t only when the agent stays there;
         // an agent that leaves the graph on arrival is unaffected by later goal constraints.
-        let earliest =
-            if self.table.goal_blocking() { self.constraints.map_or(0, |c| c.earliest_finish()) } else { 0 };
+        let earliest = if self.table.goal_blocking() { self.constraints.map_or(0, |c| c.earliest_finish()) } else { 0 };
         // On unit graphs cost = finishing time, so a finishing-time floor tightens f: CBS goal
         // constraints always; without collision budget (hard, collision-first), also the last
         // time another agent visits the goal. Focal's f must stay a bound on paths that may
