@@ -25,6 +25,8 @@ enum Command {
         #[command(subcommand)]
         which: cli::bench::Which,
     },
+    /// Solve one MovingAI MAPF instance with a classical solver.
+    Mapf(cli::mapf::Args),
 }
 
 fn main() {
@@ -35,6 +37,7 @@ fn main() {
         Command::Map(a) => cli::map::run(a),
         Command::InspectWeights(args) => cli::weights::run(args),
         Command::Bench { which } => cli::bench::run(which),
+        Command::Mapf(args) => cli::mapf::run(args),
     };
     if let Err(err) = result {
         let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };

@@ -7,6 +7,8 @@ use clap::Subcommand;
 pub enum Which {
     /// Graph-mode decision step (observation pipeline for all agents), vs the reference.
     Graph(super::bench_graph::GraphArgs),
+    /// Classical MAPF solvers on the MovingAI warehouse instances vs the reference timings.
+    Mapf(super::bench_mapf::MapfArgs),
     /// PolicyNet forward: dense vs sparse attention, batch 1 vs team, optionally vs PyTorch.
     Nn(super::bench_nn::Args),
     /// Physics + LiDAR real-time factor: N diff-drive robots with waypoint trackers in a
@@ -17,6 +19,7 @@ pub enum Which {
 pub fn run(which: Which) -> anyhow::Result<()> {
     match which {
         Which::Graph(args) => super::bench_graph::run_graph(args),
+        Which::Mapf(args) => super::bench_mapf::run_mapf(args),
         Which::Nn(args) => super::bench_nn::run(args),
         Which::Physics(args) => super::bench_physics::run_physics(args),
     }

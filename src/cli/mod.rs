@@ -4,10 +4,12 @@
 
 pub mod bench;
 pub mod bench_graph;
+pub mod bench_mapf;
 pub mod bench_nn;
 pub mod bench_physics;
 pub mod common;
 pub mod eval;
 pub mod map;
+pub mod mapf;
 pub mod observe;
 pub mod weights;
