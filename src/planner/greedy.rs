@@ -1,5 +1,25 @@
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::{dijkstra, node_coords, UNREACHED};
+use crate::graph::{dijkstra, node_coords, DijkstraResult, NodeKey, UNREACHED};
+
+/// The node a belief-graph planner aims for: the target when the combined graph reaches it,
+/// else the reachable node nearest (Euclidean) to the target. `tree` is a Dijkstra run from
+/// the agent's node over the combined graph in `order`.
+pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: NodeKey) -> NodeKey {
+    if tree.dist_to(to) < UNREACHED {
+        return to;
+    }
+    let (tx, ty) = node_coords(to);
+    let d = |k: NodeKey| {
+        let (x, y) = node_coords(k);
+        (x - tx).powi(2) + (y - ty).powi(2)
+    };
+    order
+        .iter()
+        .copied()
+        .filter(|&k| tree.dist_to(k) < UNREACHED)
+        .min_by(|&p, &q| d(p).total_cmp(&d(q)))
+        .unwrap_or(from)
+}
 
 /// Every agent follows its shortest path to its target on the combined graph (the current
 /// belief), replanned at every decision, with no cooperation. When the belief has no path to
@@ -23,23 +43,7 @@ impl Planner for GreedyPlanner {
             .map(|&a| {
                 let (from, to) = (view.positions[a], view.targets[a]);
                 let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
-                let goal = if tree.dist_to(to) < UNREACHED {
-                    to
-                } else {
-                    let (tx, ty) = node_coords(to);
-                    order
-                        .iter()
-                        .copied()
-                        .filter(|&k| tree.dist_to(k) < UNREACHED)
-                        .min_by(|&p, &q| {
-                            let d = |k| {
-                                let (x, y) = node_coords(k);
-                                (x - tx).powi(2) + (y - ty).powi(2)
-                            };
-                            d(p).total_cmp(&d(q))
-                        })
-                        .unwrap_or(from)
-                };
+                let goal = belief_goal(&order, &tree, from, to);
                 Decision::goto(tree.path_to(goal).first().copied().unwrap_or(from))
             })
             .collect())

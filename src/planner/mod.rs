@@ -2,11 +2,13 @@
 //! mode; the greedy baseline, the ORION planner and the name registry.
 
 mod greedy;
+mod mapf_replan;
 mod orion;
 mod registry;
 mod traits;
 
-pub use greedy::GreedyPlanner;
+pub use greedy::{belief_goal, GreedyPlanner};
+pub use mapf_replan::MapfReplanner;
 pub use orion::OrionPlanner;
 pub use registry::{planner_by_name, PlannerSpec, PLANNER_NAMES};
 pub use traits::{Decision, Planner, StageRules, TeamView};

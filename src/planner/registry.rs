@@ -1,13 +1,15 @@
 use super::greedy::GreedyPlanner;
+use super::mapf_replan::MapfReplanner;
 use super::orion::OrionPlanner;
 use super::traits::Planner;
 use crate::error::{InputError, InputResult};
+use crate::mapf::Solver;
 use crate::nn::PolicyNet;
 use std::path::Path;
 use std::sync::Arc;
 
 /// Planner names accepted by the CLI and scenarios.
-pub const PLANNER_NAMES: &[&str] = &["greedy", "orion"];
+pub const PLANNER_NAMES: &[&str] = &["greedy", "orion", "eecbs", "lns2", "pibt"];
 
 /// A validated planner choice with its loaded weights; `build` makes one planner per episode
 /// (weights are shared, not reloaded).
@@ -21,7 +23,7 @@ impl PlannerSpec {
     /// Checks the name and loads the weights a network planner needs.
     pub fn new(name: &str, weights: Option<&Path>) -> InputResult<Self> {
         match name {
-            "greedy" => Ok(PlannerSpec { name: name.into(), net: None }),
+            "greedy" | "eecbs" | "lns2" | "pibt" => Ok(PlannerSpec { name: name.into(), net: None }),
             "orion" => {
                 let w = weights.ok_or_else(|| {
                     InputError::new("--weights", "the orion planner needs --weights FILE (.pth or .safetensors)")
@@ -38,6 +40,9 @@ impl PlannerSpec {
     pub fn build(&self) -> Box<dyn Planner> {
         match self.name.as_str() {
             "orion" => Box::new(OrionPlanner::new(self.net.clone().expect("orion spec holds weights"))),
+            "eecbs" => Box::new(MapfReplanner::new("eecbs", Solver::Eecbs)),
+            "lns2" => Box::new(MapfReplanner::new("lns2", Solver::Lns2)),
+            "pibt" => Box::new(MapfReplanner::new("pibt", Solver::Pibt)),
             _ => Box::new(GreedyPlanner),
         }
     }
