@@ -12,6 +12,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Physics-mode run of a scenario (rapier2d robots, LiDAR, mapping, planner, tracker).
+    Run(cli::run::Args),
     /// Graph-mode evaluation: one episode per ORION map pair, Table I summary.
     Eval(cli::eval::Args),
     /// Run to decision step K and write every agent's observation (reference fixture format).
@@ -32,6 +34,7 @@ enum Command {
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Run(a) => cli::run::run(a),
         Command::Eval(a) => cli::eval::run(a),
         Command::Observe(a) => cli::observe::run(a),
         Command::Map(a) => cli::map::run(a),

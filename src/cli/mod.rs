@@ -12,4 +12,5 @@ pub mod eval;
 pub mod map;
 pub mod mapf;
 pub mod observe;
+pub mod run;
 pub mod weights;

@@ -1,10 +1,13 @@
-//! One run: graph mode (agents jump along lattice edges, reference sensor) and its decision
-//! loop, conflict rules, dual-stage rules and metrics.
+//! One run: graph mode (agents jump along lattice edges, reference sensor) or physics mode
+//! (rapier2d bodies, LiDAR), both driving one `TeamBelief`; decision loops, conflict rules,
+//! dual-stage rules and metrics.
 
 mod belief;
 mod conflicts;
 mod graph_episode;
+mod physics_episode;
 
 pub use belief::{approximate_target, collaboration_lists, TeamBelief};
 pub use conflicts::{resolve, ConflictRules, Request};
 pub use graph_episode::{DecisionKind, EpisodeConfig, EpisodeResult, GraphEpisode, StepRecord};
+pub use physics_episode::{PhysicsEpisode, PhysicsResult, RobotResult, StepView};

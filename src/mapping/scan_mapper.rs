@@ -37,15 +37,74 @@ pub struct Beam {
 /// Physics mode's mapping: LiDAR beams → hit/miss evidence per cell → the *same* current map
 /// (and, through `TeamMaps::update_combined`, the same combined map) as graph mode. Evidence
 /// with thresholds rather than first-return overwrite, so noise does not punch holes in walls.
+///
+/// The map it writes is a configuration-space map: a confirmed obstacle cell marks every cell
+/// within `inflation` metres OCCUPIED (as a ROS costmap's inflation layer does), so that lattice
+/// edges the graphs accept are wide enough for the robots' footprints. Evidence itself is kept
+/// per real cell; a cell is FREE when it is confirmed free and no confirmed obstacle is near.
 #[derive(Clone, Debug)]
 pub struct ScanMapper {
     pub params: EvidenceParams,
     logodds: Vec<f32>,
+    /// Confirmed state of each real cell: 0 unknown, 1 free, 2 occupied.
+    state: Vec<u8>,
+    /// Confirmed obstacle cells within the inflation radius of each cell.
+    near_obstacles: Vec<u16>,
+    disc: Vec<(i64, i64)>,
 }
 
 impl ScanMapper {
-    pub fn new(maps: &TeamMaps, params: EvidenceParams) -> Self {
-        ScanMapper { params, logodds: vec![0.0; maps.width() * maps.height()] }
+    /// `inflation`: obstacle inflation radius in metres (0: none).
+    pub fn new(maps: &TeamMaps, params: EvidenceParams, inflation: f64) -> Self {
+        let n = maps.width() * maps.height();
+        let r = (inflation / maps.cell_size).ceil() as i64;
+        let lim = inflation / maps.cell_size + 0.5;
+        let mut disc = Vec::new();
+        for dx in -r..=r {
+            for dy in -r..=r {
+                if ((dx * dx + dy * dy) as f64).sqrt() <= lim {
+                    disc.push((dx, dy));
+                }
+            }
+        }
+        if disc.is_empty() {
+            disc.push((0, 0));
+        }
+        ScanMapper { params, logodds: vec![0.0; n], state: vec![0; n], near_obstacles: vec![0; n], disc }
+    }
+
+    fn write(&self, maps: &mut TeamMaps, idx: usize) {
+        if self.near_obstacles[idx] > 0 {
+            maps.observe_cell(idx, codes::OCCUPIED);
+        } else if self.state[idx] == 1 {
+            maps.observe_cell(idx, codes::FREE);
+        }
+    }
+
+    fn set_state(&mut self, maps: &mut TeamMaps, idx: usize, new: u8) {
+        let old = self.state[idx];
+        if old == new {
+            return;
+        }
+        self.state[idx] = new;
+        let (w, h) = (maps.width() as i64, maps.height() as i64);
+        let (c, r) = ((idx as i64) % w, (idx as i64) / w);
+        if old == 2 || new == 2 {
+            for &(dx, dy) in &self.disc {
+                let (cc, rr) = (c + dx, r + dy);
+                if cc < 0 || rr < 0 || cc >= w || rr >= h {
+                    continue;
+                }
+                let j = (rr * w + cc) as usize;
+                if new == 2 {
+                    self.near_obstacles[j] += 1;
+                } else {
+                    self.near_obstacles[j] -= 1;
+                }
+                self.write(maps, j);
+            }
+        }
+        self.write(maps, idx);
     }
 
     /// Integrates beams; cells crossing a threshold are written to `maps.current`.
@@ -61,9 +120,9 @@ impl ScanMapper {
                 let l = (self.logodds[idx] + delta).clamp(-p.clamp, p.clamp);
                 self.logodds[idx] = l;
                 if l > p.occupied_above {
-                    maps.observe_cell(idx, codes::OCCUPIED);
+                    self.set_state(maps, idx, 2);
                 } else if l < p.free_below {
-                    maps.observe_cell(idx, codes::FREE);
+                    self.set_state(maps, idx, 1);
                 }
                 if end {
                     break;

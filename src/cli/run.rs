@@ -1,0 +1,66 @@
+//! `orion-sim run SCENARIO`: a headless physics-mode run; prints per-robot odometry distance,
+//! arrival time, success, contacts and minimum clearance, and the team makespan.
+
+use crate::episode::PhysicsEpisode;
+use crate::planner::PlannerSpec;
+use crate::scenario::Scenario;
+use anyhow::Context;
+use std::path::PathBuf;
+
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Scenario file (TOML), e.g. scenarios/warehouse_3robots.toml.
+    pub scenario: PathBuf,
+    /// Write the result as JSON here.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Override the scenario's seed.
+    #[arg(long)]
+    pub seed: Option<u64>,
+}
+
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let mut loaded = Scenario::load_all(&args.scenario)?;
+    if let Some(s) = args.seed {
+        loaded.scenario.seed = s;
+    }
+    let spec = PlannerSpec::new(&loaded.scenario.planner.name, loaded.scenario.planner.weights.as_deref())
+        .map_err(|e| crate::error::InputError::new(&args.scenario, format!("planner: {}", e.message)))?;
+    let mut planner = spec.build();
+    let started = std::time::Instant::now();
+    let mut ep = PhysicsEpisode::new(loaded)?;
+    let result = ep.run(planner.as_mut(), |_| Ok(()))?;
+    let wall = started.elapsed().as_secs_f64();
+    println!(
+        "{} · planner {} · seed {} · {:.1} s sim in {:.2} s wall ({:.0}× real time)",
+        result.scenario,
+        result.planner,
+        result.seed,
+        result.sim_time,
+        wall,
+        result.sim_time / wall.max(1e-9)
+    );
+    println!("| robot | odometry (m) | arrival (s) | success | shelf contacts | robot contacts | min clearance (m) | decisions |");
+    println!("|---|---|---|---|---|---|---|---|");
+    for r in &result.robots {
+        println!(
+            "| {} | {:.2} | {} | {} | {} | {} | {:.3} | {} |",
+            r.name,
+            r.odometry_distance,
+            r.arrival_time.map(|t| format!("{t:.2}")).unwrap_or_else(|| "–".into()),
+            r.success,
+            r.shelf_contacts,
+            r.robot_contacts,
+            r.min_clearance,
+            r.decisions
+        );
+    }
+    match result.makespan {
+        Some(m) => println!("team makespan {m:.2} s · explored {:.1} %", result.explored_rate * 100.0),
+        None => println!("not every robot arrived within {:.0} s · explored {:.1} %", result.sim_time, result.explored_rate * 100.0),
+    }
+    if let Some(p) = &args.json {
+        std::fs::write(p, serde_json::to_string_pretty(&result)?).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
