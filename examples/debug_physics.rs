@@ -14,7 +14,16 @@ fn main() {
             for i in [1usize, 2] {
                 let q = ep.sim.pose(ep.handles[i]);
                 let c = ep.sim.contact_stats(ep.handles[i]);
-                print!("t={:.0} r{i} ({:.1},{:.1},{:.2}) wp {:?} node {:?} c{} | ", ep.sim.time(), q.x, q.y, q.yaw, ep.waypoints[i], ep.nodes[i], c.static_contacts);
+                print!(
+                    "t={:.0} r{i} ({:.1},{:.1},{:.2}) wp {:?} node {:?} c{} | ",
+                    ep.sim.time(),
+                    q.x,
+                    q.y,
+                    q.yaw,
+                    ep.waypoints[i],
+                    ep.nodes[i],
+                    c.static_contacts
+                );
             }
             println!();
         }

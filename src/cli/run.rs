@@ -3,6 +3,7 @@
 
 use crate::episode::PhysicsEpisode;
 use crate::planner::PlannerSpec;
+use crate::record::PhysicsRecorder;
 use crate::scenario::Scenario;
 use anyhow::Context;
 use std::path::PathBuf;
@@ -17,6 +18,9 @@ pub struct Args {
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Record the run: FILE.mcap (one MCAP file, ROS 2 profile) or DIR (a rosbag2 bag folder).
+    #[arg(long)]
+    pub record: Option<PathBuf>,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -29,7 +33,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let mut planner = spec.build();
     let started = std::time::Instant::now();
     let mut ep = PhysicsEpisode::new(loaded)?;
-    let result = ep.run(planner.as_mut(), |_| Ok(()))?;
+    let result = match &args.record {
+        Some(path) => {
+            let text = std::fs::read_to_string(&args.scenario).unwrap_or_default();
+            let mut rec = PhysicsRecorder::create(path, &ep, text)?;
+            let r = ep.run(planner.as_mut(), |v| rec.record(v))?;
+            let summary = rec.finish()?;
+            eprintln!("recorded {} messages to {}", summary.message_count, path.display());
+            r
+        }
+        None => ep.run(planner.as_mut(), |_| Ok(()))?,
+    };
     let wall = started.elapsed().as_secs_f64();
     println!(
         "{} · planner {} · seed {} · {:.1} s sim in {:.2} s wall ({:.0}× real time)",
@@ -57,10 +71,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     match result.makespan {
         Some(m) => println!("team makespan {m:.2} s · explored {:.1} %", result.explored_rate * 100.0),
-        None => println!("not every robot arrived within {:.0} s · explored {:.1} %", result.sim_time, result.explored_rate * 100.0),
+        None => println!(
+            "not every robot arrived within {:.0} s · explored {:.1} %",
+            result.sim_time,
+            result.explored_rate * 100.0
+        ),
     }
     if let Some(p) = &args.json {
-        std::fs::write(p, serde_json::to_string_pretty(&result)?).with_context(|| format!("writing {}", p.display()))?;
+        std::fs::write(p, serde_json::to_string_pretty(&result)?)
+            .with_context(|| format!("writing {}", p.display()))?;
     }
     Ok(())
 }

@@ -121,8 +121,7 @@ impl GraphEpisode {
                 format!("markers for {} agents only, {n_agents} requested", pair.n_markers()),
             ));
         }
-        let maps =
-            TeamMaps::new(pair.truth.clone(), pair.prior.clone(), pair.origin.0, pair.origin.1, pair.cell_size);
+        let maps = TeamMaps::new(pair.truth.clone(), pair.prior.clone(), pair.origin.0, pair.origin.1, pair.cell_size);
         let range_cells = (SENSOR_RANGE_M / maps.cell_size).round_ties_even() as i64;
         let mut belief = TeamBelief::new(maps, (0.0, 0.0), range_cells);
         let gt = GtGraph::new(&belief.maps);

@@ -100,8 +100,10 @@ impl PhysicsEpisode {
         // than about 4 m plus the footprint, and the shipped warehouse has 3 m aisles.
         let inflation = INFLATION_M;
         let world = &scenario.world;
-        let truth = rasterize(world.truth().map(|r| r.inflated(inflation)).collect::<Vec<_>>().iter(), &world.bounds, res);
-        let prior = rasterize(world.prior.iter().map(|r| r.inflated(inflation)).collect::<Vec<_>>().iter(), &world.bounds, res);
+        let truth =
+            rasterize(world.truth().map(|r| r.inflated(inflation)).collect::<Vec<_>>().iter(), &world.bounds, res);
+        let prior =
+            rasterize(world.prior.iter().map(|r| r.inflated(inflation)).collect::<Vec<_>>().iter(), &world.bounds, res);
         // Rasterised grids put the origin at the corner of cell (0, 0); the belief addresses
         // cells by their centres.
         let maps = TeamMaps::new(truth.grid, prior.grid, truth.origin_x + res / 2.0, truth.origin_y + res / 2.0, res);
@@ -117,7 +119,10 @@ impl PhysicsEpisode {
         let mut target_pos = Vec::with_capacity(n);
         for (i, r) in sc.robots.iter().enumerate() {
             let Some(t) = r.target else {
-                return Err(InputError::new(&sc.path, format!("robots[{i}].target: a run needs a target for every robot")));
+                return Err(InputError::new(
+                    &sc.path,
+                    format!("robots[{i}].target: a run needs a target for every robot"),
+                ));
             };
             let Some(k) = approximate_target(&prior_order, &gt, t) else {
                 return Err(InputError::new(&sc.path, format!("robots[{i}].target: no free lattice node near {t:?}")));
@@ -255,7 +260,8 @@ impl PhysicsEpisode {
                 continue;
             }
             let p = self.sim.pose(self.handles[i]);
-            let reached = (p.x - self.waypoints[i].0).hypot(p.y - self.waypoints[i].1) <= self.scenario.scenario.waypoint_tolerance;
+            let reached = (p.x - self.waypoints[i].0).hypot(p.y - self.waypoints[i].1)
+                <= self.scenario.scenario.waypoint_tolerance;
             let since = t - self.decided_at[i];
             if (reached && since >= MIN_DECISION_INTERVAL) || since >= timeout {
                 need.push(i);
@@ -331,7 +337,9 @@ impl PhysicsEpisode {
         let mut dists = vec![0.0; n];
         for (&i, d) in need.iter().zip(&decisions) {
             requests[i] = node_coords(d.next);
-            dists[i] = 1.0 + (node_coords(d.next).0 - node_coords(self.nodes[i]).0).hypot(node_coords(d.next).1 - node_coords(self.nodes[i]).1);
+            dists[i] = 1.0
+                + (node_coords(d.next).0 - node_coords(self.nodes[i]).0)
+                    .hypot(node_coords(d.next).1 - node_coords(self.nodes[i]).1);
         }
         for i in 0..n {
             if self.done[i] {
@@ -351,7 +359,11 @@ impl PhysicsEpisode {
     }
 
     /// Runs to the end; `on_step` sees the state after every physics step.
-    pub fn run(&mut self, planner: &mut dyn Planner, mut on_step: impl FnMut(&StepView) -> anyhow::Result<()>) -> anyhow::Result<PhysicsResult> {
+    pub fn run(
+        &mut self,
+        planner: &mut dyn Planner,
+        mut on_step: impl FnMut(&StepView) -> anyhow::Result<()>,
+    ) -> anyhow::Result<PhysicsResult> {
         while !self.is_finished() {
             let (scans, decided) = self.step(planner)?;
             on_step(&StepView { run: self, scans: &scans, decided })?;

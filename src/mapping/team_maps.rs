@@ -24,6 +24,7 @@ pub struct TeamMaps {
     /// Cells of `current` whose value changed since `take_changed`.
     changed: Vec<u32>,
     changed_flag: Vec<bool>,
+    changes: u64,
     truth_free: usize,
 }
 
@@ -42,6 +43,7 @@ impl TeamMaps {
             cell_size,
             changed: Vec::new(),
             changed_flag: vec![false; w * h],
+            changes: 0,
             truth_free,
         }
     }
@@ -73,6 +75,7 @@ impl TeamMaps {
     pub fn observe_cell(&mut self, idx: usize, value: u8) {
         if self.current.data[idx] != value {
             self.current.data[idx] = value;
+            self.changes += 1;
             if !self.changed_flag[idx] {
                 self.changed_flag[idx] = true;
                 self.changed.push(idx as u32);
@@ -163,6 +166,12 @@ impl TeamMaps {
                 };
             }
         }
+    }
+
+    /// How many cell changes the current map has seen (monotonic; tells recorders when the
+    /// maps changed).
+    pub fn change_count(&self) -> u64 {
+        self.changes
     }
 
     /// The cells of `current` that changed since the last call (the increase mask).

@@ -5,6 +5,7 @@ mod error;
 mod info;
 mod inputs;
 pub mod msg;
+mod physics_run;
 mod qos;
 mod rate;
 mod recorder;
@@ -17,6 +18,7 @@ pub use inputs::{
     occupancy_from_codes, ros_occupancy, GridView, LidarParams, MapTopic, OdomSample, Pose2, RobotStreams, RobotTf,
     ShelfBox,
 };
+pub use physics_run::PhysicsRecorder;
 pub use qos::Qos;
 pub use rate::RateLimiter;
 pub use recorder::{RecordSummary, Recorder, RecorderOptions, LIBRARY, MAP_FRAME};
