@@ -9,8 +9,56 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use orion_sim::episode::PhysicsEpisode;
+use orion_sim::planner::GreedyPlanner;
 use orion_sim::record::synthetic::{write_demo_set, SyntheticLoad};
-use orion_sim::record::{Recorder, RecorderOptions};
+use orion_sim::record::{PhysicsRecorder, Recorder, RecorderOptions};
+use orion_sim::scenario::Scenario;
+
+/// Records 20 s of the office rehearsal scenario into `dir/physics.mcap`, and writes what the
+/// simulation produced (scans, poses, map geometry) into `dir/physics.json` for the readers
+/// to compare against.
+fn write_physics_run(dir: &Path) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/office_rehearsal.toml");
+    let mut loaded = Scenario::load_all(&path).unwrap();
+    loaded.scenario.time_limit = 20.0;
+    let mut ep = PhysicsEpisode::new(loaded).unwrap();
+    let mut rec =
+        PhysicsRecorder::create(&dir.join("physics.mcap"), &ep, std::fs::read_to_string(&path).unwrap()).unwrap();
+    let mut scans = Vec::new();
+    let mut poses = Vec::new();
+    let mut planner = GreedyPlanner;
+    ep.run(&mut planner, |v| {
+        rec.record(v)?;
+        for (i, s) in v.scans {
+            if *i == 0 && scans.len() < 3 {
+                let ranges: Vec<Option<f32>> = s.ranges.iter().map(|r| r.is_finite().then_some(*r)).collect();
+                scans.push(serde_json::json!({"stamp_ns": orion_sim::record::secs_to_ns(s.stamp), "ranges": ranges,
+                    "angle_min": s.angle_min, "angle_increment": s.angle_increment, "range_max": s.range_max}));
+            }
+        }
+        let t = v.run.sim.time();
+        if (t * 50.0).round() as u64 % 50 == 0 {
+            let p = v.run.sim.pose(v.run.handles[1]);
+            poses.push(serde_json::json!({"t_ns": orion_sim::record::secs_to_ns(t), "x": p.x, "y": p.y, "yaw": p.yaw}));
+        }
+        Ok(())
+    })
+    .unwrap();
+    rec.finish().unwrap();
+    let m = &ep.belief.maps;
+    let side = serde_json::json!({
+        "robots": ep.n_robots(),
+        "starts": ep.scenario.scenario.robots.iter().map(|r| [r.start.x, r.start.y, r.start.yaw]).collect::<Vec<_>>(),
+        "scans_robot0": scans,
+        "poses_robot1": poses,
+        "map": {"width": m.width(), "height": m.height(), "resolution": m.cell_size,
+                "origin_x": m.origin_x - m.cell_size / 2.0, "origin_y": m.origin_y - m.cell_size / 2.0},
+        "shelves": ep.scenario.world.truth().count(),
+        "seed": ep.scenario.scenario.seed,
+    });
+    std::fs::write(dir.join("physics.json"), serde_json::to_string(&side).unwrap()).unwrap();
+}
 
 const CHILD_ENV: &str = "ORION_RECORD_PY_CRASH_CHILD";
 
@@ -73,6 +121,7 @@ fn python_readers_open_the_recordings() {
     std::fs::create_dir_all(&dir).unwrap();
     write_demo_set(&dir).unwrap();
     write_killed(&dir.join("killed.mcap"));
+    write_physics_run(&dir);
     let root = env!("CARGO_MANIFEST_DIR");
     let out = Command::new("python3")
         .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "tests/python"])

@@ -219,7 +219,9 @@ impl PhysicsEpisode {
                 BeamReturn::NoReturn => (scan.range_max, false),
                 BeamReturn::TooClose | BeamReturn::Invalid => continue,
             };
-            let end = scan.point(i, range);
+            // A return lies on the obstacle's surface; 2 cm further in it falls inside the
+            // obstacle's cell even when the surface is exactly a cell border.
+            let end = scan.point(i, if hit { range + 0.02 } else { range });
             let on_robot = hit && others.iter().any(|&(x, y, r)| (end.0 - x).powi(2) + (end.1 - y).powi(2) <= r * r);
             out.push(Beam { origin: (o.x, o.y), end, hit: hit && !on_robot });
         }

@@ -1,0 +1,71 @@
+//! Physics-mode runs end to end: LiDAR → evidence mapping → shared belief → planner → tracker.
+
+use orion_sim::episode::PhysicsEpisode;
+use orion_sim::map::codes;
+use orion_sim::planner::GreedyPlanner;
+use orion_sim::scenario::Scenario;
+use std::path::Path;
+
+fn run(seed: u64, secs: f64) -> (String, PhysicsEpisode) {
+    run_with(seed, secs, false)
+}
+
+fn run_with(seed: u64, secs: f64, exact: bool) -> (String, PhysicsEpisode) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/office_rehearsal.toml");
+    let mut loaded = Scenario::load_all(&path).unwrap();
+    loaded.scenario.time_limit = secs;
+    loaded.scenario.seed = seed;
+    let mut ep = PhysicsEpisode::new(loaded).unwrap();
+    if exact {
+        for l in &mut ep.lidars {
+            l.noise = orion_sim::sensor::LidarNoise::none();
+        }
+    }
+    let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
+    (serde_json::to_string(&r).unwrap(), ep)
+}
+
+#[test]
+fn same_seed_same_run_other_seed_other_noise() {
+    let (a, ep) = run(7, 30.0);
+    let (b, _) = run(7, 30.0);
+    assert_eq!(a, b, "a rerun with the same seed must give identical metrics");
+    let (c, _) = run(8, 30.0);
+    assert_ne!(a, c, "another seed draws other LiDAR noise");
+    // The robots mapped something, and moved.
+    assert!(ep.belief.maps.current.count(codes::FREE) > 1000);
+    let r: serde_json::Value = serde_json::from_str(&a).unwrap();
+    assert!(r["robots"][0]["odometry_distance"].as_f64().unwrap() > 1.0);
+    assert!(r["robots"][0]["decisions"].as_u64().unwrap() >= 1);
+}
+
+#[test]
+fn noise_free_scan_mapping_matches_the_world_where_observed() {
+    let (_, ep) = run_with(7, 20.0, true);
+    let m = &ep.belief.maps;
+    let (mut agree, mut observed) = (0usize, 0usize);
+    for (i, &c) in m.current.data.iter().enumerate() {
+        if c == codes::UNKNOWN {
+            continue;
+        }
+        observed += 1;
+        // The truth grid is the rasterised world at the same resolution; allow the one-cell
+        // boundary band where a wall's face cell may fall on either side.
+        let (w, h) = (m.width() as i64, m.height() as i64);
+        let (col, row) = (i as i64 % w, i as i64 / w);
+        let near = (-1..=1).any(|dc| {
+            (-1..=1).any(|dr| {
+                let (cc, rr) = (col + dc, row + dr);
+                cc >= 0 && rr >= 0 && cc < w && rr < h && m.truth.data[(rr * w + cc) as usize] == c
+            })
+        });
+        if near {
+            agree += 1;
+        } else if std::env::var("DIAG").is_ok() {
+            eprintln!("cell ({col},{row}) current {c} truth {}", m.truth.data[i]);
+        }
+    }
+    assert!(observed > 500, "observed {observed} cells");
+    let ratio = agree as f64 / observed as f64;
+    assert!(ratio > 0.99, "only {:.3} of {observed} observed cells agree with the world", ratio);
+}
