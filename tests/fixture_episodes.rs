@@ -8,6 +8,8 @@
 
 use orion_sim::episode::{ConflictRules, EpisodeConfig, GraphEpisode};
 use orion_sim::map::load_orion_pair;
+use orion_sim::graph::TieBreak;
+use orion_sim::nn::PolicyNet;
 use orion_sim::planner::planner_by_name;
 use serde_json::Value;
 use std::path::PathBuf;
