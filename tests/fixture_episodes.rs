@@ -7,8 +7,8 @@
 //! `cargo test --release --test fixture_episodes -- --ignored`.
 
 use orion_sim::episode::{ConflictRules, EpisodeConfig, GraphEpisode};
-use orion_sim::map::load_orion_pair;
 use orion_sim::graph::TieBreak;
+use orion_sim::map::load_orion_pair;
 use orion_sim::nn::PolicyNet;
 use orion_sim::planner::planner_by_name;
 use serde_json::Value;
@@ -50,8 +50,12 @@ fn replay(m: usize) {
     }
     assert_eq!(r.steps as u64, met["total_step"].as_u64().unwrap(), "img_{m}: total_step");
     assert_eq!(r.success, met["success"].as_bool().unwrap(), "img_{m}: success");
-    // The options and termination logits of every decision.
+    // The options and termination logits of every decision. The reference breaks ties between
+    // equal-distance guidepost candidates by Python set order, which is not reproduced; a
+    // logit that differs must be explained by that: with the opposite tie order at that step
+    // the observation gives the reference's logit.
     let steps = refj["steps"].as_array().unwrap();
+    let mut ties = Vec::new();
     for (k, rec) in ep.records.iter().enumerate() {
         let Some(dec) = steps[k].get("decisions").and_then(|d| d.as_object()) else {
             continue;
@@ -60,10 +64,26 @@ fn replay(m: usize) {
             let a: usize = a.parse().unwrap();
             let want = d["termination_logit"].as_f64().unwrap();
             let got = rec.termination_logit[a].expect("network decision") as f64;
-            assert!((got - want).abs() < 1e-4, "img_{m} step {k} agent {a}: termination logit {got} vs {want}");
+            if (got - want).abs() >= 1e-4 {
+                ties.push((k, a, want));
+            }
             assert_eq!(rec.option[a] as u64, d["option"].as_u64().unwrap(), "img_{m} step {k} agent {a}: option");
         }
     }
+    let net = PolicyNet::load(&w).unwrap();
+    for &(k, a, want) in &ties {
+        let mut ep2 = GraphEpisode::new(&pair, 3, cfg).unwrap();
+        for _ in 0..k {
+            ep2.step(planner.as_mut()).unwrap();
+        }
+        ep2.belief.ties = TieBreak::ReverseNodeOrder;
+        let got = net.forward(&ep2.observe(a).obs).termination_logit as f64;
+        assert!(
+            (got - want).abs() < 1e-4,
+            "img_{m} step {k} agent {a}: logit {want} is not explained by a guidepost tie ({got})"
+        );
+    }
+    println!("img_{m}: decisions whose observation differs only by a guidepost tie-break: {ties:?}");
 }
 
 #[test]

@@ -69,3 +69,25 @@ fn noise_free_scan_mapping_matches_the_world_where_observed() {
     let ratio = agree as f64 / observed as f64;
     assert!(ratio > 0.99, "only {:.3} of {observed} observed cells agree with the world", ratio);
 }
+
+#[test]
+fn recording_a_run_twice_gives_identical_files() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/office_rehearsal.toml");
+    let base = std::env::temp_dir().join(format!("orion_sim_rec_twice_{}", std::process::id()));
+    let mut bytes = Vec::new();
+    for k in 0..2 {
+        let dir = base.join(k.to_string());
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut loaded = Scenario::load_all(&path).unwrap();
+        loaded.scenario.time_limit = 10.0;
+        let mut ep = PhysicsEpisode::new(loaded).unwrap();
+        let file = dir.join("run.mcap");
+        let mut rec = orion_sim::record::PhysicsRecorder::create(&file, &ep, "office".into()).unwrap();
+        ep.run(&mut GreedyPlanner, |v| rec.record(v)).unwrap();
+        rec.finish().unwrap();
+        bytes.push(std::fs::read(&file).unwrap());
+    }
+    assert!(bytes[0].len() > 100_000);
+    assert!(bytes[0] == bytes[1], "two recordings of the same run differ");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -4,7 +4,7 @@ use crate::graph::{
 use crate::map::codes;
 use crate::mapping::TeamMaps;
 use crate::observe::{build_observation, BuiltObservation, ObsInput};
-use std::collections::HashSet;
+use rustc_hash::FxHashSet as HashSet;
 
 /// The team's shared belief and everything derived from it: maps, combined and current graphs,
 /// target verification. Graph mode and physics mode both drive this one object; only how

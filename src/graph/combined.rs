@@ -3,7 +3,7 @@ use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, No
 use super::quadtree::QuadOrder;
 use crate::map::{codes, Grid};
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
-use std::collections::HashMap;
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Utility range (metres, strict <).
 pub const UTILITY_RANGE: f64 = 0.8 * SENSOR_RANGE_M;
@@ -42,8 +42,8 @@ impl CombinedNode {
             confidence: certain as u8,
             prior_utility: 0,
             cur_utility: 0,
-            prior_frontiers: FrontierSet::new(),
-            cur_frontiers: FrontierSet::new(),
+            prior_frontiers: FrontierSet::default(),
+            cur_frontiers: FrontierSet::default(),
             visited: 0,
         }
     }
@@ -327,7 +327,7 @@ impl CombinedGraph {
     }
 
     /// Deletes every node whose cell is in `changed` (global cell indices).
-    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &std::collections::HashSet<u32>) {
+    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &HashSet<u32>) {
         let w = maps.width();
         for k in self.ordered() {
             let (c, r) = node_cell(maps, k);

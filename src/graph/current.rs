@@ -2,7 +2,7 @@ use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, No
 use super::quadtree::QuadOrder;
 use crate::map::codes;
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
-use std::collections::{HashMap, HashSet, VecDeque};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Status of a current-graph node: FREE ⇔ its cell is observed free.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -56,30 +56,42 @@ fn remove(set: &mut Vec<NodeKey>, k: NodeKey) {
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
 /// current map (within the window) that contains `loc`.
 fn connected_keys(maps: &TeamMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
+    // Flood fill on a copy of the window with a one-cell blocked border, so that the inner
+    // loop needs no bounds checks.
     let (ww, wh) = (window.width() as usize, window.height() as usize);
+    let pw = ww + 2;
     let cur = &maps.current;
-    let passable = |c: i64, r: i64| {
-        let v = cur.get(c as usize, r as usize);
-        v == codes::FREE || v == codes::UNKNOWN
-    };
-    let mut comp = vec![false; ww * wh];
+    let mut state = vec![0u8; pw * (wh + 2)]; // 0 blocked, 1 passable, 2 in the component
+    for r in 0..wh {
+        let row = (window.r0 as usize + r) * cur.width + window.c0 as usize;
+        for (c, &v) in cur.data[row..row + ww].iter().enumerate() {
+            if v == codes::FREE || v == codes::UNKNOWN {
+                state[(r + 1) * pw + c + 1] = 1;
+            }
+        }
+    }
     let start = maps.cell_of(loc.0, loc.1);
-    if window.contains(start) && passable(start.0, start.1) {
-        let mut q = VecDeque::new();
-        let li = |c: i64, r: i64| (r - window.r0) as usize * ww + (c - window.c0) as usize;
-        comp[li(start.0, start.1)] = true;
-        q.push_back(start);
-        while let Some((c, r)) = q.pop_front() {
-            for dc in -1..=1 {
-                for dr in -1..=1 {
-                    let (cc, rr) = (c + dc, r + dr);
-                    if (dc == 0 && dr == 0) || !window.contains((cc, rr)) {
-                        continue;
-                    }
-                    let i = li(cc, rr);
-                    if !comp[i] && passable(cc, rr) {
-                        comp[i] = true;
-                        q.push_back((cc, rr));
+    if window.contains(start) {
+        let s = (start.1 - window.r0 + 1) as usize * pw + (start.0 - window.c0 + 1) as usize;
+        if state[s] == 1 {
+            let offsets = [
+                1isize,
+                -1,
+                pw as isize,
+                -(pw as isize),
+                pw as isize + 1,
+                pw as isize - 1,
+                -(pw as isize) + 1,
+                -(pw as isize) - 1,
+            ];
+            let mut stack = vec![s];
+            state[s] = 2;
+            while let Some(i) = stack.pop() {
+                for &o in &offsets {
+                    let j = (i as isize + o) as usize;
+                    if state[j] == 1 {
+                        state[j] = 2;
+                        stack.push(j);
                     }
                 }
             }
@@ -89,7 +101,7 @@ fn connected_keys(maps: &TeamMaps, window: &Window, loc: (f64, f64)) -> Vec<Node
         .into_iter()
         .filter(|&k| {
             let (c, r) = node_cell(maps, k);
-            comp[(r - window.r0) as usize * ww + (c - window.c0) as usize]
+            state[(r - window.r0 + 1) as usize * pw + (c - window.c0 + 1) as usize] == 2
         })
         .collect()
 }

@@ -1,7 +1,7 @@
 use super::lattice::Window;
 use crate::map::codes;
 use crate::mapping::TeamMaps;
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Frontier voxel size (metres).
 pub const FRONTIER_CELL_SIZE: f64 = 0.8;
@@ -34,7 +34,7 @@ fn count_neighbours(data: &[u8], width: usize, w: &Window, c: i64, r: i64, pred:
 /// corner; the first one wins ties. `cells` must be in the reference's x-major order.
 fn down_sample(maps: &TeamMaps, cells: &[(i64, i64)]) -> FrontierSet {
     let width = maps.width();
-    let mut best: HashMap<(i64, i64), ((f64, f64), u32)> = HashMap::new();
+    let mut best: HashMap<(i64, i64), ((f64, f64), u32)> = HashMap::default();
     for &(c, r) in cells {
         let p = maps.coords_of(c, r);
         let v = ((p.0 / FRONTIER_CELL_SIZE) as i64, (p.1 / FRONTIER_CELL_SIZE) as i64);
@@ -67,14 +67,16 @@ pub fn window_frontiers(maps: &TeamMaps, w: &Window) -> (FrontierSet, FrontierSe
     let comb = &maps.combined.data;
     let mut cur_cells = Vec::new();
     let mut prior_cells = Vec::new();
-    for c in w.c0..=w.c1 {
-        for r in w.r0..=w.r1 {
+    // Scan row-major (cache order), then sort into the reference's x-major order, which the
+    // down-sampling's first-wins tie rule depends on.
+    for r in w.r0..=w.r1 {
+        for c in w.c0..=w.c1 {
             let idx = r as usize * width + c as usize;
-            let is_cur = cur[idx] == codes::FREE && {
-                let n = count_neighbours(cur, width, w, c, r, |k| k == codes::UNKNOWN);
-                n > 1 && n < 8
-            };
-            if is_cur {
+            if cur[idx] != codes::FREE {
+                continue;
+            }
+            let n = count_neighbours(cur, width, w, c, r, |k| k == codes::UNKNOWN);
+            if n > 1 && n < 8 {
                 cur_cells.push((c, r));
                 if comb[idx] == codes::FREE {
                     let n = count_neighbours(comb, width, w, c, r, |k| {
@@ -87,6 +89,8 @@ pub fn window_frontiers(maps: &TeamMaps, w: &Window) -> (FrontierSet, FrontierSe
             }
         }
     }
+    cur_cells.sort_unstable();
+    prior_cells.sort_unstable();
     (down_sample(maps, &prior_cells), down_sample(maps, &cur_cells))
 }
 

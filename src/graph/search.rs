@@ -5,8 +5,9 @@
 //! uses Python set order there, which is not reproducible).
 
 use super::lattice::{node_coords, NodeKey};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::BinaryHeap;
 
 /// The reference's "no path" distance.
 pub const UNREACHED: f64 = 1e8;
@@ -49,10 +50,10 @@ where
     if start == goal {
         return Some((Vec::new(), 0.0));
     }
-    let mut g: HashMap<NodeKey, f64> = HashMap::new();
-    let mut parent: HashMap<NodeKey, NodeKey> = HashMap::new();
-    let mut open: HashSet<NodeKey> = HashSet::new();
-    let mut closed: HashSet<NodeKey> = HashSet::new();
+    let mut g: HashMap<NodeKey, f64> = HashMap::default();
+    let mut parent: HashMap<NodeKey, NodeKey> = HashMap::default();
+    let mut open: HashSet<NodeKey> = HashSet::default();
+    let mut closed: HashSet<NodeKey> = HashSet::default();
     let mut heap = BinaryHeap::new();
     g.insert(start, 0.0);
     open.insert(start);
@@ -139,7 +140,7 @@ pub fn dijkstra<'a, F>(nodes: &[NodeKey], start: NodeKey, neighbours: F) -> Dijk
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
-    dijkstra_until(nodes, start, &HashSet::new(), TieBreak::NodeOrder, neighbours)
+    dijkstra_until(nodes, start, &HashSet::default(), TieBreak::NodeOrder, neighbours)
 }
 
 /// Dijkstra that stops when it settles a node of `interest` (returned in `found`). When the
@@ -165,7 +166,7 @@ where
         return res;
     }
     res.dist.insert(start, 0.0);
-    let mut settled: HashSet<NodeKey> = HashSet::new();
+    let mut settled: HashSet<NodeKey> = HashSet::default();
     // (dist, order index) min-heap.
     let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, usize)>> = BinaryHeap::new();
     heap.push(std::cmp::Reverse((OrdF64(0.0), order[&start])));

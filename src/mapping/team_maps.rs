@@ -3,6 +3,22 @@ use crate::map::{codes, round1, round_half_even, Grid, RayWalk};
 /// Sensor range of the reference (metres).
 pub const SENSOR_RANGE_M: f64 = 20.0;
 
+/// (cos, sin) of the reference's 720 ray angles: 0 rad upward in steps of 0.5°, accumulated by
+/// repeated addition exactly as the reference does, while the angle is below 2π.
+fn ray_directions() -> &'static [(f64, f64)] {
+    static DIRS: std::sync::OnceLock<Vec<(f64, f64)>> = std::sync::OnceLock::new();
+    DIRS.get_or_init(|| {
+        let inc = 0.5 / 180.0 * std::f64::consts::PI;
+        let mut angle = 0.0f64;
+        let mut v = Vec::with_capacity(720);
+        while angle < 2.0 * std::f64::consts::PI {
+            v.push((angle.cos(), angle.sin()));
+            angle += inc;
+        }
+        v
+    })
+}
+
 /// The maps one team shares ("perfect communication"), plus the bookkeeping of which cells
 /// changed since the graphs last looked (the reference's "increase mask").
 #[derive(Clone, Debug)]
@@ -87,12 +103,10 @@ impl TeamMaps {
     /// the first obstacle from the ground truth, never the exact end cell (§3.2).
     pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
-        let inc = 0.5 / 180.0 * std::f64::consts::PI;
-        let mut angle = 0.0f64;
         let (x0, y0) = cell;
-        while angle < 2.0 * std::f64::consts::PI {
-            let x1 = round_half_even(x0 as f64 + angle.cos() * range_cells as f64) as i64;
-            let y1 = round_half_even(y0 as f64 + angle.sin() * range_cells as f64) as i64;
+        for &(c, s) in ray_directions() {
+            let x1 = round_half_even(x0 as f64 + c * range_cells as f64) as i64;
+            let y1 = round_half_even(y0 as f64 + s * range_cells as f64) as i64;
             let mut hits = 0;
             for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
                 let idx = y as usize * w + x as usize;
@@ -110,19 +124,16 @@ impl TeamMaps {
                 }
                 self.observe_cell(idx, k);
             }
-            angle += inc;
         }
     }
 
     /// Belief-mask rays from `cell` over the current map (§3.3).
     fn mask_rays(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
-        let inc = 0.5 / 180.0 * std::f64::consts::PI;
-        let mut angle = 0.0f64;
         let (x0, y0) = cell;
-        while angle < 2.0 * std::f64::consts::PI {
-            let x1 = round_half_even(x0 as f64 + angle.cos() * range_cells as f64) as i64;
-            let y1 = round_half_even(y0 as f64 + angle.sin() * range_cells as f64) as i64;
+        for &(c, s) in ray_directions() {
+            let x1 = round_half_even(x0 as f64 + c * range_cells as f64) as i64;
+            let y1 = round_half_even(y0 as f64 + s * range_cells as f64) as i64;
             let mut old: Option<u8> = None;
             for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
                 let idx = y as usize * w + x as usize;
@@ -142,7 +153,6 @@ impl TeamMaps {
                 }
                 old = Some(k);
             }
-            angle += inc;
         }
     }
 

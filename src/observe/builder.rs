@@ -7,7 +7,7 @@ use crate::graph::{
     DijkstraResult, NodeKey, TieBreak, UNREACHED,
 };
 use crate::mapping::TeamMaps;
-use std::collections::{HashMap, HashSet};
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Scale of relative coordinates (metres).
 const COORD_SCALE: f64 = 96.0;
@@ -99,7 +99,7 @@ fn beacons(maps: &TeamMaps, candidates: &[NodeKey]) -> HashSet<NodeKey> {
         return candidates.iter().copied().collect();
     }
     let mut covered = vec![false; candidates.len()];
-    let mut out = HashSet::new();
+    let mut out = HashSet::default();
     for (i, &c) in candidates.iter().enumerate() {
         if covered[i] {
             continue;
@@ -133,7 +133,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     let mut node_inputs = vec![[0f32; FEATURE_DIM]; n];
     let mut navi_inputs = vec![[0f32; FEATURE_DIM]; n];
     let mut edge_adj: Vec<Vec<u32>> = Vec::with_capacity(n);
-    let mut navi_adj: Vec<HashSet<u32>> = vec![HashSet::new(); n];
+    let mut navi_adj: Vec<HashSet<u32>> = vec![HashSet::default(); n];
     let mut node_free = vec![false; n];
     let mut cur_util = vec![0usize; n];
     for (i, &k) in keys.iter().enumerate() {
