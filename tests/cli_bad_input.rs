@@ -118,3 +118,45 @@ fn unknown_planner() {
         &["--planner", "teleport"],
     );
 }
+
+#[test]
+fn eval_results_do_not_depend_on_the_thread_count() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("worlds/orion");
+    let d = tmp("threads");
+    let mut outs = Vec::new();
+    for t in ["1", "2"] {
+        let json = d.join(format!("t{t}.json"));
+        let st = bin()
+            .args(["eval", "--agents", "3", "--max-steps", "12", "--threads", t, "--prior-dir"])
+            .arg(root.join("maps_priori_test_new_3"))
+            .arg("--truth-dir")
+            .arg(root.join("maps_GT_test_new_3"))
+            .arg("--json")
+            .arg(&json)
+            .status()
+            .unwrap();
+        assert!(st.success());
+        let v: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+        let eps = v["episodes"].as_array().unwrap();
+        assert_eq!(eps.len(), 3);
+        for e in eps {
+            for field in [
+                "map",
+                "agents",
+                "planner",
+                "max_dist",
+                "mean_dist",
+                "min_dist",
+                "steps",
+                "success",
+                "explored_rate",
+                "dist",
+                "trajectory",
+            ] {
+                assert!(e.get(field).is_some(), "episode record lacks `{field}`");
+            }
+        }
+        outs.push(v);
+    }
+    assert_eq!(outs[0], outs[1]);
+}
