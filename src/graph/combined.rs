@@ -1,3 +1,4 @@
+use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::frontiers::FrontierSet;
 use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
@@ -14,10 +15,8 @@ pub const MIN_UTILITY: usize = 2;
 #[derive(Clone, Debug)]
 pub struct CombinedNode {
     pub key: NodeKey,
-    /// Neighbour set, always containing the node itself.
-    pub neighbors: Vec<NodeKey>,
-    /// 5×5 flags: 1 edge known, −1 not; not reset when a neighbour is deleted (as the reference).
-    matrix: [i8; 25],
+    /// Neighbour set (contains the node itself) with the reference's 5×5 flags.
+    pub edges: EdgeSet,
     /// Created from observations (CERTAIN) rather than from the prior.
     pub certain: bool,
     /// 1 for nodes (re)created from observations and for target nodes.
@@ -32,12 +31,9 @@ pub struct CombinedNode {
 
 impl CombinedNode {
     fn new(key: NodeKey, certain: bool) -> Self {
-        let mut matrix = [-1i8; 25];
-        matrix[12] = 1;
         CombinedNode {
             key,
-            neighbors: vec![key],
-            matrix,
+            edges: EdgeSet::new(key),
             certain,
             confidence: certain as u8,
             prior_utility: 0,
@@ -54,18 +50,6 @@ impl CombinedNode {
 pub struct CombinedGraph {
     nodes: HashMap<NodeKey, CombinedNode>,
     order: QuadOrder,
-}
-
-fn add_to_set(set: &mut Vec<NodeKey>, k: NodeKey) {
-    if !set.contains(&k) {
-        set.push(k);
-    }
-}
-
-fn remove_from_set(set: &mut Vec<NodeKey>, k: NodeKey) {
-    if let Some(i) = set.iter().position(|&x| x == k) {
-        set.swap_remove(i);
-    }
 }
 
 /// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
@@ -107,7 +91,7 @@ impl CombinedGraph {
         self.nodes.contains_key(&k)
     }
     pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
-        self.nodes.get(&k).map(|n| n.neighbors.as_slice())
+        self.nodes.get(&k).map(|n| n.edges.neighbors.as_slice())
     }
     /// Keys in the reference's node order.
     pub fn ordered(&self) -> Vec<NodeKey> {
@@ -122,10 +106,10 @@ impl CombinedGraph {
     /// Removes a node and unlinks it from its neighbours' sets.
     pub fn remove(&mut self, k: NodeKey) {
         if let Some(node) = self.nodes.remove(&k) {
-            for nb in node.neighbors {
+            for nb in node.edges.neighbors {
                 if nb != k {
                     if let Some(n) = self.nodes.get_mut(&nb) {
-                        remove_from_set(&mut n.neighbors, k);
+                        n.edges.unlink(k);
                     }
                 }
             }
@@ -161,71 +145,18 @@ impl CombinedGraph {
         g
     }
 
-    /// Add-only edge pass over the 24 offsets of `k` whose flag is still −1.
+    /// Add-only edge pass of `k` with `check_node_collision` on `grid` (reset).
     fn link_add_only(&mut self, maps: &TeamMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
-        for i in 0..5i32 {
-            for j in 0..5i32 {
-                let idx = (i * 5 + j) as usize;
-                if self.nodes[&k].matrix[idx] != -1 {
-                    continue;
-                }
-                if i == 2 && j == 2 {
-                    continue;
-                }
-                let nb = (k.0 + i - 2, k.1 + j - 2);
-                if !self.nodes.contains_key(&nb) {
-                    continue;
-                }
-                if los_clear(grid, node_cell(maps, k), node_cell(maps, nb), blocks) {
-                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    n.matrix[idx] = 1;
-                    add_to_set(&mut n.neighbors, nb);
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    m.matrix[ridx] = 1;
-                    add_to_set(&mut m.neighbors, k);
-                }
-            }
-        }
+        let clear = |a: NodeKey, b: NodeKey| los_clear(grid, node_cell(maps, a), node_cell(maps, b), blocks);
+        edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
     /// Add/remove edge pass of `k` on the global combined map (§4.3 step 4).
     fn relink(&mut self, maps: &TeamMaps, k: NodeKey) {
-        let grid = &maps.combined;
-        let kc = node_cell(maps, k);
-        for i in 0..5i32 {
-            for j in 0..5i32 {
-                if i == 2 && j == 2 {
-                    continue;
-                }
-                let nb = (k.0 + i - 2, k.1 + j - 2);
-                if !self.nodes.contains_key(&nb) {
-                    continue;
-                }
-                let idx = (i * 5 + j) as usize;
-                let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-                let nc = node_cell(maps, nb);
-                if los_clear(grid, kc, nc, Blocks::OccupiedFalseNegative) {
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    n.matrix[idx] = 1;
-                    add_to_set(&mut n.neighbors, nb);
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    m.matrix[ridx] = 1;
-                    add_to_set(&mut m.neighbors, k);
-                } else if !los_clear(grid, nc, kc, Blocks::OccupiedFalseNegative) {
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    if n.neighbors.contains(&nb) {
-                        n.matrix[idx] = -1;
-                        remove_from_set(&mut n.neighbors, nb);
-                    }
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    if m.neighbors.contains(&k) {
-                        m.matrix[ridx] = -1;
-                        remove_from_set(&mut m.neighbors, k);
-                    }
-                }
-            }
-        }
+        let clear = |a: NodeKey, b: NodeKey| {
+            los_clear(&maps.combined, node_cell(maps, a), node_cell(maps, b), Blocks::OccupiedFalseNegative)
+        };
+        edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddRemove, |_| true, clear);
     }
 
     /// Marks the approximate-target nodes as verified.

@@ -1,3 +1,4 @@
+use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
 use crate::map::codes;
@@ -17,18 +18,14 @@ pub struct CurrentNode {
     pub key: NodeKey,
     pub status: NodeStatus,
     /// Optimistic edges (lines free of OCCUPIED only).
-    pub neighbors_free: Vec<NodeKey>,
-    matrix_free: [i8; 25],
+    pub free_edges: EdgeSet,
     /// Known-free edges (lines free of OCCUPIED and UNKNOWN, both ends FREE).
-    pub neighbors: Vec<NodeKey>,
-    matrix: [i8; 25],
+    pub known_edges: EdgeSet,
 }
 
 impl CurrentNode {
     fn new(key: NodeKey, status: NodeStatus) -> Self {
-        let mut m = [-1i8; 25];
-        m[12] = 1;
-        CurrentNode { key, status, neighbors_free: vec![key], matrix_free: m, neighbors: vec![key], matrix: m }
+        CurrentNode { key, status, free_edges: EdgeSet::new(key), known_edges: EdgeSet::new(key) }
     }
 }
 
@@ -40,17 +37,6 @@ pub struct CurrentGraph {
     order: QuadOrder,
     /// (x_min, x_max, y_min, y_max) lattice indices of the ring removed at reset.
     ring: (i32, i32, i32, i32),
-}
-
-fn add(set: &mut Vec<NodeKey>, k: NodeKey) {
-    if !set.contains(&k) {
-        set.push(k);
-    }
-}
-fn remove(set: &mut Vec<NodeKey>, k: NodeKey) {
-    if let Some(i) = set.iter().position(|&x| x == k) {
-        set.swap_remove(i);
-    }
 }
 
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
@@ -127,11 +113,11 @@ impl CurrentGraph {
     }
     /// Known-free neighbour set.
     pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
-        self.nodes.get(&k).map(|n| n.neighbors.as_slice())
+        self.nodes.get(&k).map(|n| n.known_edges.neighbors.as_slice())
     }
     /// Optimistic neighbour set.
     pub fn neighbors_free(&self, k: NodeKey) -> Option<&[NodeKey]> {
-        self.nodes.get(&k).map(|n| n.neighbors_free.as_slice())
+        self.nodes.get(&k).map(|n| n.free_edges.neighbors.as_slice())
     }
     /// FREE nodes in node order.
     pub fn free_nodes(&self) -> Vec<NodeKey> {
@@ -175,90 +161,23 @@ impl CurrentGraph {
     }
 
     fn link_free_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
-        for i in 0..5i32 {
-            for j in 0..5i32 {
-                let idx = (i * 5 + j) as usize;
-                if self.nodes[&k].matrix_free[idx] != -1 || (i == 2 && j == 2) {
-                    continue;
-                }
-                let nb = (k.0 + i - 2, k.1 + j - 2);
-                if !self.nodes.contains_key(&nb) {
-                    continue;
-                }
-                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::Occupied) {
-                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    n.matrix_free[idx] = 1;
-                    add(&mut n.neighbors_free, nb);
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    m.matrix_free[ridx] = 1;
-                    add(&mut m.neighbors_free, k);
-                }
-            }
-        }
+        let clear =
+            |a: NodeKey, b: NodeKey| los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::Occupied);
+        edge_pass(&mut self.nodes, |n| &mut n.free_edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
     fn relink_free(&mut self, maps: &TeamMaps, k: NodeKey) {
-        let grid = &maps.current;
-        let kc = node_cell(maps, k);
-        for i in 0..5i32 {
-            for j in 0..5i32 {
-                if i == 2 && j == 2 {
-                    continue;
-                }
-                let nb = (k.0 + i - 2, k.1 + j - 2);
-                if !self.nodes.contains_key(&nb) {
-                    continue;
-                }
-                let idx = (i * 5 + j) as usize;
-                let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-                let nc = node_cell(maps, nb);
-                if los_clear(grid, kc, nc, Blocks::Occupied) {
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    n.matrix_free[idx] = 1;
-                    add(&mut n.neighbors_free, nb);
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    m.matrix_free[ridx] = 1;
-                    add(&mut m.neighbors_free, k);
-                } else if !los_clear(grid, nc, kc, Blocks::Occupied) {
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    if n.neighbors_free.contains(&nb) {
-                        n.matrix_free[idx] = -1;
-                        remove(&mut n.neighbors_free, nb);
-                    }
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    if m.neighbors_free.contains(&k) {
-                        m.matrix_free[ridx] = -1;
-                        remove(&mut m.neighbors_free, k);
-                    }
-                }
-            }
-        }
+        let clear =
+            |a: NodeKey, b: NodeKey| los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::Occupied);
+        edge_pass(&mut self.nodes, |n| &mut n.free_edges, k, EdgePass::AddRemove, |_| true, clear);
     }
 
     fn link_known_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
-        for i in 0..5i32 {
-            for j in 0..5i32 {
-                let idx = (i * 5 + j) as usize;
-                if self.nodes[&k].matrix[idx] != -1 || (i == 2 && j == 2) {
-                    continue;
-                }
-                let nb = (k.0 + i - 2, k.1 + j - 2);
-                match self.nodes.get(&nb) {
-                    Some(m) if m.status == NodeStatus::Free => {}
-                    _ => continue,
-                }
-                if los_clear(&maps.current, node_cell(maps, k), node_cell(maps, nb), Blocks::OccupiedUnknown) {
-                    let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-                    let n = self.nodes.get_mut(&k).unwrap();
-                    n.matrix[idx] = 1;
-                    add(&mut n.neighbors, nb);
-                    let m = self.nodes.get_mut(&nb).unwrap();
-                    m.matrix[ridx] = 1;
-                    add(&mut m.neighbors, k);
-                }
-            }
-        }
+        let clear = |a: NodeKey, b: NodeKey| {
+            los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::OccupiedUnknown)
+        };
+        let free = |n: &CurrentNode| n.status == NodeStatus::Free;
+        edge_pass(&mut self.nodes, |n| &mut n.known_edges, k, EdgePass::AddOnly, free, clear);
     }
 
     /// One agent's update (`update_current_graph`, §4.4).
@@ -289,17 +208,17 @@ impl CurrentGraph {
                 continue;
             }
             if let Some(node) = self.nodes.remove(&k) {
-                for nb in node.neighbors {
+                for nb in node.known_edges.neighbors {
                     if nb != k {
                         if let Some(n) = self.nodes.get_mut(&nb) {
-                            remove(&mut n.neighbors, k);
+                            n.known_edges.unlink(k);
                         }
                     }
                 }
-                for nb in node.neighbors_free {
+                for nb in node.free_edges.neighbors {
                     if nb != k {
                         if let Some(n) = self.nodes.get_mut(&nb) {
-                            remove(&mut n.neighbors_free, k);
+                            n.free_edges.unlink(k);
                         }
                     }
                 }

@@ -4,6 +4,7 @@
 
 mod combined;
 mod current;
+mod edges;
 mod frontiers;
 mod gt;
 mod lattice;
@@ -12,6 +13,7 @@ mod search;
 
 pub use combined::{CombinedGraph, CombinedNode};
 pub use current::{CurrentGraph, CurrentNode, NodeStatus};
+pub use edges::{EdgePass, EdgeSet};
 pub use frontiers::{global_frontiers, window_frontiers, FrontierSet};
 pub use gt::GtGraph;
 pub use lattice::{

@@ -141,7 +141,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
         let (x, y) = node_coords(k);
         cur_util[i] = node.cur_utility;
         let visited = ((node.visited >> agent) & 1) as f32;
-        let mut adj: Vec<u32> = node.neighbors.iter().filter_map(|nb| index.get(nb).map(|&j| j as u32)).collect();
+        let mut adj: Vec<u32> = node.edges.neighbors.iter().filter_map(|nb| index.get(nb).map(|&j| j as u32)).collect();
         adj.sort_unstable();
         edge_adj.push(adj);
         let free = current.is_free(k);
