@@ -160,3 +160,49 @@ fn eval_results_do_not_depend_on_the_thread_count() {
     }
     assert_eq!(outs[0], outs[1]);
 }
+
+#[test]
+fn observe_writes_the_fixture_format() {
+    let prior = shared().join("maps_priori_test_new_3/img_0.png");
+    let truth = shared().join("maps_GT_test_new_3/img_0.png");
+    let d = tmp("observe");
+    let st = bin()
+        .args(["observe", "--agents", "3", "--step", "0", "--out"])
+        .arg(&d)
+        .arg("--prior")
+        .arg(&prior)
+        .arg("--truth")
+        .arg(&truth)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let fixtures = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/orion-reference");
+    for a in 0..3 {
+        let name = format!("img_0_3agents_step0_agent{a}.json");
+        let ours: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join(&name)).unwrap()).unwrap();
+        let theirs: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(fixtures.join(&name)).unwrap()).unwrap();
+        let mut k1: Vec<&String> = ours.as_object().unwrap().keys().collect();
+        let mut k2: Vec<&String> = theirs.as_object().unwrap().keys().filter(|k| *k != "output").collect();
+        k1.sort();
+        k2.sort();
+        assert_eq!(k1, k2, "field names");
+        for f in [
+            "case",
+            "n_nodes",
+            "current_index",
+            "targets",
+            "target_cells",
+            "collaboration_list",
+            "origin",
+            "map_shape_rows_cols",
+        ] {
+            assert_eq!(ours[f], theirs[f], "{name}: {f}");
+        }
+    }
+    for png in ["img_0_3agents_step0_current.png", "img_0_3agents_step0_combined.png"] {
+        let a = orion_sim::map::read_grey_png(&d.join(png)).unwrap();
+        let b = orion_sim::map::read_grey_png(&fixtures.join(png)).unwrap();
+        assert!(a == b, "{png} differs");
+    }
+}

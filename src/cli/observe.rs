@@ -4,7 +4,7 @@
 use crate::episode::{ConflictRules, DecisionKind, EpisodeConfig, GraphEpisode};
 use crate::graph::node_coords;
 use crate::map::{codes, load_orion_pair, write_grey_png};
-use crate::planner::{planner_by_name, StageRules};
+use crate::planner::{PlannerSpec, StageRules};
 use anyhow::Context;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -55,7 +55,8 @@ fn counts(data: &[u8]) -> Value {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pair = load_orion_pair(&args.prior, &args.truth, args.agents)?;
-    let mut planner = planner_by_name(&args.planner, args.weights.as_deref())?;
+    let spec = PlannerSpec::new(&args.planner, args.weights.as_deref())?;
+    let mut planner = spec.build();
     let conflicts = if args.default_conflicts { ConflictRules::default() } else { ConflictRules::reference() };
     let cfg = EpisodeConfig { conflicts, seed: args.seed, ..EpisodeConfig::default() };
     let mut ep = GraphEpisode::new(&pair, args.agents, cfg)?;
@@ -124,6 +125,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         });
         for (k, val) in extra.as_object().unwrap() {
             v[k] = val.clone();
+        }
+        if let Some(net) = spec.net() {
+            let out = net.try_forward(o).map_err(|e| anyhow::anyhow!("network on agent {a}: {e}"))?;
+            let next = o.nodes[out.next_node_index];
+            v["output"] = json!({
+                "logp": out.logp,
+                "termination_logit": out.termination_logit,
+                "terminate": out.terminate,
+                "option": out.option,
+                "action_index": out.action_index,
+                "next_node_index": out.next_node_index,
+                "next_waypoint": next,
+            });
         }
         let path = args.out.join(format!("{case}_agent{a}.json"));
         std::fs::write(&path, serde_json::to_string(&v)?).with_context(|| format!("writing {}", path.display()))?;

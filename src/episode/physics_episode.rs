@@ -85,6 +85,8 @@ pub struct PhysicsEpisode {
     odometry: Vec<f64>,
     last_pose: Vec<Pose2>,
     decisions: Vec<usize>,
+    /// The option each robot carries between decisions (ORION).
+    prev_option: Vec<u8>,
     radii: Vec<f64>,
     conflicts: ConflictRules,
     /// Number of planner consultations (team decision rounds).
@@ -161,6 +163,7 @@ impl PhysicsEpisode {
             odometry: vec![0.0; n],
             last_pose: starts,
             decisions: vec![0; n],
+            prev_option: vec![0; n],
             radii,
             conflicts: ConflictRules::default(),
             rounds: 0,
@@ -318,7 +321,9 @@ impl PhysicsEpisode {
         self.update_nodes();
         let n = self.n_robots();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
-            (0..n).map(|a| need.contains(&a).then(|| self.belief.observe(&self.nodes, a, 0).obs)).collect()
+            (0..n)
+                .map(|a| need.contains(&a).then(|| self.belief.observe(&self.nodes, a, self.prev_option[a]).obs))
+                .collect()
         } else {
             vec![None; n]
         };
@@ -356,6 +361,9 @@ impl PhysicsEpisode {
             self.waypoints[i] = if k == self.belief.targets[i] { self.target_pos[i] } else { node_coords(k) };
             self.decided_at[i] = t;
             self.decisions[i] += 1;
+        }
+        for (&i, d) in need.iter().zip(&decisions) {
+            self.prev_option[i] = d.option;
         }
         Ok(())
     }

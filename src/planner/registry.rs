@@ -37,6 +37,11 @@ impl PlannerSpec {
         }
     }
 
+    /// The loaded network of a network planner.
+    pub fn net(&self) -> Option<&Arc<PolicyNet>> {
+        self.net.as_ref()
+    }
+
     pub fn build(&self) -> Box<dyn Planner> {
         match self.name.as_str() {
             "orion" => Box::new(OrionPlanner::new(self.net.clone().expect("orion spec holds weights"))),
