@@ -4,19 +4,8 @@
 
 use crate::map::{codes, MapInfo};
 
-/// A planar pose (metres, radians; REP-103: x forward, y left, yaw counter-clockwise).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Pose2 {
-    pub x: f64,
-    pub y: f64,
-    pub yaw: f64,
-}
-
-impl Pose2 {
-    pub const fn new(x: f64, y: f64, yaw: f64) -> Self {
-        Pose2 { x, y, yaw }
-    }
-}
+/// Planar poses are the world's (REP-103: x forward, y left, yaw counter-clockwise).
+pub use crate::world::Pose2;
 
 /// The fixed geometry of one robot's 2D LiDAR, copied into every `LaserScan`.
 #[derive(Clone, Copy, Debug, PartialEq)]

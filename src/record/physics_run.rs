@@ -3,7 +3,7 @@
 //! relative to its start (frame `robot_i/odom`), with `map → odom` the start pose.
 
 use super::{
-    inputs::{GridView, LidarParams, MapTopic, OdomSample, Pose2 as RPose, RobotStreams, RobotTf, ShelfBox},
+    inputs::{GridView, LidarParams, MapTopic, OdomSample, RobotStreams, RobotTf, ShelfBox},
     occupancy_from_codes, secs_to_ns, RateLimiter, RecordInfo, RecordSummary, Recorder, RecorderOptions,
 };
 use crate::episode::{PhysicsEpisode, StepView};
@@ -14,10 +14,6 @@ use std::path::Path;
 
 /// Map topics are published when they changed, at most this often (Hz).
 const MAP_RATE_HZ: f64 = 1.0;
-
-fn rp(p: Pose2) -> RPose {
-    RPose::new(p.x, p.y, p.yaw)
-}
 
 /// `a⁻¹ ∘ b` for planar poses.
 fn relative(a: Pose2, b: Pose2) -> Pose2 {
@@ -60,7 +56,7 @@ impl PhysicsRecorder {
                         range_min: cfg.range_min as f32,
                         range_max: cfg.range_max as f32,
                     },
-                    laser_mount: rp(cfg.mount),
+                    laser_mount: cfg.mount,
                 }
             })
             .collect();
@@ -92,7 +88,7 @@ impl PhysicsRecorder {
         let shelves: Vec<ShelfBox> = world
             .truth()
             .map(|r| ShelfBox {
-                center: RPose::new(r.cx, r.cy, r.yaw),
+                center: Pose2::new(r.cx, r.cy, r.yaw),
                 size_x: r.size_x,
                 size_y: r.size_y,
                 height: 2.0,
@@ -125,11 +121,10 @@ impl PhysicsRecorder {
             let pose = ep.sim.pose(ep.handles[i]);
             let odom = relative(self.starts[i], pose);
             let (vel, w) = ep.sim.velocity(ep.handles[i]);
-            let sample =
-                OdomSample { pose: rp(odom), v: vel, w, pose_var: [1e-6, 1e-6, 1e-6], twist_var: [1e-6, 1e-6] };
+            let sample = OdomSample { pose: odom, v: vel, w, pose_var: [1e-6, 1e-6, 1e-6], twist_var: [1e-6, 1e-6] };
             self.rec.odom(i, t, &sample)?;
-            self.rec.ground_truth(i, t, rp(pose))?;
-            tfs.push(RobotTf { map_to_odom: rp(self.starts[i]), odom_to_base: rp(odom) });
+            self.rec.ground_truth(i, t, pose)?;
+            tfs.push(RobotTf { map_to_odom: self.starts[i], odom_to_base: odom });
         }
         self.rec.tf(t, &tfs)?;
         for (i, scan) in v.scans {
