@@ -115,6 +115,9 @@ impl PhysicsEpisode {
         let nearest_key = |x: f64, y: f64| ((x / 4.0).round() as i32, (y / 4.0).round() as i32);
         let start0 = sc.robots[0].start;
         let mut belief = TeamBelief::new(maps, node_coords(nearest_key(start0.x, start0.y)), range_cells);
+        // Edges must leave room for the widest footprint on both sides of the line.
+        let half_width = scenario.models.iter().map(|m| m.footprint.bounding_radius()).fold(0.0, f64::max);
+        belief.combined = crate::graph::CombinedGraph::from_prior_with_clearance(&belief.maps, half_width);
         let gt = GtGraph::new(&belief.maps);
         let prior_order = belief.combined.ordered();
         let mut targets = Vec::with_capacity(n);

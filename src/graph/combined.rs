@@ -1,6 +1,8 @@
 use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::frontiers::FrontierSet;
-use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
+use super::lattice::{
+    edge_clear, lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION,
+};
 use super::quadtree::QuadOrder;
 use crate::map::{codes, Grid};
 use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
@@ -50,6 +52,8 @@ impl CombinedNode {
 pub struct CombinedGraph {
     nodes: HashMap<NodeKey, CombinedNode>,
     order: QuadOrder,
+    /// Half-width (m) a body needs along an edge; 0 is the reference's single line (graph mode).
+    clearance: f64,
 }
 
 /// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
@@ -123,10 +127,24 @@ impl CombinedGraph {
         Self::from_grid(maps, &maps.prior)
     }
 
+    /// The prior graph for bodies of half-width `clearance` (m): every edge check also walks
+    /// the two lines offset by ±clearance (physics mode; see `edge_clear`).
+    pub fn from_prior_with_clearance(maps: &TeamMaps, clearance: f64) -> Self {
+        let mut g = CombinedGraph { clearance, ..Default::default() };
+        g.build(maps, &maps.prior);
+        g
+    }
+
     /// A graph with a node on every FREE/FP lattice point of `grid` and add-only edges checked
     /// with `check_node_collision` on it (also used for the ground-truth graph).
     pub fn from_grid(maps: &TeamMaps, grid: &Grid) -> Self {
         let mut g = CombinedGraph::default();
+        g.build(maps, grid);
+        g
+    }
+
+    fn build(&mut self, maps: &TeamMaps, grid: &Grid) {
+        let g = self;
         let w = Window::full(maps);
         let keys: Vec<NodeKey> = lattice_keys(maps, &w)
             .into_iter()
@@ -142,20 +160,19 @@ impl CombinedGraph {
         for &k in &keys {
             g.link_add_only(maps, grid, k, Blocks::OccupiedFalseNegative);
         }
-        g
     }
 
     /// Add-only edge pass of `k` with `check_node_collision` on `grid` (reset).
     fn link_add_only(&mut self, maps: &TeamMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
-        let clear = |a: NodeKey, b: NodeKey| los_clear(grid, node_cell(maps, a), node_cell(maps, b), blocks);
+        let c = self.clearance;
+        let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, grid, a, b, blocks, c);
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
     /// Add/remove edge pass of `k` on the global combined map (§4.3 step 4).
     fn relink(&mut self, maps: &TeamMaps, k: NodeKey) {
-        let clear = |a: NodeKey, b: NodeKey| {
-            los_clear(&maps.combined, node_cell(maps, a), node_cell(maps, b), Blocks::OccupiedFalseNegative)
-        };
+        let c = self.clearance;
+        let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c);
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddRemove, |_| true, clear);
     }
 

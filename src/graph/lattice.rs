@@ -70,6 +70,30 @@ pub fn los_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocks: Blocks) -> b
     true
 }
 
+/// `los_clear` between two nodes for a body of half-width `clearance` (m): the centre line and
+/// the two lines offset by ±clearance perpendicular to it must all be clear. With 0 this is the
+/// reference's single line.
+pub fn edge_clear(maps: &TeamMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: Blocks, clearance: f64) -> bool {
+    if !los_clear(grid, node_cell(maps, a), node_cell(maps, b), blocks) {
+        return false;
+    }
+    if clearance <= 0.0 {
+        return true;
+    }
+    let (ax, ay) = node_coords(a);
+    let (bx, by) = node_coords(b);
+    let len = ((bx - ax).powi(2) + (by - ay).powi(2)).sqrt();
+    if len == 0.0 {
+        return true;
+    }
+    let (nx, ny) = (-(by - ay) / len * clearance, (bx - ax) / len * clearance);
+    [1.0, -1.0].iter().all(|&s: &f64| {
+        let p = maps.cell_of(ax + s * nx, ay + s * ny);
+        let q = maps.cell_of(bx + s * nx, by + s * ny);
+        grid.in_bounds(p.0, p.1) && los_clear(grid, p, q, blocks)
+    })
+}
+
 /// An agent's local update window (the reference's `get_updating_map`): an inclusive cell
 /// range of the global maps plus the window's own origin.
 #[derive(Clone, Copy, Debug, PartialEq)]
