@@ -30,7 +30,7 @@ pub struct Beam {
     /// Where the beam ended (the hit point, or the point at maximum range).
     pub end: (f64, f64),
     /// The end is an obstacle return (false: no return within range, or a return filtered as
-    /// a known robot).
+    /// a known robot). Beams without a return stop clearing at confirmed obstacles.
     pub hit: bool,
 }
 
@@ -116,6 +116,12 @@ impl ScanMapper {
             let (x1, y1) = maps.cell_of(b.end.0, b.end.1);
             for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
                 let idx = y as usize * w + x as usize;
+                // A beam without a return says "nothing within range"; where it meets a
+                // confirmed obstacle that is contradicted (a dropout reads the same), so it
+                // clears nothing from there on.
+                if !b.hit && self.state[idx] == 2 {
+                    break;
+                }
                 let delta = if end && b.hit { p.hit } else { p.miss };
                 let l = (self.logodds[idx] + delta).clamp(-p.clamp, p.clamp);
                 self.logodds[idx] = l;
@@ -129,5 +135,40 @@ impl ScanMapper {
                 }
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Grid;
+
+    fn maps() -> TeamMaps {
+        let g = Grid::filled(50, 10, codes::FREE);
+        TeamMaps::new(g.clone(), g, 0.2, 0.2, 0.4)
+    }
+
+    #[test]
+    fn two_hits_make_an_obstacle_and_dropouts_do_not_clear_it() {
+        let mut m = maps();
+        let mut mapper = ScanMapper::new(&m, EvidenceParams::default(), 0.0);
+        // A wall face at x = 10 m (cell 25): two returns confirm it, the cells before it are free.
+        let hit = Beam { origin: (1.0, 2.0), end: (10.02, 2.0), hit: true };
+        mapper.integrate(&mut m, &[hit, hit]);
+        let (wc, wr) = m.cell_of(10.02, 2.0);
+        assert_eq!(m.current.get(wc as usize, wr as usize), codes::OCCUPIED);
+        let (fc, fr) = m.cell_of(5.0, 2.0);
+        assert_eq!(m.current.get(fc as usize, fr as usize), codes::FREE);
+        // Many beams without a return (dropouts read as +inf) along the same line.
+        let none = Beam { origin: (1.0, 2.0), end: (19.0, 2.0), hit: false };
+        mapper.integrate(&mut m, &vec![none; 50]);
+        assert_eq!(m.current.get(wc as usize, wr as usize), codes::OCCUPIED, "a dropout cleared a confirmed wall");
+        let (bc, br) = m.cell_of(15.0, 2.0);
+        assert_eq!(m.current.get(bc as usize, br as usize), codes::UNKNOWN, "space behind the wall stays unknown");
+        // A single spurious return in free space does not make an obstacle.
+        let spur = Beam { origin: (1.0, 3.4), end: (4.02, 3.4), hit: true };
+        mapper.integrate(&mut m, &[spur]);
+        let (sc, sr) = m.cell_of(4.02, 3.4);
+        assert_ne!(m.current.get(sc as usize, sr as usize), codes::OCCUPIED);
     }
 }
