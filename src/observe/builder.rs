@@ -226,7 +226,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     };
     let others: Vec<usize> =
         (0..targets.len()).filter(|&j| j != agent && collaboration.contains(&j) && !finding[j]).collect();
-    let explore_path = if !util_nodes.is_empty() {
+    let explore_path = if !util_nodes.is_empty() && !others.is_empty() {
         if others.len() >= 2 {
             let pair: Vec<NodeKey> = if others.len() > 2 {
                 let mut ts: Vec<(f64, NodeKey)> = others
@@ -255,17 +255,13 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
                 (None, None) => None,
             };
             chosen.and_then(|b| searches.current_astar(loc, b)).unwrap_or_default()
-        } else if others.len() == 1 {
-            searches.nearest_beacon_path(loc, targets[others[0]], &beacon_set, &tree)
-        } else if finding[agent] {
-            searches
-                .current_astar(loc, own_target)
-                .unwrap_or_else(|| searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree))
         } else {
-            searches.nearest_beacon_path(loc, own_target, &beacon_set, &tree)
+            searches.nearest_beacon_path(loc, targets[others[0]], &beacon_set, &tree)
         }
     } else {
-        searches.target_path(loc, own_target, &tree)
+        // No utility nodes, or no unverified teammate target: the same as the navigation
+        // guidepost (the reference runs the same searches again).
+        navi_path.clone()
     };
     for (col, path) in [(7usize, &navi_path), (8usize, &explore_path)] {
         for k in path.iter() {
