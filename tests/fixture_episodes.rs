@@ -2,7 +2,7 @@
 //! (../shared/fixtures/orion-reference/episode_img_*_3agents.json): per-step positions of every
 //! agent identical, final metrics equal within 1e-6.
 //!
-//! The default suite replays img_0; the other four are `#[ignore]`d because each is 384
+//! The default suite replays img_0; the other four are ignored by default because each is 384
 //! network forwards (about a minute in release): `.ci/run` replays them with
 //! `cargo test --release --test fixture_episodes -- --ignored`.
 
