@@ -53,7 +53,7 @@ fn greedy_episode_is_deterministic_and_conflict_free() {
     let sum: f64 = r1.dist.iter().sum();
     assert!((r1.mean_dist - sum / 3.0).abs() < 1e-9);
     assert_eq!(r1.max_dist, r1.dist.iter().cloned().fold(f64::MIN, f64::max));
-    assert_eq!(r1.trajectory.len(), r1.trajectory.len().min(129));
+    assert!(r1.trajectory.len() <= 129, "at most 128 steps plus the start");
     if r1.success {
         // Every agent ends on its target; steps is the 0-based index of the last step.
         assert_eq!(r1.trajectory.len(), r1.steps + 2);
