@@ -91,3 +91,32 @@ fn recording_a_run_twice_gives_identical_files() {
     assert!(bytes[0] == bytes[1], "two recordings of the same run differ");
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// Runs a shipped scenario to the end with the greedy planner.
+fn run_scenario(file: &str) -> orion_sim::episode::PhysicsResult {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file);
+    let mut ep = PhysicsEpisode::new(Scenario::load_all(&path).unwrap()).unwrap();
+    ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap()
+}
+
+#[test]
+fn shipped_warehouse_scenario_reaches_every_target_without_contact() {
+    let r = run_scenario("warehouse_3robots.toml");
+    for rb in &r.robots {
+        assert!(rb.success, "{} did not arrive: {:?}", rb.name, r.contacts);
+        assert_eq!(rb.shelf_contacts, 0, "{}: {:?}", rb.name, r.contacts);
+        assert_eq!(rb.robot_contacts, 0, "{}: {:?}", rb.name, r.contacts);
+        assert!(rb.min_clearance > 0.2, "{} came within {} m", rb.name, rb.min_clearance);
+    }
+    assert!(r.contacts.is_empty());
+    // Three robots cross 60-100 m of warehouse at up to 2 m/s.
+    let makespan = r.makespan.unwrap();
+    assert!(makespan > 30.0 && makespan < 120.0, "makespan {makespan}");
+}
+
+#[test]
+fn ten_robots_share_the_aisles_without_contact() {
+    let r = run_scenario("warehouse_10robots.toml");
+    assert!(r.success, "{:?}", r.robots.iter().map(|b| (b.name.clone(), b.success)).collect::<Vec<_>>());
+    assert!(r.contacts.is_empty(), "{:?}", r.contacts);
+}

@@ -42,10 +42,10 @@ fn run(seconds: f64) -> Outcome {
         hits_robot1: 0,
         trace: Vec::new(),
     };
-    // Robot 1 goes up the cross aisle, passing west of the pallet at (35, 24.5) that the prior
-    // map does not show; the others head straight for their targets (there is no planner here).
+    // Robot 1 goes up the east cross aisle (x = 44, shelf faces at 41.9 and 46.1); the others
+    // head straight for their targets (there is no planner here).
     let mut routes: Vec<Vec<(f64, f64)>> = s.robots.iter().map(|r| vec![r.target.unwrap()]).collect();
-    routes[1] = vec![(33.0, 10.0), (33.0, 40.0), s.robots[1].target.unwrap()];
+    routes[1] = vec![(44.0, 8.0), (44.0, 50.0), s.robots[1].target.unwrap()];
     while sim.time() < seconds {
         for i in 0..n {
             let c = trackers[i].command(&sim.pose(handles[i]), routes[i][0]);
@@ -83,18 +83,18 @@ fn run(seconds: f64) -> Outcome {
 
 #[test]
 fn warehouse_scenario_runs_end_to_end_and_replays_exactly() {
-    let a = run(40.0);
-    // Robot 1 drives up the 6 m cross aisle: about 54 m at ≤ 2 m/s, no contact, shelves in
-    // view; its closest approach is to the shelf ends 0.84 m beside its footprint.
+    let a = run(45.0);
+    // Robot 1 drives up the 4.2 m cross aisle: about 63 m at ≤ 2 m/s, no contact, shelves in
+    // view on both sides, about 1.7 m beside its footprint.
     let t1 = a.arrived_at[1].expect("robot 1 reaches its target");
-    assert!(t1 > 27.0 && t1 < 40.0, "arrived at {t1}");
+    assert!(t1 > 31.0 && t1 < 45.0, "arrived at {t1}");
     assert_eq!(a.contacts[1], 0);
-    assert!(a.min_clearance[1] > 0.5 && a.min_clearance[1] < 0.9, "{}", a.min_clearance[1]);
+    assert!(a.min_clearance[1] > 1.0 && a.min_clearance[1] < 2.0, "{}", a.min_clearance[1]);
     assert!(a.hits_robot1 > 1000);
     // Robots 0 and 2 head diagonally through the shelf rows (there is no planner here).
     assert!(a.contacts[0] > 0 && a.contacts[2] > 0, "{:?}", a.contacts);
-    // 10 Hz scans for 40 s.
-    assert!(a.scans.iter().all(|&k| k == 400), "{:?}", a.scans);
-    let b = run(40.0);
+    // 10 Hz scans for 45 s.
+    assert!(a.scans.iter().all(|&k| k == 450), "{:?}", a.scans);
+    let b = run(45.0);
     assert!(a.trace == b.trace, "same scenario, same seed: identical poses and ranges");
 }

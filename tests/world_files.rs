@@ -15,7 +15,7 @@ fn warehouse_parses_with_rows_aisles_docks_and_a_different_prior() {
     let w = load_world(&world_path("warehouse_70x60.toml")).unwrap();
     assert_eq!(w.name, "warehouse_70x60");
     assert_eq!((w.bounds.width(), w.bounds.height()), (70.0, 60.0));
-    assert_eq!(w.shelves.len(), 9 * 24);
+    assert_eq!(w.shelves.len(), 5 * 2 * 24);
     assert_eq!(w.obstacles.len(), 3);
     assert_eq!(w.start_areas.len(), 3);
     let ch = w.prior_changes.as_ref().unwrap();

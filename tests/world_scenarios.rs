@@ -75,8 +75,8 @@ fn errors_name_the_file_and_the_field() {
     assert!(e.starts_with("x.toml: line 7 (`no_hit = \"zero\"`)"), "{e}");
     let e = error_of(&format!("{HEAD}{ROBOT0}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.6, 5.1, 0.0]\n"));
     assert!(e.starts_with("x.toml: robots[1].start: overlaps robots[0]"), "{e}");
-    let e = error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [26.0, 5.0, 0.0]\n"));
-    assert!(e.starts_with("x.toml: robots[0].start: (26, 5) is outside the world bounds or within"), "{e}");
+    let e = error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [26.0, 6.0, 0.0]\n"));
+    assert!(e.starts_with("x.toml: robots[0].start: (26, 6) is outside the world bounds or within"), "{e}");
     let e =
         error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [40.0, 5.0]\n"));
     assert!(e.starts_with("x.toml: robots[0].target: (40, 5) is outside"), "{e}");

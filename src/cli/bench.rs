@@ -14,6 +14,9 @@ pub enum Which {
     /// Physics + LiDAR real-time factor: N diff-drive robots with waypoint trackers in a
     /// warehouse, rapier2d at `--physics-hz`, every robot scanning at `--lidar-hz`; one thread.
     Physics(super::bench_physics::PhysicsArgs),
+    /// The full physics-mode loop (LiDAR, mapping, belief refresh, planner, tracking, rapier)
+    /// on a scenario, for N robots; real-time factor and where the time goes.
+    Loop(super::bench_loop::LoopArgs),
 }
 
 pub fn run(which: Which) -> anyhow::Result<()> {
@@ -22,5 +25,6 @@ pub fn run(which: Which) -> anyhow::Result<()> {
         Which::Mapf(args) => super::bench_mapf::run_mapf(args),
         Which::Nn(args) => super::bench_nn::run(args),
         Which::Physics(args) => super::bench_physics::run_physics(args),
+        Which::Loop(args) => super::bench_loop::run_loop(args),
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod bench;
 pub mod bench_graph;
+pub mod bench_loop;
 pub mod bench_mapf;
 pub mod bench_nn;
 pub mod bench_physics;

@@ -69,6 +69,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.decisions
         );
     }
+    for c in result.contacts.iter().take(20) {
+        println!(
+            "contact: t {:.2} s, {} touched {} at ({:.2}, {:.2})",
+            c.time, result.robots[c.robot].name, c.with, c.x, c.y
+        );
+    }
+    if result.contacts.len() > 20 {
+        println!("… {} contacts in all (see --json)", result.contacts.len());
+    }
     match result.makespan {
         Some(m) => println!("team makespan {m:.2} s · explored {:.1} %", result.explored_rate * 100.0),
         None => println!(

@@ -105,6 +105,19 @@ impl TeamBelief {
         self.current.delete_changed(&self.maps, &changed);
     }
 
+    /// The lean refresh for planners that read only the combined graph's nodes and edges
+    /// (greedy, the MAPF replanners; physics mode): the current map's cells changed since the
+    /// last refresh go into the combined map, and the combined graph is brought up to date
+    /// around them ([`CombinedGraph::refresh_around`]). Cost grows with the change, not with
+    /// the map or the team. No belief-mask shadows, frontier utilities or current graph are
+    /// kept: planners that need observations use [`Self::absorb_observations`] and
+    /// [`Self::update_graphs`].
+    pub fn refresh_structure(&mut self) {
+        let changed = self.maps.take_changed();
+        self.maps.absorb_cells(&changed);
+        self.combined.refresh_around(&self.maps, &changed);
+    }
+
     /// Every agent's graph update (update_posteriori_graph, update_current_graph, visited), in
     /// id order, from the agents' nodes.
     pub fn update_graphs(&mut self, positions: &[NodeKey]) {

@@ -10,4 +10,4 @@ mod physics_episode;
 pub use belief::{approximate_target, collaboration_lists, TeamBelief};
 pub use conflicts::{resolve, ConflictRules, Request};
 pub use graph_episode::{DecisionKind, EpisodeConfig, EpisodeResult, GraphEpisode, StepRecord};
-pub use physics_episode::{PhysicsEpisode, PhysicsResult, RobotResult, StepView};
+pub use physics_episode::{ContactRecord, PhysicsEpisode, PhysicsResult, RobotResult, StepProfile, StepView};

@@ -2,19 +2,31 @@ use super::belief::{approximate_target, TeamBelief};
 use super::conflicts::{resolve, ConflictRules, Request};
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::error::{InputError, InputResult};
-use crate::graph::{key_of_coords, node_cell, node_coords, GtGraph, NodeKey};
+use crate::graph::{key_of_coords, node_cell, node_coords, segment_clear, Blocks, GtGraph, NodeKey};
+use crate::map::codes;
 use crate::mapping::{Beam, EvidenceParams, ScanMapper, TeamMaps};
 use crate::observe::Observation;
-use crate::physics::{PhysicsSim, RobotHandle};
+use crate::physics::{ContactOther, PhysicsSim, RobotHandle};
 use crate::planner::{Planner, TeamView};
 use crate::scenario::LoadedScenario;
 use crate::sensor::{BeamReturn, LaserScan, LidarUnit};
 use crate::world::{rasterize, Pose2};
 use serde::Serialize;
 
-/// Free distance (m) between footprints below which a robot yields to a higher-priority one
-/// ahead of it.
-const YIELD_GAP: f64 = 1.0;
+/// Free distance (m) a robot keeps in front of another robot in its path.
+const STOP_GAP: f64 = 0.3;
+/// A robot counts as in another's path when its centre lies within this distance (m) beyond the
+/// two footprints of the other's heading line.
+const PATH_MARGIN: f64 = 0.2;
+/// A robot held up this long (s) by a robot that is itself held up by it, or that stands still,
+/// gives way: the one with the higher id steps aside to a free neighbouring node.
+const GIVE_WAY_AFTER: f64 = 2.0;
+/// How long (s) a robot that gave way waits on the side node before asking its planner again.
+const GIVE_WAY_HOLD: f64 = 3.0;
+
+/// Free space kept beyond the widest footprint by physics-mode nodes and edges (m): covers the
+/// 0.4 m rasterisation of shelf faces and the tracker's deviation from the straight line.
+const CLEARANCE_MARGIN: f64 = 0.3;
 
 /// Obstacle inflation radius of the physics-mode belief maps (m).
 const INFLATION_M: f64 = 0.0;
@@ -38,6 +50,20 @@ pub struct RobotResult {
     pub decisions: usize,
 }
 
+/// The start of one contact, where the robot was then.
+#[derive(Clone, Debug, Serialize)]
+pub struct ContactRecord {
+    /// Sim time (s).
+    pub time: f64,
+    pub robot: usize,
+    /// What was touched: `shelf N`, `obstacle N`, `wall N` or `robot N` (indices into the
+    /// world's lists and the scenario's robots).
+    pub with: String,
+    /// base_link position of `robot` at that time (m).
+    pub x: f64,
+    pub y: f64,
+}
+
 /// Outcome of a physics run.
 #[derive(Clone, Debug, Serialize)]
 pub struct PhysicsResult {
@@ -50,6 +76,22 @@ pub struct PhysicsResult {
     pub makespan: Option<f64>,
     pub explored_rate: f64,
     pub robots: Vec<RobotResult>,
+    /// Every contact start, in time order.
+    pub contacts: Vec<ContactRecord>,
+}
+
+/// Where the wall time of a run went (s), accumulated over steps when profiling is on
+/// ([`PhysicsEpisode::set_profiling`]). Measurement only: nothing in the run reads it.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct StepProfile {
+    /// Casting LiDAR sweeps (including the scene-query refresh before them).
+    pub lidar: f64,
+    /// Turning scans into map evidence.
+    pub mapping: f64,
+    /// Belief refresh (combined map, graphs) and planner calls.
+    pub decide: f64,
+    /// Trackers, yielding and the rapier step with contact and clearance bookkeeping.
+    pub physics: f64,
 }
 
 /// What a recorder or a viewer sees after each physics step.
@@ -79,6 +121,12 @@ pub struct PhysicsEpisode {
     pub waypoints: Vec<(f64, f64)>,
     waypoint_nodes: Vec<NodeKey>,
     decided_at: Vec<f64>,
+    /// Per robot: pose and time of its last scan that went into the map.
+    mapped: Vec<(Pose2, f64)>,
+    /// Per robot: since when, and by whom, it has been held up (see [`GIVE_WAY_AFTER`]).
+    held: Vec<Option<(f64, usize)>>,
+    /// Per robot: no planner decision before this time (it is giving way).
+    hold_until: Vec<f64>,
     pub target_pos: Vec<(f64, f64)>,
     pub done: Vec<bool>,
     arrival: Vec<Option<f64>>,
@@ -91,6 +139,15 @@ pub struct PhysicsEpisode {
     conflicts: ConflictRules,
     /// Number of planner consultations (team decision rounds).
     pub rounds: usize,
+    /// Number of give-way manoeuvres (deadlock breaking between robots).
+    pub give_ways: usize,
+    /// Number of scans that went into the map (all robots).
+    pub mapped_scans: usize,
+    profile: Option<StepProfile>,
+    /// Cast every beam through the rapier query pipeline instead of the per-sweep binned scene
+    /// (same ranges; the benchmark's baseline).
+    pipeline_lidar: bool,
+    contacts: Vec<ContactRecord>,
 }
 
 impl PhysicsEpisode {
@@ -115,8 +172,9 @@ impl PhysicsEpisode {
         let nearest_key = |x: f64, y: f64| ((x / 4.0).round() as i32, (y / 4.0).round() as i32);
         let start0 = sc.robots[0].start;
         let mut belief = TeamBelief::new(maps, node_coords(nearest_key(start0.x, start0.y)), range_cells);
-        // Edges must leave room for the widest footprint on both sides of the line.
-        let half_width = scenario.models.iter().map(|m| m.footprint.bounding_radius()).fold(0.0, f64::max);
+        // Nodes and edges must leave room for the widest footprint (plus a margin) all round.
+        let half_width =
+            scenario.models.iter().map(|m| m.footprint.bounding_radius()).fold(0.0, f64::max) + CLEARANCE_MARGIN;
         belief.combined = crate::graph::CombinedGraph::from_prior_with_clearance(&belief.maps, half_width);
         let gt = GtGraph::new(&belief.maps);
         let prior_order = belief.combined.ordered();
@@ -160,6 +218,9 @@ impl PhysicsEpisode {
             waypoints: starts.iter().map(|p| (p.x, p.y)).collect(),
             waypoint_nodes: vec![(0, 0); n],
             decided_at: vec![f64::NEG_INFINITY; n],
+            held: vec![None; n],
+            mapped: starts.iter().map(|&p| (p, f64::NEG_INFINITY)).collect(),
+            hold_until: vec![f64::NEG_INFINITY; n],
             target_pos,
             done: vec![false; n],
             arrival: vec![None; n],
@@ -170,11 +231,41 @@ impl PhysicsEpisode {
             radii,
             conflicts: ConflictRules::default(),
             rounds: 0,
+            give_ways: 0,
+            mapped_scans: 0,
+            profile: None,
+            pipeline_lidar: false,
+            contacts: Vec::new(),
             scenario,
         };
         run.update_nodes();
         run.waypoint_nodes = run.nodes.clone();
         Ok(run)
+    }
+
+    /// Turns wall-time accounting per phase on (see [`StepProfile`]).
+    pub fn set_profiling(&mut self, on: bool) {
+        self.profile = on.then(StepProfile::default);
+    }
+
+    /// Casts LiDAR beams through the rapier query pipeline's tree instead of the binned scene
+    /// (identical ranges, slower: the benchmark baseline).
+    pub fn set_pipeline_lidar(&mut self, on: bool) {
+        self.pipeline_lidar = on;
+    }
+
+    pub fn profile(&self) -> Option<StepProfile> {
+        self.profile
+    }
+
+    fn clock(&self) -> Option<std::time::Instant> {
+        self.profile.map(|_| std::time::Instant::now())
+    }
+
+    fn charge(&mut self, since: Option<std::time::Instant>, slot: fn(&mut StepProfile) -> &mut f64) {
+        if let (Some(p), Some(t)) = (self.profile.as_mut(), since) {
+            *slot(p) += t.elapsed().as_secs_f64();
+        }
     }
 
     pub fn n_robots(&self) -> usize {
@@ -195,7 +286,9 @@ impl PhysicsEpisode {
                         continue;
                     }
                     let (x, y) = node_coords(k);
-                    let cand = (!self.belief.current.is_free(k), (x - p.x).powi(2) + (y - p.y).powi(2), k);
+                    let (c, r) = node_cell(&self.belief.maps, k);
+                    let observed_free = self.belief.maps.current.get(c as usize, r as usize) == codes::FREE;
+                    let cand = (!observed_free, (x - p.x).powi(2) + (y - p.y).powi(2), k);
                     if best.is_none_or(|b| (cand.0, cand.1) < (b.0, b.1)) {
                         best = Some(cand);
                     }
@@ -217,21 +310,122 @@ impl PhysicsEpisode {
                 (p.x, p.y, self.radii[j] + 0.15)
             })
             .collect();
+        let full_within = self.scenario.scenario.mapping.full_beams_within;
         let mut out = Vec::with_capacity(scan.ranges.len());
         for i in 0..scan.ranges.len() {
-            let o = scan.beam_origin(i);
             let (range, hit) = match scan.beam(i) {
                 BeamReturn::Hit(r) => (r, true),
                 BeamReturn::NoReturn => (scan.range_max, false),
                 BeamReturn::TooClose | BeamReturn::Invalid => continue,
             };
+            let o = scan.beam_origin(i);
+            let (sin, cos) = (o.yaw + scan.angle(i)).sin_cos();
+            let at = |r: f64| (o.x + r * cos, o.y + r * sin);
             // A return lies on the obstacle's surface; 2 cm further in it falls inside the
             // obstacle's cell even when the surface is exactly a cell border.
-            let end = scan.point(i, if hit { range + 0.02 } else { range });
+            let end = at(if hit { range + 0.02 } else { range });
             let on_robot = hit && others.iter().any(|&(x, y, r)| (end.0 - x).powi(2) + (end.1 - y).powi(2) <= r * r);
-            out.push(Beam { origin: (o.x, o.y), end, hit: hit && !on_robot });
+            let hit = hit && !on_robot;
+            if i % 2 == 1 && range > full_within {
+                // Odd beams clear only the near space; the even ones cover the far space.
+                out.push(Beam { origin: (o.x, o.y), end: at(full_within), hit: false });
+                if hit {
+                    out.push(Beam { origin: end, end, hit: true });
+                }
+            } else {
+                out.push(Beam { origin: (o.x, o.y), end, hit });
+            }
         }
         out
+    }
+
+    /// Free distance (m) along robot `i`'s heading before its footprint would touch another
+    /// robot in its path (∞ when none is).
+    fn free_ahead(&self, i: usize, poses: &[Pose2]) -> (f64, Option<usize>) {
+        let p = poses[i];
+        let (c, s) = (p.yaw.cos(), p.yaw.sin());
+        let mut free = (f64::INFINITY, None);
+        for (j, q) in poses.iter().enumerate() {
+            if j == i {
+                continue;
+            }
+            let (dx, dy) = (q.x - p.x, q.y - p.y);
+            let ahead = dx * c + dy * s;
+            let lateral = (dy * c - dx * s).abs();
+            let reach = self.radii[i] + self.radii[j];
+            if ahead > 0.0 && lateral < reach + PATH_MARGIN {
+                // Centre distance at which the discs touch, measured along the heading.
+                let touch = (reach * reach - lateral.min(reach).powi(2)).sqrt();
+                if ahead - touch < free.0 {
+                    free = (ahead - touch, Some(j));
+                }
+            }
+        }
+        free
+    }
+
+    /// Deadlock breaking between robots that hold each other up: after [`GIVE_WAY_AFTER`], a
+    /// robot held up by a robot that is held up by it (the higher id of the two moves) or by
+    /// one standing still (finished, or waiting) steps aside to the neighbouring node of the
+    /// combined graph farthest from the other robot that no robot stands on or is heading for,
+    /// and stays there [`GIVE_WAY_HOLD`] before asking its planner again.
+    fn give_way(&mut self, t: f64, poses: &[Pose2]) {
+        for i in 0..self.n_robots() {
+            let Some((since, j)) = self.held[i] else { continue };
+            if t - since < GIVE_WAY_AFTER || t < self.hold_until[i] {
+                continue;
+            }
+            let mutual = matches!(self.held[j], Some((_, k)) if k == i);
+            let (vj, _) = self.sim.velocity(self.handles[j]);
+            let still = self.done[j] || vj.abs() < 0.05;
+            if !((mutual && i > j) || (!mutual && still)) {
+                continue;
+            }
+            let taken: Vec<NodeKey> = (0..self.n_robots())
+                .filter(|&k| k != i)
+                .flat_map(|k| [self.nodes[k], self.waypoint_nodes[k]])
+                .collect();
+            let (px, py) = (poses[j].x, poses[j].y);
+            let here = (poses[i].x, poses[i].y);
+            let clearance = self.belief.combined.clearance();
+            let pick = self
+                .belief
+                .combined
+                .neighbors(self.nodes[i])
+                .unwrap_or(&[])
+                .iter()
+                .copied()
+                .filter(|k| !taken.contains(k))
+                .filter(|&k| {
+                    let m = &self.belief.maps;
+                    segment_clear(m, &m.combined, here, node_coords(k), Blocks::OccupiedFalseNegative, clearance)
+                })
+                .max_by(|&a, &b| {
+                    let d = |k: NodeKey| {
+                        let (x, y) = node_coords(k);
+                        (x - px).hypot(y - py)
+                    };
+                    d(a).total_cmp(&d(b)).then(b.cmp(&a))
+                });
+            if let Some(k) = pick {
+                self.waypoint_nodes[i] = k;
+                self.waypoints[i] = node_coords(k);
+                self.decided_at[i] = t;
+                self.hold_until[i] = t + GIVE_WAY_HOLD;
+                self.held[i] = None;
+                self.give_ways += 1;
+            }
+        }
+    }
+
+    /// Whether robot `i`'s scan ending at `t` goes into the map (see `MappingSettings`).
+    fn map_due(&self, i: usize, t: f64) -> bool {
+        let m = &self.scenario.scenario.mapping;
+        let (p0, t0) = self.mapped[i];
+        let p = self.sim.pose(self.handles[i]);
+        t - t0 >= m.max_interval
+            || (p.x - p0.x).hypot(p.y - p0.y) >= m.min_travel
+            || crate::world::wrap_angle(p.yaw - p0.yaw).abs() >= m.min_turn
     }
 
     fn all_done(&self) -> bool {
@@ -250,13 +444,42 @@ impl PhysicsEpisode {
         // Sensing.
         let mut scans = Vec::new();
         if self.lidars.iter().any(|l| l.due(t)) {
+            let c = self.clock();
             self.sim.sync_queries();
+            self.charge(c, |p| &mut p.lidar);
             for i in 0..n {
                 if self.lidars[i].due(t) {
-                    let s = self.lidars[i].scan(&self.sim, self.handles[i]);
-                    let beams = self.beams(i, &s);
-                    self.mapper.integrate(&mut self.belief.maps, &beams);
+                    let c = self.clock();
+                    let s = if self.pipeline_lidar {
+                        self.lidars[i].scan_with_pipeline(&self.sim, self.handles[i])
+                    } else {
+                        self.lidars[i].scan(&self.sim, self.handles[i])
+                    };
+                    self.charge(c, |p| &mut p.lidar);
+                    let c = self.clock();
+                    if self.map_due(i, t) {
+                        let beams = self.beams(i, &s);
+                        self.mapper.integrate(&mut self.belief.maps, &beams);
+                        self.mapped[i] = (self.sim.pose(self.handles[i]), t);
+                        self.mapped_scans += 1;
+                    }
+                    self.charge(c, |p| &mut p.mapping);
                     scans.push((i, s));
+                }
+            }
+        }
+        let c = self.clock();
+        // A robot whose straight way to its waypoint now crosses a mapped obstacle asks again.
+        if !scans.is_empty() {
+            let clearance = self.belief.combined.clearance();
+            for i in 0..n {
+                if self.done[i] || t < self.hold_until[i] {
+                    continue;
+                }
+                let p = self.sim.pose(self.handles[i]);
+                let m = &self.belief.maps;
+                if !segment_clear(m, &m.current, (p.x, p.y), self.waypoints[i], Blocks::Occupied, clearance) {
+                    self.decided_at[i] = f64::NEG_INFINITY;
                 }
             }
         }
@@ -271,6 +494,9 @@ impl PhysicsEpisode {
             let reached = (p.x - self.waypoints[i].0).hypot(p.y - self.waypoints[i].1)
                 <= self.scenario.scenario.waypoint_tolerance;
             let since = t - self.decided_at[i];
+            if t < self.hold_until[i] {
+                continue;
+            }
             if (reached && since >= MIN_DECISION_INTERVAL) || since >= timeout {
                 need.push(i);
             }
@@ -279,26 +505,47 @@ impl PhysicsEpisode {
         if decided {
             self.decide(planner, &need, t)?;
         }
-        // Control and integration. A robot yields (stops, may still turn) to a lower-index robot
-        // close ahead of it; the strict priority order rules out waiting cycles.
+        self.charge(c, |p| &mut p.decide);
+        let c = self.clock();
+        // Control and integration. Robots keep their distance from each other: a robot slows so
+        // that it can stop STOP_GAP short of any robot in its path (the corridor of its
+        // footprint width along its heading), whatever their ids, as a follower does behind a
+        // leader; two robots in each other's path both stop until a decision moves one.
         let poses: Vec<Pose2> = self.handles.iter().map(|&h| self.sim.pose(h)).collect();
         for i in 0..n {
             let pose = poses[i];
             let cmd = if self.done[i] { None } else { Some(self.trackers[i].command(&pose, self.waypoints[i])) };
             let (mut v, w) = cmd.map(|c| (c.v, c.omega)).unwrap_or((0.0, 0.0));
-            let yields = (0..i).any(|j| {
-                let (dx, dy) = (poses[j].x - pose.x, poses[j].y - pose.y);
-                let d = dx.hypot(dy);
-                let ahead = (dx * pose.yaw.cos() + dy * pose.yaw.sin()) > 0.5 * d;
-                d < self.radii[i] + self.radii[j] + YIELD_GAP && ahead
-            });
-            if yields && v > 0.0 {
-                v = 0.0;
+            let mut blocker = None;
+            if v > 0.0 {
+                let (free, by) = self.free_ahead(i, &poses);
+                let decel = self.trackers[i].params.max_decel;
+                let limit = (2.0 * decel * (free - STOP_GAP).max(0.0)).sqrt();
+                if limit < 0.05 {
+                    blocker = by;
+                }
+                v = v.min(limit);
             }
+            self.held[i] = match (blocker, self.held[i]) {
+                (Some(j), Some((since, k))) if k == j => Some((since, j)),
+                (Some(j), _) => Some((t, j)),
+                (None, _) => None,
+            };
             self.sim.set_command(self.handles[i], v, w);
         }
+        self.give_way(t, &poses);
         self.sim.step();
         let now = self.sim.time();
+        for e in self.sim.drain_contact_events() {
+            let p = self.sim.pose(self.handles[e.robot]);
+            let with = match e.other {
+                ContactOther::Shelf(k) => format!("shelf {k}"),
+                ContactOther::Obstacle(k) => format!("obstacle {k}"),
+                ContactOther::Wall(k) => format!("wall {k}"),
+                ContactOther::Robot(k) => format!("robot {k}"),
+            };
+            self.contacts.push(ContactRecord { time: e.time, robot: e.robot, with, x: p.x, y: p.y });
+        }
         for i in 0..n {
             let p = self.sim.pose(self.handles[i]);
             self.odometry[i] += (p.x - self.last_pose[i].x).hypot(p.y - self.last_pose[i].y);
@@ -309,6 +556,7 @@ impl PhysicsEpisode {
                 self.arrival[i] = Some(now);
             }
         }
+        self.charge(c, |p| &mut p.physics);
         Ok((scans, decided))
     }
 
@@ -317,11 +565,15 @@ impl PhysicsEpisode {
     fn decide(&mut self, planner: &mut dyn Planner, need: &[usize], t: f64) -> anyhow::Result<()> {
         self.rounds += 1;
         self.update_nodes();
-        let cells: Vec<(i64, i64)> = self.nodes.iter().map(|&k| node_cell(&self.belief.maps, k)).collect();
-        self.belief.absorb_observations(&cells);
+        if planner.needs_observations() {
+            let cells: Vec<(i64, i64)> = self.nodes.iter().map(|&k| node_cell(&self.belief.maps, k)).collect();
+            self.belief.absorb_observations(&cells);
+            self.belief.update_graphs(&self.nodes);
+            self.update_nodes();
+        } else {
+            self.belief.refresh_structure();
+        }
         self.belief.update_finding();
-        self.belief.update_graphs(&self.nodes);
-        self.update_nodes();
         let n = self.n_robots();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
             (0..n)
@@ -411,6 +663,7 @@ impl PhysicsEpisode {
             makespan: if success { robots.iter().filter_map(|r| r.arrival_time).reduce(f64::max) } else { None },
             explored_rate: self.belief.maps.explored_rate(),
             robots,
+            contacts: self.contacts.clone(),
         }
     }
 }

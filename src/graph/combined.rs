@@ -94,6 +94,10 @@ impl CombinedGraph {
     pub fn contains(&self, k: NodeKey) -> bool {
         self.nodes.contains_key(&k)
     }
+    /// Half-width (m) its nodes and edges leave free (0 in graph mode).
+    pub fn clearance(&self) -> f64 {
+        self.clearance
+    }
     pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
         self.nodes.get(&k).map(|n| n.edges.neighbors.as_slice())
     }
@@ -143,17 +147,44 @@ impl CombinedGraph {
         g
     }
 
+    /// Whether `k` can hold a node on `grid`: its cell is FREE or FP and, with a clearance,
+    /// every cell whose centre lies within the clearance of the node is inside the map and
+    /// neither OCCUPIED nor FN (a body standing on the node touches nothing).
+    fn node_free(&self, maps: &TeamMaps, grid: &Grid, k: NodeKey) -> bool {
+        let (c, r) = node_cell(maps, k);
+        let v = grid.get(c as usize, r as usize);
+        if v != codes::FREE && v != codes::FALSE_POSITIVE {
+            return false;
+        }
+        if self.clearance <= 0.0 {
+            return true;
+        }
+        let (x, y) = node_coords(k);
+        let n = (self.clearance / maps.cell_size).ceil() as i64 + 1;
+        for dc in -n..=n {
+            for dr in -n..=n {
+                let (cc, rr) = (c + dc, r + dr);
+                let (cx, cy) = maps.coords_of(cc, rr);
+                if (cx - x).hypot(cy - y) > self.clearance {
+                    continue;
+                }
+                if !grid.in_bounds(cc, rr) {
+                    return false;
+                }
+                let v = grid.get(cc as usize, rr as usize);
+                if v == codes::OCCUPIED || v == codes::FALSE_NEGATIVE {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+
     fn build(&mut self, maps: &TeamMaps, grid: &Grid) {
-        let g = self;
         let w = Window::full(maps);
-        let keys: Vec<NodeKey> = lattice_keys(maps, &w)
-            .into_iter()
-            .filter(|&k| {
-                let (c, r) = node_cell(maps, k);
-                let v = grid.get(c as usize, r as usize);
-                v == codes::FREE || v == codes::FALSE_POSITIVE
-            })
-            .collect();
+        let keys: Vec<NodeKey> =
+            lattice_keys(maps, &w).into_iter().filter(|&k| self.node_free(maps, grid, k)).collect();
+        let g = self;
         for &k in &keys {
             g.insert(CombinedNode::new(k, false));
         }
@@ -196,14 +227,8 @@ impl CombinedGraph {
         frontiers: &(FrontierSet, FrontierSet),
         global: &(FrontierSet, FrontierSet),
     ) {
-        let keys: Vec<NodeKey> = lattice_keys(maps, window)
-            .into_iter()
-            .filter(|&k| {
-                let (c, r) = node_cell(maps, k);
-                let v = maps.combined.get(c as usize, r as usize);
-                v == codes::FREE || v == codes::FALSE_POSITIVE
-            })
-            .collect();
+        let keys: Vec<NodeKey> =
+            lattice_keys(maps, window).into_iter().filter(|&k| self.node_free(maps, &maps.combined, k)).collect();
         let dist = |k: NodeKey| {
             let (x, y) = node_coords(k);
             ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt()
@@ -258,6 +283,52 @@ impl CombinedGraph {
         }
         for &k in &keys {
             if dist(k) < SENSOR_RANGE_M + NODE_RESOLUTION {
+                self.relink(maps, k);
+            }
+        }
+    }
+
+    /// Incremental structural refresh (physics mode, planners that read only nodes and edges):
+    /// re-examines the lattice points whose node or any of whose 24 edges (with this graph's
+    /// clearance) can touch one of the `changed` cells, on `maps.combined`. A point whose cell
+    /// blocks loses its node, a free point without a node gets one (CERTAIN, no utilities),
+    /// and every remaining examined node has its edges re-checked both ways. Frontier
+    /// utilities are not maintained; observations need [`Self::update_window`] instead.
+    pub fn refresh_around(&mut self, maps: &TeamMaps, changed: &[u32]) {
+        if changed.is_empty() {
+            return;
+        }
+        let full = Window::full(maps);
+        let reach = 2.0 * NODE_RESOLUTION * std::f64::consts::SQRT_2 + self.clearance + 2.0 * maps.cell_size;
+        let w = maps.width();
+        let mut dirty: HashSet<NodeKey> = HashSet::default();
+        for &f in changed {
+            let (x, y) = maps.coords_of((f as usize % w) as i64, (f as usize / w) as i64);
+            let kx0 = ((x - reach) / NODE_RESOLUTION).floor() as i32;
+            let kx1 = ((x + reach) / NODE_RESOLUTION).ceil() as i32;
+            let ky0 = ((y - reach) / NODE_RESOLUTION).floor() as i32;
+            let ky1 = ((y + reach) / NODE_RESOLUTION).ceil() as i32;
+            for kx in kx0..=kx1 {
+                for ky in ky0..=ky1 {
+                    let (nx, ny) = node_coords((kx, ky));
+                    if (nx - x).hypot(ny - y) <= reach && full.contains(node_cell(maps, (kx, ky))) {
+                        dirty.insert((kx, ky));
+                    }
+                }
+            }
+        }
+        let mut keys: Vec<NodeKey> = dirty.into_iter().collect();
+        keys.sort_unstable();
+        for &k in &keys {
+            let free = self.node_free(maps, &maps.combined, k);
+            match (self.contains(k), free) {
+                (true, false) => self.remove(k),
+                (false, true) => self.insert(CombinedNode::new(k, true)),
+                _ => {}
+            }
+        }
+        for &k in &keys {
+            if self.contains(k) {
                 self.relink(maps, k);
             }
         }

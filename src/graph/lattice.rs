@@ -74,14 +74,27 @@ pub fn los_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocks: Blocks) -> b
 /// the two lines offset by ±clearance perpendicular to it must all be clear. With 0 this is the
 /// reference's single line.
 pub fn edge_clear(maps: &TeamMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: Blocks, clearance: f64) -> bool {
-    if !los_clear(grid, node_cell(maps, a), node_cell(maps, b), blocks) {
+    segment_clear(maps, grid, node_coords(a), node_coords(b), blocks, clearance)
+}
+
+/// [`edge_clear`] between two points in world coordinates (m): the centre line from `a` to
+/// `b` and, with `clearance > 0`, the two lines offset by ±clearance; an offset line leaving
+/// the map is blocked.
+pub fn segment_clear(
+    maps: &TeamMaps,
+    grid: &Grid,
+    a: (f64, f64),
+    b: (f64, f64),
+    blocks: Blocks,
+    clearance: f64,
+) -> bool {
+    if !los_clear(grid, maps.cell_of(a.0, a.1), maps.cell_of(b.0, b.1), blocks) {
         return false;
     }
     if clearance <= 0.0 {
         return true;
     }
-    let (ax, ay) = node_coords(a);
-    let (bx, by) = node_coords(b);
+    let ((ax, ay), (bx, by)) = (a, b);
     let len = ((bx - ax).powi(2) + (by - ay).powi(2)).sqrt();
     if len == 0.0 {
         return true;
@@ -90,7 +103,7 @@ pub fn edge_clear(maps: &TeamMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: 
     [1.0, -1.0].iter().all(|&s: &f64| {
         let p = maps.cell_of(ax + s * nx, ay + s * ny);
         let q = maps.cell_of(bx + s * nx, by + s * ny);
-        grid.in_bounds(p.0, p.1) && los_clear(grid, p, q, blocks)
+        grid.in_bounds(p.0, p.1) && grid.in_bounds(q.0, q.1) && los_clear(grid, p, q, blocks)
     })
 }
 

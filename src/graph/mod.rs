@@ -17,8 +17,8 @@ pub use edges::{EdgePass, EdgeSet};
 pub use frontiers::{global_frontiers, window_frontiers, FrontierSet};
 pub use gt::GtGraph;
 pub use lattice::{
-    edge_clear, key_of_coords, lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, K_SIZE,
-    NODE_RESOLUTION,
+    edge_clear, key_of_coords, lattice_keys, los_clear, node_cell, node_coords, segment_clear, Blocks, NodeKey, Window,
+    K_SIZE, NODE_RESOLUTION,
 };
 pub use quadtree::QuadOrder;
 pub use search::{dijkstra, dijkstra_until, round2, ucs_path, DijkstraResult, TieBreak, UNREACHED};

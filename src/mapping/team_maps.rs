@@ -178,6 +178,17 @@ impl TeamMaps {
         }
     }
 
+    /// Copies the given cells of `current` that are known into `combined` (the lean refresh of
+    /// physics mode: no belief-mask shadows, so no FN/FP marks are made).
+    pub fn absorb_cells(&mut self, cells: &[u32]) {
+        for &i in cells {
+            let cur = self.current.data[i as usize];
+            if cur != codes::UNKNOWN {
+                self.combined.data[i as usize] = cur;
+            }
+        }
+    }
+
     /// How many cell changes the current map has seen (monotonic; tells recorders when the
     /// maps changed).
     pub fn change_count(&self) -> u64 {

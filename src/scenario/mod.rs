@@ -3,5 +3,5 @@
 mod schema;
 mod spec;
 
-pub use schema::{LoadedScenario, Scenario, KNOWN_PLANNERS};
+pub use schema::{LoadedScenario, MappingSettings, Scenario, KNOWN_PLANNERS};
 pub use spec::{LidarOverrides, NoiseOverrides, PlannerSpec, RobotSpec};

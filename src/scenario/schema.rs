@@ -22,6 +22,11 @@
 //! dropout = 0.01
 //! no_hit = "inf"                              # "inf" | "nan" | "max_range"
 //! motion_distortion = true
+//! [mapping]                                  # optional; see MappingSettings
+//! min_travel = 0.25                           # m moved, or
+//! min_turn = 0.25                             # rad turned, or
+//! max_interval = 1.0                          # s elapsed since a robot's last mapped scan
+//! full_beams_within = 5.0                     # m; every beam clears space up to here
 //! [[robots]]
 //! urdf = "../robots/amr.urdf"
 //! start = [5.0, 3.0, 1.5708]                  # x, y, yaw
@@ -55,6 +60,7 @@ struct ScenarioFile {
     planner: PlannerFile,
     rates: Option<RatesFile>,
     lidar: Option<LidarFile>,
+    mapping: Option<MappingSettings>,
     robots: Vec<RobotFile>,
 }
 
@@ -114,7 +120,41 @@ pub struct Scenario {
     pub physics_hz: f64,
     pub lidar: LidarOverrides,
     pub noise: NoiseOverrides,
+    pub mapping: MappingSettings,
     pub robots: Vec<RobotSpec>,
+}
+
+/// When and how densely LiDAR scans go into the map (the `[mapping]` table). Every scan is
+/// cast and recorded at the LiDAR rate; the mapper takes a robot's scan when the robot has
+/// moved `min_travel` or turned `min_turn` since its last mapped scan, or `max_interval` has
+/// passed (the throttles of gmapping's linearUpdate/angularUpdate/temporalUpdate and
+/// slam_toolbox's minimum_travel_distance/heading). Within a mapped scan every return marks
+/// its cell; the free space along the beams is cleared by every beam up to
+/// `full_beams_within` metres and, farther out, by every second beam only, enough for the
+/// beams to stay within one cell of each other up to the range where two consecutive beams
+/// are one cell apart. Zeros everywhere map every scan and every beam.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MappingSettings {
+    pub min_travel: f64,
+    pub min_turn: f64,
+    pub max_interval: f64,
+    /// Every beam clears free space up to this range (m); `f64::INFINITY` (or any value at
+    /// least the LiDAR range) for every beam all the way.
+    pub full_beams_within: f64,
+}
+
+impl Default for MappingSettings {
+    fn default() -> Self {
+        MappingSettings { min_travel: 0.25, min_turn: 0.25, max_interval: 1.0, full_beams_within: 5.0 }
+    }
+}
+
+impl MappingSettings {
+    /// Every scan, every beam, all the way.
+    pub fn every_scan() -> Self {
+        MappingSettings { min_travel: 0.0, min_turn: 0.0, max_interval: 0.0, full_beams_within: f64::INFINITY }
+    }
 }
 
 /// A scenario with its world and robot models loaded and cross-checked (starts and targets
@@ -226,6 +266,17 @@ impl Scenario {
         if let Err((k, m)) = noise.resolve(LidarNoise::none()).check() {
             return Err(InputError::new(path, format!("lidar.noise.{k}: {m}")));
         }
+        let mapping = f.mapping.unwrap_or_default();
+        for (k, v) in [
+            ("mapping.min_travel", mapping.min_travel),
+            ("mapping.min_turn", mapping.min_turn),
+            ("mapping.max_interval", mapping.max_interval),
+            ("mapping.full_beams_within", mapping.full_beams_within),
+        ] {
+            if v.is_nan() || v < 0.0 {
+                return Err(InputError::new(path, format!("{k}: must be a number >= 0, got {v}")));
+            }
+        }
         if f.robots.is_empty() {
             return Err(InputError::new(path, "robots: at least one [[robots]] entry is required"));
         }
@@ -274,6 +325,7 @@ impl Scenario {
             physics_hz,
             lidar,
             noise,
+            mapping,
             robots,
         })
     }

@@ -1,11 +1,12 @@
 //! Casting one LiDAR sweep against the physics scene.
 
+use super::RayScene;
 use super::{LaserScan, LidarNoise, NoHit};
 use crate::robot::LidarSpec;
 use crate::world::Pose2;
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
-use rapier2d::prelude::{QueryPipeline, Ray, Vector};
+use rapier2d::prelude::{Ray, Vector};
 
 /// The geometry and timing of a LiDAR (from the URDF's ray sensor, possibly overridden).
 /// Beams are spread over `[angle_min, angle_max]` inclusive, as Gazebo's ray sensor does:
@@ -52,6 +53,21 @@ impl LidarConfig {
     }
 }
 
+impl Sweep {
+    /// The laser positions at the sweep's two ends, and the largest distance (m) of any beam
+    /// origin of the sweep from the end position (0 without motion distortion).
+    pub fn origin_spread(&self, cfg: &LidarConfig, noise: &LidarNoise) -> ((f64, f64), f64) {
+        let end = self.base_end.compose(&cfg.mount);
+        let pad = if noise.motion_distortion {
+            let start = self.base_start.compose(&cfg.mount);
+            (end.x - start.x).hypot(end.y - start.y)
+        } else {
+            0.0
+        };
+        ((end.x, end.y), pad)
+    }
+}
+
 /// Where the robot was during the sweep that ends now. `base_start` is base_link's pose at
 /// `end_time − scan_time` (the end of the previous sweep), `base_end` its pose at `end_time`.
 /// Without motion distortion only `base_end` is used. With it, the laser frame is taken to move
@@ -63,18 +79,19 @@ pub struct Sweep {
     pub base_end: Pose2,
 }
 
-/// Casts one sweep. `query` must exclude the scanning robot's own body (see
-/// `PhysicsSim::query_excluding`); everything else it sees is hit: shelves, obstacles, walls,
-/// other robots (at their current poses). `rng` is the robot's own LiDAR stream; it is drawn
+/// Casts one sweep. `query` (the rapier query pipeline, or a [`super::BinnedScene`] built from
+/// it) must exclude the scanning robot's own body (see `PhysicsSim::query_excluding`);
+/// everything else it sees is hit: shelves, obstacles, walls, other robots (at their current
+/// poses). `rng` is the robot's own LiDAR stream; it is drawn
 /// from only when `noise` is random.
 ///
 /// With motion distortion beam `i` (of n) is measured at `end_time − scan_time + (i+1)·scan_time/n`
 /// from the laser pose interpolated between the sweep's start and end poses, so the last beam
 /// is measured at `end_time`; the scan is stamped with the first beam's time.
-pub fn scan(
+pub fn scan<S: RayScene + ?Sized>(
     cfg: &LidarConfig,
     noise: &LidarNoise,
-    query: &QueryPipeline<'_>,
+    query: &S,
     sweep: &Sweep,
     rng: &mut impl Rng,
 ) -> LaserScan {
@@ -90,31 +107,52 @@ pub fn scan(
         (laser_end, 0.0, sweep.end_time)
     };
     let laser_prev = sweep.base_start.compose(&cfg.mount);
-    let random = noise.is_random();
+    // Beam i's origin moves linearly from the previous sweep's end pose (exclusive) to this
+    // one's (inclusive), turning at a constant rate.
+    let (dx, dy) = (laser_end.x - laser_prev.x, laser_end.y - laser_prev.y);
+    let dyaw = crate::world::wrap_angle(laser_end.yaw - laser_prev.yaw);
+    // Only the draws a noise model needs are taken, always in this order per beam.
+    let draw_jitter = noise.angular_sigma > 0.0;
+    let draw_drop = noise.dropout > 0.0;
+    let draw_spur = noise.spurious > 0.0;
+    let draw_range = noise.gaussian_sigma > 0.0 || noise.proportional > 0.0;
+    let step = inc + if noise.motion_distortion { dyaw / n as f64 } else { 0.0 };
+    let (step_sin, step_cos) = step.sin_cos();
+    let mut dir = (0.0, 1.0);
     let mut ranges = Vec::with_capacity(n);
     for i in 0..n {
-        let origin = if noise.motion_distortion {
-            laser_prev.interpolate(&laser_end, (i + 1) as f64 / n as f64)
+        let (ox, oy, oyaw) = if noise.motion_distortion {
+            let t = (i + 1) as f64 / n as f64;
+            (laser_prev.x + dx * t, laser_prev.y + dy * t, laser_prev.yaw + dyaw * t)
         } else {
-            laser_end
+            (laser_end.x, laser_end.y, laser_end.yaw)
         };
-        let (z_ang, u_drop, u_spur, u_spur_r, z_rng): (f64, f64, f64, f64, f64) = if random {
-            (rng.sample(StandardNormal), rng.random(), rng.random(), rng.random(), rng.sample(StandardNormal))
+        let z_ang: f64 = if draw_jitter { rng.sample(StandardNormal) } else { 0.0 };
+        let u_drop: f64 = if draw_drop { rng.random() } else { 1.0 };
+        let (u_spur, u_spur_r): (f64, f64) = if draw_spur { (rng.random(), rng.random()) } else { (1.0, 0.0) };
+        let z_rng: f64 = if draw_range { rng.sample(StandardNormal) } else { 0.0 };
+        let bearing = oyaw + cfg.angle_min + i as f64 * inc + noise.angular_sigma * z_ang;
+        // Without jitter consecutive bearings differ by a constant step: rotate the previous
+        // direction (recomputed exactly every 32 beams) instead of evaluating sin/cos.
+        let (sin, cos) = if draw_jitter || i % 32 == 0 {
+            bearing.sin_cos()
         } else {
-            (0.0, 1.0, 1.0, 0.0, 0.0)
+            let (s0, c0) = dir;
+            (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
         };
-        let bearing = origin.yaw + cfg.angle_min + i as f64 * inc + noise.angular_sigma * z_ang;
-        let ray = Ray::new(
-            Vector::new(origin.x as f32, origin.y as f32),
-            Vector::new(bearing.cos() as f32, bearing.sin() as f32),
-        );
-        let truth = query.cast_ray(&ray, cfg.range_max as f32, true).map(|(_, toi)| toi as f64);
+        dir = (sin, cos);
+        let ray = Ray::new(Vector::new(ox as f32, oy as f32), Vector::new(cos as f32, sin as f32));
+        let truth = query.cast(&ray, bearing, cfg.range_max as f32).map(|toi| toi as f64);
         let mut r = if u_drop < noise.dropout { None } else { truth };
         if u_spur < noise.spurious {
             let hi = r.unwrap_or(cfg.range_max);
             r = Some(cfg.range_min + u_spur_r * (hi - cfg.range_min).max(0.0));
         } else if let Some(d) = r {
-            let sigma = noise.gaussian_sigma.hypot(noise.proportional * d);
+            let sigma = if noise.proportional > 0.0 {
+                (noise.gaussian_sigma.powi(2) + (noise.proportional * d).powi(2)).sqrt()
+            } else {
+                noise.gaussian_sigma
+            };
             r = Some(d + noise.bias + sigma * z_rng);
         }
         if let Some(d) = r {

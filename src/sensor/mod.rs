@@ -4,10 +4,12 @@ mod laser_scan;
 mod lidar;
 mod noise;
 mod rng;
+mod scene;
 mod unit;
 
 pub use laser_scan::{BeamReturn, LaserScan};
 pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
+pub use scene::{BinnedScene, RayScene};
 pub use unit::LidarUnit;

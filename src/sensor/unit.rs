@@ -1,6 +1,6 @@
 //! One robot's LiDAR during a run: its settings, its random stream and its sweep timing.
 
-use super::{scan, LaserScan, LidarConfig, LidarNoise, Sweep};
+use super::{scan, BinnedScene, LaserScan, LidarConfig, LidarNoise, Sweep};
 use crate::physics::{PhysicsSim, RobotHandle};
 use crate::world::Pose2;
 use rand_chacha::ChaCha8Rng;
@@ -47,11 +47,31 @@ impl LidarUnit {
     }
 
     /// Casts the sweep that ends now (`sim.time()`) and schedules the next one. Call
-    /// `sim.sync_queries()` once before scanning a batch of robots.
+    /// `sim.sync_queries()` once before scanning a batch of robots. The beams are cast into a
+    /// [`BinnedScene`] of the colliders in range, built for this sweep; the ranges are those
+    /// the rapier query pipeline gives ([`Self::scan_with_pipeline`]), bit for bit.
     pub fn scan(&mut self, sim: &PhysicsSim, robot: RobotHandle) -> LaserScan {
+        self.scan_impl(sim, robot, true)
+    }
+
+    /// [`Self::scan`] with every beam cast through the rapier query pipeline's tree (the
+    /// reference the binned scene is tested against, and the benchmark's baseline).
+    pub fn scan_with_pipeline(&mut self, sim: &PhysicsSim, robot: RobotHandle) -> LaserScan {
+        self.scan_impl(sim, robot, false)
+    }
+
+    fn scan_impl(&mut self, sim: &PhysicsSim, robot: RobotHandle, binned: bool) -> LaserScan {
         let now = sim.pose(robot);
         let sweep = Sweep { end_time: sim.time(), base_start: self.last_pose, base_end: now };
-        let s = scan(&self.config, &self.noise, &sim.query_excluding(robot), &sweep, &mut self.rng);
+        let query = sim.query_excluding(robot);
+        let s = if binned {
+            let (center, pad) = sweep.origin_spread(&self.config, &self.noise);
+            let bins = (self.config.samples / 2).clamp(64, 1440);
+            let scene = BinnedScene::build(&query, center, pad, self.config.range_max, bins);
+            scan(&self.config, &self.noise, &scene, &sweep, &mut self.rng)
+        } else {
+            scan(&self.config, &self.noise, &query, &sweep, &mut self.rng)
+        };
         self.last_pose = now;
         self.next_time += self.config.scan_time();
         s

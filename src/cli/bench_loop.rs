@@ -1,0 +1,177 @@
+//! The full physics-mode loop benchmark (`orion-sim bench loop`): LiDAR, mapping, belief
+//! refresh, planner decisions, tracking and rapier, as `orion-sim run` runs them, on one thread.
+
+use crate::episode::{PhysicsEpisode, StepProfile};
+use crate::planner::PlannerSpec;
+use crate::scenario::{RobotSpec, Scenario};
+use crate::sensor::stream_rng;
+use crate::world::Pose2;
+use rand::seq::SliceRandom;
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(clap::Args, Debug)]
+pub struct LoopArgs {
+    /// Scenario to run (its world, robot model, rates, noise and planner).
+    #[arg(long, default_value = "scenarios/warehouse_10robots.toml")]
+    pub scenario: PathBuf,
+    /// Robot counts, comma-separated. A count equal to the scenario's robots runs the scenario
+    /// as written; any other count places that many robots of its first URDF on free lattice
+    /// points (seeded), each with another free lattice point as target.
+    #[arg(long, value_delimiter = ',', default_value = "10,100")]
+    pub robots: Vec<usize>,
+    /// Simulated seconds per measurement (a run also ends when every robot has arrived).
+    #[arg(long, default_value_t = 60.0)]
+    pub seconds: f64,
+    /// Also run each count with every beam cast through rapier's query pipeline (the baseline
+    /// of the binned per-sweep scene; identical ranges).
+    #[arg(long)]
+    pub pipeline_baseline: bool,
+    /// Seed for generated placements.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+}
+
+/// CPU time of the calling thread (s), from `/proc/thread-self/schedstat` (Linux).
+fn thread_cpu_time() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
+    Some(ns * 1e-9)
+}
+
+struct Measured {
+    sim: f64,
+    wall: f64,
+    cpu: Option<f64>,
+    profile: StepProfile,
+    arrived: usize,
+    contacts: usize,
+    give_ways: usize,
+    rounds: usize,
+}
+
+fn scenario_with(base: &crate::scenario::LoadedScenario, n: usize, seed: u64) -> crate::scenario::LoadedScenario {
+    if n == base.scenario.robots.len() {
+        return base.clone();
+    }
+    let mut l = base.clone();
+    let model = base.models[0].clone();
+    let radius = model.footprint.bounding_radius();
+    let b = l.world.bounds;
+    let mut points: Vec<(f64, f64)> = Vec::new();
+    let mut x = (b.min_x / 4.0).ceil() * 4.0;
+    while x <= b.max_x {
+        let mut y = (b.min_y / 4.0).ceil() * 4.0;
+        while y <= b.max_y {
+            if l.world.is_clear(x, y, radius + 0.6) {
+                points.push((x, y));
+            }
+            y += 4.0;
+        }
+        x += 4.0;
+    }
+    let mut rng = stream_rng(seed, 0, "bench-loop");
+    let mut starts = points.clone();
+    starts.shuffle(&mut rng);
+    let mut targets = points;
+    targets.shuffle(&mut rng);
+    let n = n.min(starts.len());
+    l.scenario.robots = (0..n)
+        .map(|i| {
+            let s = starts[i];
+            // A target that is not the robot's own start.
+            let t = targets[(i..i + targets.len()).map(|k| k % targets.len()).find(|&k| targets[k] != s).unwrap_or(i)];
+            RobotSpec {
+                name: format!("robot_{i}"),
+                urdf: base.scenario.robots[0].urdf.clone(),
+                start: Pose2::new(s.0, s.1, 0.0),
+                target: Some(t),
+            }
+        })
+        .collect();
+    l.models = vec![model; n];
+    l
+}
+
+fn measure(l: crate::scenario::LoadedScenario, seconds: f64, pipeline: bool) -> anyhow::Result<Measured> {
+    let spec = PlannerSpec::new(&l.scenario.planner.name, l.scenario.planner.weights.as_deref())
+        .map_err(|e| anyhow::anyhow!("planner: {}", e.message))?;
+    let mut planner = spec.build();
+    let mut ep = PhysicsEpisode::new(l)?;
+    ep.set_profiling(true);
+    ep.set_pipeline_lidar(pipeline);
+    let cpu0 = thread_cpu_time();
+    let t0 = Instant::now();
+    while !ep.is_finished() && ep.sim.time() < seconds {
+        ep.step(planner.as_mut())?;
+    }
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = thread_cpu_time().zip(cpu0).map(|(a, b)| a - b);
+    let r = ep.result(planner.name());
+    Ok(Measured {
+        sim: ep.sim.time(),
+        wall,
+        cpu,
+        profile: ep.profile().unwrap_or_default(),
+        arrived: r.robots.iter().filter(|r| r.success).count(),
+        contacts: r.contacts.len(),
+        give_ways: ep.give_ways,
+        rounds: ep.rounds,
+    })
+}
+
+pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
+    let base = Scenario::load_all(&args.scenario)?;
+    let s = &base.scenario;
+    let lidar = s.lidar_config(&base.models[0]);
+    println!(
+        "bench loop: {} (world {}, planner {}), {} beams at {} Hz, physics at {} Hz, mapping on, up to {} s sim per run, 1 thread",
+        s.name, base.world.name, s.planner.name, lidar.samples, lidar.rate_hz, s.physics_hz, args.seconds
+    );
+    println!(
+        "RTF = simulated s / CPU s of the bench thread (wall in RTF_wall); per-phase columns: wall ms per simulated s"
+    );
+    println!(
+        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9} {:>7}",
+        "robots",
+        "lidar",
+        "sim_s",
+        "cpu_s",
+        "RTF",
+        "RTF_wall",
+        "lidar_ms",
+        "map_ms",
+        "decide_ms",
+        "phys_ms",
+        "rounds",
+        "arrived",
+        "contacts",
+        "giveway"
+    );
+    for &n in &args.robots {
+        let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
+        for &pipeline in variants {
+            let m = measure(scenario_with(&base, n, args.seed), args.seconds, pipeline)?;
+            let per = |x: f64| x / m.sim * 1e3;
+            let cpu = m.cpu.unwrap_or(m.wall);
+            println!(
+                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>9} {:>7}",
+                n,
+                if pipeline { "pipeline" } else { "binned" },
+                m.sim,
+                cpu,
+                m.sim / cpu,
+                m.sim / m.wall,
+                per(m.profile.lidar),
+                per(m.profile.mapping),
+                per(m.profile.decide),
+                per(m.profile.physics),
+                m.rounds,
+                format!("{}/{}", m.arrived, n),
+                m.contacts,
+                m.give_ways
+            );
+        }
+    }
+    Ok(())
+}
