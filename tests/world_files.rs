@@ -227,3 +227,71 @@ fn rasteriser_marks_overlapped_cells_including_rotated_and_thin_rects() {
     let n = m.grid.count(codes::OCCUPIED);
     assert!((9..=16).contains(&n), "{n} cells for a 1 m² diamond");
 }
+
+#[test]
+fn orion_pair_world_loads_in_the_pairs_frame_with_merged_colliders() {
+    let w = load_world(&world_path("orion_test_img_0.toml")).unwrap();
+    assert_eq!(w.name, "orion_test_img_0");
+    // 413 × 375 cells of 0.4 m; cell (0, 0)'s centre at the pair's origin (-9.2, -10).
+    assert!((w.bounds.min_x - -9.4).abs() < 1e-9 && (w.bounds.min_y - -10.2).abs() < 1e-9, "{:?}", w.bounds);
+    assert!((w.bounds.width() - 165.2).abs() < 1e-9 && (w.bounds.height() - 150.0).abs() < 1e-9);
+    assert!(!w.walls);
+    // Occupied cells merged: far fewer rectangles than the 93k occupied cells of the prior.
+    assert!(w.shelves.len() > 50 && w.shelves.len() < 5000, "{} rectangles", w.shelves.len());
+    assert_ne!(w.prior, w.shelves, "the outdated prior differs from the truth");
+    // Agent 0's start square is free in the truth, its surroundings hold walls.
+    assert!(w.is_clear(-1.8, 2.4, 0.3));
+}
+
+#[test]
+fn grid_worlds_reject_mixed_or_unknown_definitions() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("worlds");
+    let grid = "[grid]\nformat = \"orion\"\ntruth = \"orion/maps_GT_test_new_3/img_0.png\"\nprior = \"orion/maps_priori_test_new_3/img_0.png\"\n";
+    let e = World::from_toml(&dir.join("g.toml"), &format!("{BASE}{grid}")).unwrap_err().to_string();
+    assert!(e.ends_with("g.toml: bounds: not allowed with [grid] (the grids define the world)"), "{e}");
+    let e = World::from_toml(&dir.join("g.toml"), &grid.replace("orion\"\n", "gazebo\"\n")).unwrap_err().to_string();
+    assert!(e.contains("grid.format: expected \"orion\" or \"map_server\", got \"gazebo\""), "{e}");
+    let e = World::from_toml(
+        &dir.join("g.toml"),
+        "[grid]\nformat = \"orion\"\ntruth = \"orion/maps_GT_test_new_3/img_0.png\"\n",
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("grid.prior: required for format \"orion\""), "{e}");
+    let e = World::from_toml(&dir.join("g.toml"), &grid.replace("img_0.png\"\nprior", "missing.png\"\nprior"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("missing.png"), "{e}");
+    let e = World::from_toml(&dir.join("g.toml"), "name = \"x\"\n").unwrap_err().to_string();
+    assert!(e.contains("bounds: required (or a [grid] table)"), "{e}");
+}
+
+#[test]
+fn map_server_world_merges_occupied_pixels_into_rectangles() {
+    let dir = std::env::temp_dir().join(format!("orion_sim_msworld_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // 20 × 10 pixels at 0.5 m, all free but a 4 × 2 black block (rows counted from the top).
+    let (w, h) = (20usize, 10usize);
+    let mut px = vec![255u8; w * h];
+    for r in 2..4 {
+        for c in 5..9 {
+            px[r * w + c] = 0;
+        }
+    }
+    let mut pgm = format!("P5\n{w} {h}\n255\n").into_bytes();
+    pgm.extend(&px);
+    std::fs::write(dir.join("m.pgm"), pgm).unwrap();
+    std::fs::write(
+        dir.join("m.yaml"),
+        "image: m.pgm\nresolution: 0.5\norigin: [-1.0, 2.0, 0.0]\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("w.toml"), "[grid]\nformat = \"map_server\"\ntruth = \"m.yaml\"\n").unwrap();
+    let world = load_world(&dir.join("w.toml")).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert_eq!(world.name, "w");
+    assert_eq!(world.bounds, Bounds { min_x: -1.0, min_y: 2.0, max_x: 9.0, max_y: 7.0 });
+    // Image rows 2..4 from the top are map rows 6..8 from the bottom: y in [5, 6]; x in [1.5, 3.5].
+    assert_eq!(world.shelves, vec![Rect::from_min_max(1.5, 5.0, 3.5, 6.0)]);
+    assert_eq!(world.prior, world.shelves, "no prior given: the prior is the truth");
+}

@@ -15,6 +15,9 @@ pub struct LoopArgs {
     /// Scenario to run (its world, robot model, rates, noise and planner).
     #[arg(long, default_value = "scenarios/warehouse_10robots.toml")]
     pub scenario: PathBuf,
+    /// Run in this world instead of the scenario's (robots are then always generated).
+    #[arg(long)]
+    pub world: Option<PathBuf>,
     /// Robot counts, comma-separated. A count equal to the scenario's robots runs the scenario
     /// as written; any other count places that many robots of its first URDF on free lattice
     /// points (seeded), each with another free lattice point as target.
@@ -45,13 +48,18 @@ struct Measured {
     cpu: Option<f64>,
     profile: StepProfile,
     arrived: usize,
-    contacts: usize,
+    contacts: (usize, usize),
     give_ways: usize,
     rounds: usize,
 }
 
-fn scenario_with(base: &crate::scenario::LoadedScenario, n: usize, seed: u64) -> crate::scenario::LoadedScenario {
-    if n == base.scenario.robots.len() {
+fn scenario_with(
+    base: &crate::scenario::LoadedScenario,
+    n: usize,
+    seed: u64,
+    own_world: bool,
+) -> crate::scenario::LoadedScenario {
+    if n == base.scenario.robots.len() && !own_world {
         return base.clone();
     }
     let mut l = base.clone();
@@ -114,14 +122,21 @@ fn measure(l: crate::scenario::LoadedScenario, seconds: f64, pipeline: bool) -> 
         cpu,
         profile: ep.profile().unwrap_or_default(),
         arrived: r.robots.iter().filter(|r| r.success).count(),
-        contacts: r.contacts.len(),
+        contacts: (
+            r.contacts.iter().filter(|c| !c.with.starts_with("robot")).count(),
+            r.contacts.iter().filter(|c| c.with.starts_with("robot")).count(),
+        ),
         give_ways: ep.give_ways,
         rounds: ep.rounds,
     })
 }
 
 pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
-    let base = Scenario::load_all(&args.scenario)?;
+    let mut base = Scenario::load_all(&args.scenario)?;
+    if let Some(w) = &args.world {
+        base.world = crate::world::load_world(w)?;
+        base.scenario.world = w.clone();
+    }
     let s = &base.scenario;
     let lidar = s.lidar_config(&base.models[0]);
     println!(
@@ -132,7 +147,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "RTF = simulated s / CPU s of the bench thread (wall in RTF_wall); per-phase columns: wall ms per simulated s"
     );
     println!(
-        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>9} {:>7}",
+        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>13} {:>7}",
         "robots",
         "lidar",
         "sim_s",
@@ -145,17 +160,17 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "phys_ms",
         "rounds",
         "arrived",
-        "contacts",
+        "static/robot",
         "giveway"
     );
     for &n in &args.robots {
         let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
         for &pipeline in variants {
-            let m = measure(scenario_with(&base, n, args.seed), args.seconds, pipeline)?;
+            let m = measure(scenario_with(&base, n, args.seed, args.world.is_some()), args.seconds, pipeline)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
             println!(
-                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>9} {:>7}",
+                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>13} {:>7}",
                 n,
                 if pipeline { "pipeline" } else { "binned" },
                 m.sim,
@@ -168,7 +183,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
                 per(m.profile.physics),
                 m.rounds,
                 format!("{}/{}", m.arrived, n),
-                m.contacts,
+                format!("{}/{}", m.contacts.0, m.contacts.1),
                 m.give_ways
             );
         }

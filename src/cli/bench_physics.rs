@@ -3,7 +3,7 @@
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::physics::{PhysicsConfig, PhysicsSim, RobotHandle};
 use crate::robot::load_robot;
-use crate::sensor::{scan, stream_rng, LidarConfig, LidarNoise, Sweep};
+use crate::sensor::{scan, stream_rng, BinnedScene, LidarConfig, LidarNoise, Sweep};
 use crate::world::{load_world, Pose2, World};
 use rand::RngExt;
 use std::path::PathBuf;
@@ -38,6 +38,10 @@ pub struct PhysicsArgs {
     /// Exact ranges instead of the URDF noise + 1 % dropout + motion distortion.
     #[arg(long)]
     pub no_noise: bool,
+    /// Also measure each count with every beam cast through rapier's query pipeline tree (the
+    /// baseline of the per-sweep binned scene that runs use; identical ranges).
+    #[arg(long)]
+    pub pipeline_baseline: bool,
 }
 
 fn free_point(world: &World, rng: &mut impl rand::Rng, radius: f64, taken: &[Pose2], gap: f64) -> Pose2 {
@@ -66,8 +70,9 @@ pub fn run_physics(args: PhysicsArgs) -> anyhow::Result<()> {
     );
     println!("RTF = simulated s / wall s; RTF_cpu = simulated s / CPU s of the bench thread (robust on a shared machine); phys_RTF, step_us, scanset_ms (incl. sync_ms, the scene-query refresh) and Mrays/s are wall-time splits");
     println!(
-        "{:>6} {:>8} {:>9} {:>8} {:>8} {:>8} {:>9} {:>10} {:>11} {:>8} {:>9} {:>9} {:>9}",
+        "{:>6} {:>9} {:>8} {:>9} {:>8} {:>8} {:>8} {:>9} {:>10} {:>11} {:>8} {:>9} {:>9} {:>9}",
         "robots",
+        "lidar",
         "steps",
         "wall_s",
         "RTF",
@@ -81,24 +86,28 @@ pub fn run_physics(args: PhysicsArgs) -> anyhow::Result<()> {
         "contacts",
         "arrivals"
     );
+    let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
     for &n in &args.robots {
-        let r = run_one(&world, &model, &args, n);
-        println!(
-            "{:>6} {:>8} {:>9.3} {:>8.1} {:>8} {:>8} {:>9.1} {:>10.1} {:>11.3} {:>8.3} {:>9.2} {:>9} {:>9}",
-            n,
-            r.steps,
-            r.wall,
-            args.seconds / r.wall,
-            r.cpu.map_or("-".into(), |c| format!("{c:.3}")),
-            r.cpu.map_or("-".into(), |c| format!("{:.1}", args.seconds / c)),
-            args.seconds / r.physics_wall,
-            r.physics_wall / r.steps as f64 * 1e6,
-            r.lidar_wall / r.scan_sets as f64 * 1e3,
-            r.sync_wall / r.scan_sets as f64 * 1e3,
-            r.rays as f64 / (r.lidar_wall - r.sync_wall) / 1e6,
-            r.contacts,
-            r.arrivals
-        );
+        for &pipeline in variants {
+            let r = run_one(&world, &model, &args, n, pipeline);
+            println!(
+                "{:>6} {:>9} {:>8} {:>9.3} {:>8.1} {:>8} {:>8} {:>9.1} {:>10.1} {:>11.3} {:>8.3} {:>9.2} {:>9} {:>9}",
+                n,
+                if pipeline { "pipeline" } else { "binned" },
+                r.steps,
+                r.wall,
+                args.seconds / r.wall,
+                r.cpu.map_or("-".into(), |c| format!("{c:.3}")),
+                r.cpu.map_or("-".into(), |c| format!("{:.1}", args.seconds / c)),
+                args.seconds / r.physics_wall,
+                r.physics_wall / r.steps as f64 * 1e6,
+                r.lidar_wall / r.scan_sets as f64 * 1e3,
+                r.sync_wall / r.scan_sets as f64 * 1e3,
+                r.rays as f64 / (r.lidar_wall - r.sync_wall) / 1e6,
+                r.contacts,
+                r.arrivals
+            );
+        }
     }
     Ok(())
 }
@@ -124,7 +133,13 @@ struct BenchResult {
     arrivals: u64,
 }
 
-fn run_one(world: &World, model: &crate::robot::RobotModel, args: &PhysicsArgs, n: usize) -> BenchResult {
+fn run_one(
+    world: &World,
+    model: &crate::robot::RobotModel,
+    args: &PhysicsArgs,
+    n: usize,
+    pipeline: bool,
+) -> BenchResult {
     let mut rng = stream_rng(args.seed, 0, "bench");
     let radius = model.footprint.bounding_radius();
     let mut starts = Vec::new();
@@ -173,7 +188,15 @@ fn run_one(world: &World, model: &crate::robot::RobotModel, args: &PhysicsArgs, 
             for (i, &h) in handles.iter().enumerate() {
                 let now = sim.pose(h);
                 let sweep = Sweep { end_time: sim.time(), base_start: last_scan_pose[i], base_end: now };
-                let s = scan(&lidar, &noise, &sim.query_excluding(h), &sweep, &mut lidar_rngs[i]);
+                let query = sim.query_excluding(h);
+                let s = if pipeline {
+                    scan(&lidar, &noise, &query, &sweep, &mut lidar_rngs[i])
+                } else {
+                    let (center, pad) = sweep.origin_spread(&lidar, &noise);
+                    let scene =
+                        BinnedScene::build(&query, center, pad, lidar.range_max, (lidar.samples / 2).clamp(64, 1440));
+                    scan(&lidar, &noise, &scene, &sweep, &mut lidar_rngs[i])
+                };
                 checksum += s.ranges.iter().filter(|r| r.is_finite()).map(|&r| r as f64).sum::<f64>();
                 rays += s.ranges.len() as u64;
                 last_scan_pose[i] = now;

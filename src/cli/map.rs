@@ -45,6 +45,23 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             p.prior.count(codes::OCCUPIED),
             p.n_markers()
         );
+        // Where the markers are in the pair's frame (the frame a `[grid]` world uses), for
+        // writing scenarios on ORION maps.
+        let at = |(c, r): (i64, i64)| (p.origin.0 + c as f64 * p.cell_size, p.origin.1 + r as f64 * p.cell_size);
+        let centre = |cells: &[(i64, i64)]| {
+            let n = cells.len().max(1) as f64;
+            let (sx, sy) = cells.iter().fold((0.0, 0.0), |(a, b), &c| (a + at(c).0, b + at(c).1));
+            (sx / n, sy / n)
+        };
+        for i in 0..p.n_markers() {
+            let s = at(p.start_markers[i][10]);
+            let sc = centre(&p.start_markers[i]);
+            let t = at(p.target_cells[i]);
+            println!(
+                "agent {i}: start marker cell ({:.1}, {:.1}), start square centre ({:.1}, {:.1}); target ({:.1}, {:.1})",
+                s.0, s.1, sc.0, sc.1, t.0, t.1
+            );
+        }
     }
     Ok(())
 }

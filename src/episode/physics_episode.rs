@@ -34,6 +34,18 @@ const INFLATION_M: f64 = 0.0;
 /// answer of "wait here" does not trigger a decision at every physics step.
 const MIN_DECISION_INTERVAL: f64 = 0.5;
 
+/// The range (m) from which beam `i` clears free space when beams are thinned (see
+/// `MappingSettings::thin_beams`): 0 for every 8th beam; for the others the range at which
+/// the beams of the next sparser set (every 8th, 4th or 2nd) are one cell apart.
+fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
+    let rank = if i == 0 { 3 } else { i.trailing_zeros().min(3) };
+    if rank >= 3 || increment <= 0.0 {
+        0.0
+    } else {
+        cell / ((1u32 << (rank + 1)) as f64 * increment)
+    }
+}
+
 /// Per-robot outcome of a physics run.
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotResult {
@@ -310,7 +322,8 @@ impl PhysicsEpisode {
                 (p.x, p.y, self.radii[j] + 0.15)
             })
             .collect();
-        let full_within = self.scenario.scenario.mapping.full_beams_within;
+        let thin = self.scenario.scenario.mapping.thin_beams;
+        let (inc, cell) = (scan.angle_increment.abs(), self.belief.maps.cell_size);
         let mut out = Vec::with_capacity(scan.ranges.len());
         for i in 0..scan.ranges.len() {
             let (range, hit) = match scan.beam(i) {
@@ -326,10 +339,12 @@ impl PhysicsEpisode {
             let end = at(if hit { range + 0.02 } else { range });
             let on_robot = hit && others.iter().any(|&(x, y, r)| (end.0 - x).powi(2) + (end.1 - y).powi(2) <= r * r);
             let hit = hit && !on_robot;
-            if i % 2 == 1 && range > full_within {
-                // Odd beams clear only the near space; the even ones cover the far space.
-                out.push(Beam { origin: (o.x, o.y), end: at(full_within), hit: false });
-                if hit {
+            let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
+            if from > 0.0 {
+                // Thinned: the free space before `from` is cleared by the sparser beams.
+                if range > from {
+                    out.push(Beam { origin: at(from), end, hit });
+                } else if hit {
                     out.push(Beam { origin: end, end, hit: true });
                 }
             } else {

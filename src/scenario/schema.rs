@@ -26,7 +26,7 @@
 //! min_travel = 0.25                           # m moved, or
 //! min_turn = 0.25                             # rad turned, or
 //! max_interval = 1.0                          # s elapsed since a robot's last mapped scan
-//! full_beams_within = 5.0                     # m; every beam clears space up to here
+//! thin_beams = true                           # far free space from a subset of beams
 //! [[robots]]
 //! urdf = "../robots/amr.urdf"
 //! start = [5.0, 3.0, 1.5708]                  # x, y, yaw
@@ -129,31 +129,31 @@ pub struct Scenario {
 /// moved `min_travel` or turned `min_turn` since its last mapped scan, or `max_interval` has
 /// passed (the throttles of gmapping's linearUpdate/angularUpdate/temporalUpdate and
 /// slam_toolbox's minimum_travel_distance/heading). Within a mapped scan every return marks
-/// its cell; the free space along the beams is cleared by every beam up to
-/// `full_beams_within` metres and, farther out, by every second beam only, enough for the
-/// beams to stay within one cell of each other up to the range where two consecutive beams
-/// are one cell apart. Zeros everywhere map every scan and every beam.
+/// its cell. With `thin_beams` the free space is cleared hierarchically: every 8th beam all
+/// the way; a beam whose index is divisible by 4, 2 or nothing more only from the range where
+/// the beams above it (every 8th, 4th, 2nd) drift more than one map cell apart (5.7, 11.5
+/// and 22.9 m for 720 beams over 360° and 0.4 m cells), so the cleared rays stay within about
+/// a cell of each other everywhere. `MappingSettings::every_scan()` maps every scan and every
+/// beam all the way.
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MappingSettings {
     pub min_travel: f64,
     pub min_turn: f64,
     pub max_interval: f64,
-    /// Every beam clears free space up to this range (m); `f64::INFINITY` (or any value at
-    /// least the LiDAR range) for every beam all the way.
-    pub full_beams_within: f64,
+    pub thin_beams: bool,
 }
 
 impl Default for MappingSettings {
     fn default() -> Self {
-        MappingSettings { min_travel: 0.25, min_turn: 0.25, max_interval: 1.0, full_beams_within: 5.0 }
+        MappingSettings { min_travel: 0.25, min_turn: 0.25, max_interval: 1.0, thin_beams: true }
     }
 }
 
 impl MappingSettings {
     /// Every scan, every beam, all the way.
     pub fn every_scan() -> Self {
-        MappingSettings { min_travel: 0.0, min_turn: 0.0, max_interval: 0.0, full_beams_within: f64::INFINITY }
+        MappingSettings { min_travel: 0.0, min_turn: 0.0, max_interval: 0.0, thin_beams: false }
     }
 }
 
@@ -271,7 +271,6 @@ impl Scenario {
             ("mapping.min_travel", mapping.min_travel),
             ("mapping.min_turn", mapping.min_turn),
             ("mapping.max_interval", mapping.max_interval),
-            ("mapping.full_beams_within", mapping.full_beams_within),
         ] {
             if v.is_nan() || v < 0.0 {
                 return Err(InputError::new(path, format!("{k}: must be a number >= 0, got {v}")));

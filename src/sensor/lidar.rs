@@ -119,6 +119,7 @@ pub fn scan<S: RayScene + ?Sized>(
     let step = inc + if noise.motion_distortion { dyaw / n as f64 } else { 0.0 };
     let (step_sin, step_cos) = step.sin_cos();
     let mut dir = (0.0, 1.0);
+    let inv_resolution = if noise.resolution > 0.0 { 1.0 / noise.resolution } else { 0.0 };
     let mut ranges = Vec::with_capacity(n);
     for i in 0..n {
         let (ox, oy, oyaw) = if noise.motion_distortion {
@@ -157,7 +158,7 @@ pub fn scan<S: RayScene + ?Sized>(
         }
         if let Some(d) = r {
             if noise.resolution > 0.0 {
-                r = Some((d / noise.resolution).round() * noise.resolution);
+                r = Some(round_half_away(d * inv_resolution) * noise.resolution);
             }
         }
         ranges.push(encode(r, cfg, noise.no_hit));
@@ -175,6 +176,18 @@ pub fn scan<S: RayScene + ?Sized>(
         ranges,
         sensor_pose: laser_start,
         sensor_pose_end: laser_end,
+    }
+}
+
+/// `x.round()` (half away from zero) for |x| < 2^52 without a libm call: truncation of
+/// `|x| + 0.5`.
+#[inline]
+fn round_half_away(x: f64) -> f64 {
+    let t = ((x.abs() + 0.5) as i64) as f64;
+    if x < 0.0 {
+        -t
+    } else {
+        t
     }
 }
 

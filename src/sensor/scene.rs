@@ -119,7 +119,7 @@ impl<'a> BinnedScene<'a> {
             };
             found.push((co, dmin.max(0.0), span));
         }
-        found.sort_by(|a, b| a.1.total_cmp(&b.1));
+        found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
         let bin_of = |a: f64| bin_index(a, bins);
         let bin_range = |span: Option<(f64, f64)>| -> (usize, usize) {
             match span {
@@ -131,11 +131,17 @@ impl<'a> BinnedScene<'a> {
                 }
             }
         };
+        // A span as at most two runs of bins, split where it wraps past the last bin.
+        let runs = |span: Option<(f64, f64)>| {
+            let (b0, n) = bin_range(span);
+            let first = b0..(b0 + n).min(bins);
+            let second = 0..(b0 + n).saturating_sub(bins);
+            first.chain(second)
+        };
         let mut count = vec![0u32; bins + 1];
         for &(_, _, span) in &found {
-            let (b0, n) = bin_range(span);
-            for k in 0..n {
-                count[(b0 + k) % bins] += 1;
+            for b in runs(span) {
+                count[b] += 1;
             }
         }
         let mut start = vec![0u32; bins + 1];
@@ -145,9 +151,7 @@ impl<'a> BinnedScene<'a> {
         let mut fill = start.clone();
         let mut items = vec![0u32; start[bins] as usize];
         for (i, &(_, _, span)) in found.iter().enumerate() {
-            let (b0, n) = bin_range(span);
-            for k in 0..n {
-                let b = (b0 + k) % bins;
+            for b in runs(span) {
                 items[fill[b] as usize] = i as u32;
                 fill[b] += 1;
             }
@@ -181,8 +185,18 @@ impl<'a> BinnedScene<'a> {
 /// The bin of a bearing (rad, any branch) among `bins` equal bins starting at −π.
 #[inline]
 fn bin_index(a: f64, bins: usize) -> usize {
-    let t = ((a + PI) * (bins as f64 / TAU)).floor() as i64;
-    t.rem_euclid(bins as i64) as usize
+    // Bearings of a sweep lie within a few turns of 0: shift them positive, truncate, and
+    // fold back by subtraction (no floor or integer division on the hot path).
+    let u = (a + 7.0 * PI) * (bins as f64 / TAU);
+    if !(0.0..16.0 * bins as f64).contains(&u) {
+        let t = ((a + PI) * (bins as f64 / TAU)).floor() as i64;
+        return t.rem_euclid(bins as i64) as usize;
+    }
+    let mut t = u as usize;
+    while t >= bins {
+        t -= bins;
+    }
+    t
 }
 
 fn wrap(a: f64) -> f64 {

@@ -32,9 +32,23 @@
 //! min_gap = 0.6                      # m, default 0.6
 //! # mode = "list" takes [[prior.shelves]] / [[prior.shelf_rows]] / [[prior.obstacles]]
 //! ```
+//!
+//! A world can instead come from occupancy grids (no `bounds`, shelves, obstacles, start areas
+//! or `[prior]` then): occupied cells are merged into rectangles, one collider each.
+//!
+//! ```toml
+//! name = "orion_test_img_0"
+//! [grid]
+//! format = "orion"                   # an ORION PNG pair ("orion") or ROS map_server YAMLs
+//! truth = "orion/maps_GT_test_new_3/img_0.png"      # relative to this file
+//! prior = "orion/maps_priori_test_new_3/img_0.png"  # map_server: optional, default the truth
+//! ```
+//! An ORION pair keeps the reference's frame (agent 0's start marker at (0, 0), cell centres
+//! on multiples of 0.4 m), so the 4 m node lattice lies where graph mode puts it.
 
 use super::{perturb, Bounds, Perturbation, Rect, StartArea, World};
 use crate::error::{InputError, InputResult};
+use crate::map::MapInfo;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -43,7 +57,8 @@ use std::path::Path;
 struct WorldFile {
     name: Option<String>,
     walls: Option<bool>,
-    bounds: BoundsFile,
+    bounds: Option<BoundsFile>,
+    grid: Option<GridFile>,
     #[serde(default)]
     shelves: Vec<RectFile>,
     #[serde(default)]
@@ -53,6 +68,14 @@ struct WorldFile {
     #[serde(default)]
     start_areas: Vec<AreaFile>,
     prior: Option<PriorFile>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridFile {
+    format: String,
+    truth: String,
+    prior: Option<String>,
 }
 
 #[derive(Deserialize)]
@@ -210,15 +233,83 @@ fn check_inside(path: &Path, field: &str, rect: &Rect, b: &Bounds) -> InputResul
     Ok(())
 }
 
+fn world_name(path: &Path, name: &Option<String>) -> String {
+    name.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
+}
+
+/// A world from occupancy grids (the `[grid]` table).
+fn grid_world(path: &Path, f: &WorldFile, g: &GridFile) -> InputResult<World> {
+    let given = [
+        ("bounds", f.bounds.is_some()),
+        ("shelves", !f.shelves.is_empty()),
+        ("shelf_rows", !f.shelf_rows.is_empty()),
+        ("obstacles", !f.obstacles.is_empty()),
+        ("start_areas", !f.start_areas.is_empty()),
+        ("prior", f.prior.is_some()),
+        ("walls", f.walls.is_some()),
+    ];
+    if let Some((k, _)) = given.iter().find(|(_, g)| *g) {
+        return Err(InputError::new(path, format!("{k}: not allowed with [grid] (the grids define the world)")));
+    }
+    let rel = |p: &str| path.parent().unwrap_or(Path::new(".")).join(p);
+    let (truth, prior) = match g.format.as_str() {
+        "orion" => {
+            let Some(prior) = &g.prior else {
+                return Err(InputError::new(path, "grid.prior: required for format \"orion\" (the outdated PNG)"));
+            };
+            let pair = crate::map::load_orion_pair(&rel(prior), &rel(&g.truth), 0)?;
+            // The pair's origin is the centre of cell (0, 0); MapInfo's is its corner.
+            let half = pair.cell_size / 2.0;
+            let info = |grid: crate::map::Grid| MapInfo {
+                grid,
+                origin_x: pair.origin.0 - half,
+                origin_y: pair.origin.1 - half,
+                cell_size: pair.cell_size,
+            };
+            (info(pair.truth.clone()), info(pair.prior.clone()))
+        }
+        "map_server" => {
+            let truth = crate::map::load_map_server(&rel(&g.truth))?;
+            let prior = match &g.prior {
+                Some(p) => crate::map::load_map_server(&rel(p))?,
+                None => truth.clone(),
+            };
+            let same = truth.grid.width == prior.grid.width
+                && truth.grid.height == prior.grid.height
+                && truth.cell_size == prior.cell_size
+                && truth.origin_x == prior.origin_x
+                && truth.origin_y == prior.origin_y;
+            if !same {
+                return Err(InputError::new(path, "grid.prior: size, resolution or origin differs from grid.truth"));
+            }
+            (truth, prior)
+        }
+        other => {
+            return Err(InputError::new(
+                path,
+                format!("grid.format: expected \"orion\" or \"map_server\", got \"{other}\""),
+            ))
+        }
+    };
+    let mut w = World::from_grids(&truth, &prior);
+    w.name = world_name(path, &f.name);
+    Ok(w)
+}
+
 fn parse_world(path: &Path, text: &str) -> InputResult<World> {
     let f: WorldFile = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
-    check_finite(path, "bounds.min", &f.bounds.min)?;
-    check_finite(path, "bounds.max", &f.bounds.max)?;
-    if f.bounds.max[0] <= f.bounds.min[0] || f.bounds.max[1] <= f.bounds.min[1] {
+    if let Some(g) = &f.grid {
+        return grid_world(path, &f, g);
+    }
+    let Some(fb) = &f.bounds else {
+        return Err(InputError::new(path, "bounds: required (or a [grid] table)"));
+    };
+    check_finite(path, "bounds.min", &fb.min)?;
+    check_finite(path, "bounds.max", &fb.max)?;
+    if fb.max[0] <= fb.min[0] || fb.max[1] <= fb.min[1] {
         return Err(InputError::new(path, "bounds: max must be greater than min on both axes"));
     }
-    let bounds =
-        Bounds { min_x: f.bounds.min[0], min_y: f.bounds.min[1], max_x: f.bounds.max[0], max_y: f.bounds.max[1] };
+    let bounds = Bounds { min_x: fb.min[0], min_y: fb.min[1], max_x: fb.max[0], max_y: fb.max[1] };
     let shelves = expand(path, "", &f.shelves, &f.shelf_rows, &bounds)?;
     let mut obstacles = Vec::new();
     for (i, r) in f.obstacles.iter().enumerate() {
