@@ -3,7 +3,7 @@
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::physics::{PhysicsConfig, PhysicsSim, RobotHandle};
 use crate::robot::load_robot;
-use crate::sensor::{scan, stream_rng, BinnedScene, LidarConfig, LidarNoise, Sweep};
+use crate::sensor::{scan, stream_rng, LidarConfig, LidarNoise, Sweep};
 use crate::world::{load_world, Pose2, World};
 use rand::RngExt;
 use std::path::PathBuf;
@@ -193,8 +193,7 @@ fn run_one(
                     scan(&lidar, &noise, &query, &sweep, &mut lidar_rngs[i])
                 } else {
                     let (center, pad) = sweep.origin_spread(&lidar, &noise);
-                    let scene =
-                        BinnedScene::build(&query, center, pad, lidar.range_max, (lidar.samples / 2).clamp(64, 1440));
+                    let scene = sim.binned_scene(h, center, pad, lidar.range_max, (lidar.samples / 2).clamp(64, 1440));
                     scan(&lidar, &noise, &scene, &sweep, &mut lidar_rngs[i])
                 };
                 checksum += s.ranges.iter().filter(|r| r.is_finite()).map(|&r| r as f64).sum::<f64>();

@@ -165,7 +165,7 @@ impl CombinedGraph {
             for dr in -n..=n {
                 let (cc, rr) = (c + dc, r + dr);
                 let (cx, cy) = maps.coords_of(cc, rr);
-                if (cx - x).hypot(cy - y) > self.clearance {
+                if (cx - x).powi(2) + (cy - y).powi(2) > self.clearance * self.clearance {
                     continue;
                 }
                 if !grid.in_bounds(cc, rr) {
@@ -311,7 +311,8 @@ impl CombinedGraph {
             for kx in kx0..=kx1 {
                 for ky in ky0..=ky1 {
                     let (nx, ny) = node_coords((kx, ky));
-                    if (nx - x).hypot(ny - y) <= reach && full.contains(node_cell(maps, (kx, ky))) {
+                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach && full.contains(node_cell(maps, (kx, ky)))
+                    {
                         dirty.insert((kx, ky));
                     }
                 }
@@ -319,18 +320,39 @@ impl CombinedGraph {
         }
         let mut keys: Vec<NodeKey> = dirty.into_iter().collect();
         keys.sort_unstable();
+        let mut fresh: HashSet<NodeKey> = HashSet::default();
         for &k in &keys {
             let free = self.node_free(maps, &maps.combined, k);
             match (self.contains(k), free) {
                 (true, false) => self.remove(k),
-                (false, true) => self.insert(CombinedNode::new(k, true)),
+                (false, true) => {
+                    self.insert(CombinedNode::new(k, true));
+                    fresh.insert(k);
+                }
                 _ => {}
             }
         }
+        let changes = ChangedBlocks::new(maps, changed);
+        let pad = self.clearance + maps.cell_size;
         for &k in &keys {
-            if self.contains(k) {
-                self.relink(maps, k);
+            if !self.contains(k) {
+                continue;
             }
+            if fresh.contains(&k) {
+                self.relink(maps, k);
+                continue;
+            }
+            // An edge whose corridor holds no changed cell tests as it did last time: keep it.
+            let linked: Vec<NodeKey> = self.nodes[&k].edges.neighbors.clone();
+            let c = self.clearance;
+            let clear = |a: NodeKey, b: NodeKey| {
+                if changes.near_segment(maps, node_coords(a), node_coords(b), pad) {
+                    edge_clear(maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c)
+                } else {
+                    linked.contains(if a == k { &b } else { &a })
+                }
+            };
+            edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddRemove, |_| true, clear);
         }
     }
 
@@ -357,6 +379,38 @@ impl CombinedGraph {
     }
 }
 
+/// Which blocks of `BLOCK`×`BLOCK` cells hold a changed cell.
+struct ChangedBlocks {
+    marked: Vec<bool>,
+    cols: usize,
+    rows: usize,
+}
+
+const BLOCK: usize = 8;
+
+impl ChangedBlocks {
+    fn new(maps: &TeamMaps, changed: &[u32]) -> Self {
+        let w = maps.width();
+        let (cols, rows) = (w.div_ceil(BLOCK), maps.height().div_ceil(BLOCK));
+        let mut marked = vec![false; cols * rows];
+        for &f in changed {
+            let (c, r) = (f as usize % w, f as usize / w);
+            marked[(r / BLOCK) * cols + c / BLOCK] = true;
+        }
+        ChangedBlocks { marked, cols, rows }
+    }
+
+    /// Whether a changed cell may lie within `pad` (m) of the segment a–b (its bounding box).
+    fn near_segment(&self, maps: &TeamMaps, a: (f64, f64), b: (f64, f64), pad: f64) -> bool {
+        let (c0, r0) = maps.cell_of(a.0.min(b.0) - pad, a.1.min(b.1) - pad);
+        let (c1, r1) = maps.cell_of(a.0.max(b.0) + pad, a.1.max(b.1) + pad);
+        let clamp = |v: i64, n: usize| (v.max(0) as usize / BLOCK).min(n - 1);
+        let (bc0, bc1) = (clamp(c0 - 1, self.cols), clamp(c1 + 1, self.cols));
+        let (br0, br1) = (clamp(r0 - 1, self.rows), clamp(r1 + 1, self.rows));
+        (br0..=br1).any(|br| (bc0..=bc1).any(|bc| self.marked[br * self.cols + bc]))
+    }
+}
+
 /// Applies the MIN_UTILITY rule and returns the utility.
 fn settle(set: &mut FrontierSet) -> usize {
     if set.len() <= MIN_UTILITY {
@@ -364,5 +418,81 @@ fn settle(set: &mut FrontierSet) -> usize {
         0
     } else {
         set.len()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Grid;
+    use rand::{RngExt, SeedableRng};
+
+    /// The reference for `refresh_around`: every lattice point re-examined and every node's
+    /// edges re-checked, whatever changed.
+    fn refresh_everything(g: &mut CombinedGraph, maps: &TeamMaps) {
+        let keys = lattice_keys(maps, &Window::full(maps));
+        for &k in &keys {
+            match (g.contains(k), g.node_free(maps, &maps.combined, k)) {
+                (true, false) => g.remove(k),
+                (false, true) => g.insert(CombinedNode::new(k, true)),
+                _ => {}
+            }
+        }
+        for &k in &keys {
+            if g.contains(k) {
+                g.relink(maps, k);
+            }
+        }
+    }
+
+    fn edges(g: &CombinedGraph) -> Vec<(NodeKey, Vec<NodeKey>)> {
+        let mut v: Vec<(NodeKey, Vec<NodeKey>)> = g
+            .nodes
+            .iter()
+            .map(|(&k, n)| {
+                let mut e = n.edges.neighbors.clone();
+                e.sort_unstable();
+                (k, e)
+            })
+            .collect();
+        v.sort_unstable();
+        v
+    }
+
+    #[test]
+    fn incremental_refresh_equals_a_full_recheck() {
+        // 48 m × 40 m of 0.4 m cells with random boxes in the prior.
+        let (w, h) = (120usize, 100usize);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut prior = Grid::filled(w, h, codes::FREE);
+        for _ in 0..25 {
+            let (c, r) = (rng.random_range(0..w - 8), rng.random_range(0..h - 8));
+            let (dw, dh) = (rng.random_range(1..8), rng.random_range(1..8));
+            for rr in r..r + dh {
+                for cc in c..c + dw {
+                    prior.set(cc, rr, codes::OCCUPIED);
+                }
+            }
+        }
+        let mut maps = TeamMaps::new(prior.clone(), prior, 0.2, 0.2, 0.4);
+        let mut inc = CombinedGraph::from_prior_with_clearance(&maps, 0.7);
+        let mut full = inc.clone();
+        for round in 0..30 {
+            // Observe a random patch: cells become FREE or OCCUPIED (new boxes, removed ones).
+            let (c0, r0) = (rng.random_range(0..w - 12), rng.random_range(0..h - 12));
+            let occ = rng.random_range(0.0..1.0) < 0.5;
+            for r in r0..r0 + rng.random_range(1..12) {
+                for c in c0..c0 + rng.random_range(1..12) {
+                    let v = if occ && rng.random_range(0.0..1.0) < 0.8 { codes::OCCUPIED } else { codes::FREE };
+                    maps.observe_cell(r * w + c, v);
+                }
+            }
+            let changed = maps.take_changed();
+            maps.absorb_cells(&changed);
+            inc.refresh_around(&maps, &changed);
+            refresh_everything(&mut full, &maps);
+            assert_eq!(edges(&inc), edges(&full), "round {round}");
+        }
+        assert!(inc.len() > 20);
     }
 }

@@ -31,10 +31,17 @@ pub fn py_floordiv(a: f64, b: f64) -> f64 {
     py_divmod(a, b).0
 }
 
-/// numpy's `round` (half to even).
+/// numpy's `round` (half to even), bit for bit `f64::round_ties_even`. Below 2^51 in
+/// magnitude it adds and subtracts 1.5·2^52, which rounds to an integer (ties to even) in the
+/// default rounding mode without a libm call on CPUs lacking a rounding instruction.
 #[inline]
 pub fn round_half_even(v: f64) -> f64 {
-    v.round_ties_even()
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5 · 2^52
+    if v.abs() < 2_251_799_813_685_248.0 {
+        ((v + SHIFT) - SHIFT).copysign(v)
+    } else {
+        v.round_ties_even()
+    }
 }
 
 /// numpy's `around(v, 1)`.
@@ -46,6 +53,21 @@ pub fn round1(v: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    #[test]
+    fn round_half_even_matches_the_std_rounding_bit_for_bit() {
+        let mut vals =
+            vec![0.0, -0.0, 0.5, -0.5, 1.5, 2.5, -2.5, 0.49999999999999994, 1e15 + 0.5, -7.3, 3e18, f64::MAX];
+        let mut x = 0.123_f64;
+        for _ in 0..10_000 {
+            x = (x * 9301.0 + 49297.0) % 233280.0;
+            vals.push((x - 116640.0) / 37.0);
+            vals.push((x - 116640.0).round() / 2.0);
+        }
+        for v in vals {
+            assert_eq!(round_half_even(v).to_bits(), v.round_ties_even().to_bits(), "{v}");
+        }
+    }
+
     #[test]
     fn floor_division_matches_python() {
         assert_eq!(py_floordiv(-9.2, 0.4), -23.0);

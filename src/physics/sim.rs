@@ -90,6 +90,8 @@ pub struct PhysicsSim {
     time: f64,
     steps: u64,
     queries_fresh: bool,
+    /// The fixed colliders on a grid, for per-sweep LiDAR scenes.
+    statics: crate::sensor::StaticIndex,
 }
 
 impl PhysicsSim {
@@ -107,7 +109,9 @@ impl PhysicsSim {
         for (i, r) in world.wall_rects().iter().enumerate() {
             rapier.insert_collider(rect_collider(r, tag(TAG_WALL, i)), None);
         }
+        let statics = crate::sensor::StaticIndex::new(&rapier.colliders, 4.0);
         PhysicsSim {
+            statics,
             rapier,
             config,
             robots: Vec::new(),
@@ -238,6 +242,23 @@ impl PhysicsSim {
     /// first for exact results against moving robots.
     pub fn query_excluding(&self, robot: RobotHandle) -> QueryPipeline<'_> {
         self.rapier.query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(self.robots[robot.0].body))
+    }
+
+    /// The colliders a LiDAR of `robot` can see, binned for one sweep (see
+    /// [`crate::sensor::BinnedScene`]): the fixed ones from the static index, every other
+    /// robot's footprint at its current pose. Casts give what [`Self::query_excluding`] gives.
+    pub fn binned_scene(
+        &self,
+        robot: RobotHandle,
+        center: (f64, f64),
+        pad: f64,
+        range: f64,
+        bins: usize,
+    ) -> crate::sensor::BinnedScene<'_> {
+        let me = self.robots[robot.0].collider;
+        let colliders = &self.rapier.colliders;
+        let others = self.robots.iter().filter(|r| r.collider != me).map(|r| &colliders[r.collider]);
+        crate::sensor::BinnedScene::build_indexed(&self.statics, colliders, others, center, pad, range, bins)
     }
 
     /// Advances by one step of `config.dt`.

@@ -150,7 +150,7 @@ pub fn scan<S: RayScene + ?Sized>(
             r = Some(cfg.range_min + u_spur_r * (hi - cfg.range_min).max(0.0));
         } else if let Some(d) = r {
             let sigma = if noise.proportional > 0.0 {
-                (noise.gaussian_sigma.powi(2) + (noise.proportional * d).powi(2)).sqrt()
+                combined_sigma(noise.gaussian_sigma, noise.proportional, d)
             } else {
                 noise.gaussian_sigma
             };
@@ -177,6 +177,13 @@ pub fn scan<S: RayScene + ?Sized>(
         sensor_pose: laser_start,
         sensor_pose_end: laser_end,
     }
+}
+
+/// σ of range noise with a range-proportional part. Kept out of line so that the beam loop
+/// branches around it (no square root per beam when there is no proportional part).
+#[inline(never)]
+fn combined_sigma(gaussian: f64, proportional: f64, d: f64) -> f64 {
+    (gaussian * gaussian + (proportional * d).powi(2)).sqrt()
 }
 
 /// `x.round()` (half away from zero) for |x| < 2^52 without a libm call: truncation of

@@ -1,6 +1,6 @@
 //! One robot's LiDAR during a run: its settings, its random stream and its sweep timing.
 
-use super::{scan, BinnedScene, LaserScan, LidarConfig, LidarNoise, Sweep};
+use super::{scan, LaserScan, LidarConfig, LidarNoise, Sweep};
 use crate::physics::{PhysicsSim, RobotHandle};
 use crate::world::Pose2;
 use rand_chacha::ChaCha8Rng;
@@ -67,7 +67,7 @@ impl LidarUnit {
         let s = if binned {
             let (center, pad) = sweep.origin_spread(&self.config, &self.noise);
             let bins = (self.config.samples / 2).clamp(64, 1440);
-            let scene = BinnedScene::build(&query, center, pad, self.config.range_max, bins);
+            let scene = sim.binned_scene(robot, center, pad, self.config.range_max, bins);
             scan(&self.config, &self.noise, &scene, &sweep, &mut self.rng)
         } else {
             scan(&self.config, &self.noise, &query, &sweep, &mut self.rng)
