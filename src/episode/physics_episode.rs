@@ -46,6 +46,36 @@ fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
     }
 }
 
+/// Returns closer than this (m) feed a robot's safety field.
+const SAFETY_RANGE: f64 = 3.0;
+
+/// The map-frame points of a scan's returns closer than `range`.
+fn near_returns(scan: &LaserScan, range: f64) -> Vec<(f64, f64)> {
+    (0..scan.ranges.len())
+        .filter_map(|i| match scan.beam(i) {
+            BeamReturn::Hit(r) if r < range => Some(scan.point(i, r)),
+            _ => None,
+        })
+        .collect()
+}
+
+/// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
+/// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
+fn corridor_free(pose: &Pose2, radius: f64, points: &[(f64, f64)]) -> f64 {
+    let (c, s) = (pose.yaw.cos(), pose.yaw.sin());
+    let reach = radius + 0.05;
+    let mut free = f64::INFINITY;
+    for &(x, y) in points {
+        let (dx, dy) = (x - pose.x, y - pose.y);
+        let ahead = dx * c + dy * s;
+        let lateral = (dy * c - dx * s).abs();
+        if ahead > 0.0 && lateral < reach {
+            free = free.min(ahead - (reach * reach - lateral * lateral).sqrt());
+        }
+    }
+    free
+}
+
 /// Per-robot outcome of a physics run.
 #[derive(Clone, Debug, Serialize)]
 pub struct RobotResult {
@@ -133,6 +163,8 @@ pub struct PhysicsEpisode {
     pub waypoints: Vec<(f64, f64)>,
     waypoint_nodes: Vec<NodeKey>,
     decided_at: Vec<f64>,
+    /// Per robot: the returns of its latest scan within [`SAFETY_RANGE`] (map frame).
+    near_returns: Vec<Vec<(f64, f64)>>,
     /// Per robot: pose and time of its last scan that went into the map.
     mapped: Vec<(Pose2, f64)>,
     /// Per robot: since when, and by whom, it has been held up (see [`GIVE_WAY_AFTER`]).
@@ -231,6 +263,7 @@ impl PhysicsEpisode {
             waypoint_nodes: vec![(0, 0); n],
             decided_at: vec![f64::NEG_INFINITY; n],
             held: vec![None; n],
+            near_returns: vec![Vec::new(); n],
             mapped: starts.iter().map(|&p| (p, f64::NEG_INFINITY)).collect(),
             hold_until: vec![f64::NEG_INFINITY; n],
             target_pos,
@@ -479,6 +512,7 @@ impl PhysicsEpisode {
                         self.mapped_scans += 1;
                     }
                     self.charge(c, |p| &mut p.mapping);
+                    self.near_returns[i] = near_returns(&s, SAFETY_RANGE);
                     scans.push((i, s));
                 }
             }
@@ -536,6 +570,9 @@ impl PhysicsEpisode {
                 let (free, by) = self.free_ahead(i, &poses);
                 let decel = self.trackers[i].params.max_decel;
                 let limit = (2.0 * decel * (free - STOP_GAP).max(0.0)).sqrt();
+                // The safety field: returns of the robot's own latest scan in its path.
+                let seen = corridor_free(&pose, self.radii[i], &self.near_returns[i]);
+                v = v.min((2.0 * decel * (seen - STOP_GAP).max(0.0)).sqrt());
                 if limit < 0.05 {
                     blocker = by;
                 }
@@ -680,5 +717,39 @@ impl PhysicsEpisode {
             robots,
             contacts: self.contacts.clone(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn safety_field_sees_returns_in_the_path_only() {
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        // A return 2 m straight ahead: the 0.4 m disc (+5 cm) touches it after 1.55 m.
+        assert!((corridor_free(&pose, 0.4, &[(2.0, 0.0)]) - 1.55).abs() < 1e-12);
+        // Off to the side (beyond the disc), behind, or nothing at all: no limit.
+        assert_eq!(corridor_free(&pose, 0.4, &[(2.0, 0.5), (-1.0, 0.0)]), f64::INFINITY);
+        // Grazing at 0.3 m lateral offset: touch distance √(0.45² − 0.3²) before it.
+        let d = corridor_free(&pose, 0.4, &[(2.0, -0.3)]);
+        assert!((d - (2.0 - (0.45f64 * 0.45 - 0.09).sqrt())).abs() < 1e-12, "{d}");
+        // Heading north: the same return is now to the side.
+        assert_eq!(
+            corridor_free(&Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), 0.4, &[(2.0, 0.0)]),
+            f64::INFINITY
+        );
+    }
+
+    #[test]
+    fn thinned_beams_start_clearing_where_the_sparser_set_is_a_cell_apart() {
+        let inc = std::f64::consts::TAU / 720.0;
+        assert_eq!(clear_from(0, inc, 0.4), 0.0);
+        assert_eq!(clear_from(8, inc, 0.4), 0.0);
+        // Every 4th (not 8th): the every-8th beams are 8·inc·d apart, one cell at d = 0.4/(8·inc).
+        assert!((clear_from(4, inc, 0.4) - 0.4 / (8.0 * inc)).abs() < 1e-12);
+        assert!((clear_from(2, inc, 0.4) - 0.4 / (4.0 * inc)).abs() < 1e-12);
+        assert!((clear_from(7, inc, 0.4) - 0.4 / (2.0 * inc)).abs() < 1e-12);
+        assert!(clear_from(7, inc, 0.4) > 20.0, "odd beams of a 720-beam sweep clear nothing within 20 m");
     }
 }
