@@ -206,3 +206,25 @@ fn observe_writes_the_fixture_format() {
         assert!(a == b, "{png} differs");
     }
 }
+
+#[test]
+fn bench_loop_runs_a_scenario_and_reports_the_split() {
+    let out = bin()
+        .args(["bench", "loop", "--robots", "3,4", "--seconds", "3", "--scenario"])
+        .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_3robots.toml"))
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
+    // One row for the scenario as written, one for 4 generated robots; both ran 3 s.
+    let rows: Vec<&str> =
+        text.lines().filter(|l| l.trim_start().starts_with('3') || l.trim_start().starts_with('4')).collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    for r in rows {
+        let cols: Vec<&str> = r.split_whitespace().collect();
+        assert_eq!(cols[1], "binned");
+        assert_eq!(cols[2], "3.0", "{r}");
+    }
+    let e = bin().args(["bench", "loop", "--scenario", "nope.toml"]).output().unwrap();
+    assert_eq!(e.status.code(), Some(2));
+}

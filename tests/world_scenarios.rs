@@ -80,6 +80,10 @@ fn errors_name_the_file_and_the_field() {
     let e =
         error_of(&format!("{HEAD}[[robots]]\nurdf = \"indoor.urdf\"\nstart = [1.5, 5.0, 0.0]\ntarget = [40.0, 5.0]\n"));
     assert!(e.starts_with("x.toml: robots[0].target: (40, 5) is outside"), "{e}");
+    let e = error_of(&format!("{HEAD}[mapping]\nmin_travel = -1.0\n{ROBOT0}"));
+    assert!(e.starts_with("x.toml: mapping.min_travel: must be a number >= 0, got -1"), "{e}");
+    let e = error_of(&format!("{HEAD}[mapping]\nevery_beam = true\n{ROBOT0}"));
+    assert!(e.starts_with("x.toml: line") && e.contains("every_beam"), "{e}");
     let e = error_of(HEAD);
     assert!(e.starts_with("x.toml: line") && e.contains("missing field `robots`"), "{e}");
     let e = error_of(&format!("{HEAD}{ROBOT0}speed = 3\n"));

@@ -56,6 +56,10 @@ impl Part<'_> {
     }
 }
 
+/// A collider in range: the collider, a lower bound on its distance from any beam origin of the
+/// sweep, and the bearings it may cover (`None`: any).
+type Found<'a> = (&'a Collider, f64, Option<(f64, f64)>);
+
 /// Angular slack added to every interval (rad): covers float rounding of the bearings.
 const ANGLE_EPS: f64 = 1e-4;
 
@@ -94,8 +98,7 @@ impl<'a> BinnedScene<'a> {
         bins: usize,
     ) -> Self {
         let bins = bins.max(1);
-        // (collider, lower bound on the distance from any beam origin, bin span)
-        let mut found: Vec<(&'a Collider, f64, Option<(f64, f64)>)> = Vec::new();
+        let mut found: Vec<Found<'a>> = Vec::new();
         for (co, [x0, y0, x1, y1]) in colliders {
             let dx = (x0 - center.0).max(0.0).max(center.0 - x1);
             let dy = (y0 - center.1).max(0.0).max(center.1 - y1);
