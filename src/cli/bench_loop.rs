@@ -1,6 +1,7 @@
 //! The full physics-mode loop benchmark (`orion-sim bench loop`): LiDAR, mapping, belief
 //! refresh, planner decisions, tracking and rapier, as `orion-sim run` runs them, on one thread.
 
+use super::bench_physics::thread_cpu_time;
 use crate::episode::{PhysicsEpisode, StepProfile};
 use crate::planner::PlannerSpec;
 use crate::scenario::{RobotSpec, Scenario};
@@ -33,13 +34,6 @@ pub struct LoopArgs {
     /// Seed for generated placements.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-}
-
-/// CPU time of the calling thread (s), from `/proc/thread-self/schedstat` (Linux).
-fn thread_cpu_time() -> Option<f64> {
-    let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
-    let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
-    Some(ns * 1e-9)
 }
 
 struct Measured {

@@ -3,7 +3,7 @@
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::physics::{PhysicsConfig, PhysicsSim, RobotHandle};
 use crate::robot::load_robot;
-use crate::sensor::{scan, stream_rng, LidarConfig, LidarNoise, Sweep};
+use crate::sensor::{cast_sweep, stream_rng, LidarConfig, LidarNoise, Sweep};
 use crate::world::{load_world, Pose2, World};
 use rand::RngExt;
 use std::path::PathBuf;
@@ -114,7 +114,7 @@ pub fn run_physics(args: PhysicsArgs) -> anyhow::Result<()> {
 
 /// CPU time of the calling thread (s), from `/proc/thread-self/schedstat` (Linux); `None`
 /// elsewhere. On a shared machine wall time overstates the cost; CPU time does not.
-fn thread_cpu_time() -> Option<f64> {
+pub(crate) fn thread_cpu_time() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
     Some(ns * 1e-9)
@@ -188,14 +188,7 @@ fn run_one(
             for (i, &h) in handles.iter().enumerate() {
                 let now = sim.pose(h);
                 let sweep = Sweep { end_time: sim.time(), base_start: last_scan_pose[i], base_end: now };
-                let query = sim.query_excluding(h);
-                let s = if pipeline {
-                    scan(&lidar, &noise, &query, &sweep, &mut lidar_rngs[i])
-                } else {
-                    let (center, pad) = sweep.origin_spread(&lidar, &noise);
-                    let scene = sim.binned_scene(h, center, pad, lidar.range_max, (lidar.samples / 2).clamp(64, 1440));
-                    scan(&lidar, &noise, &scene, &sweep, &mut lidar_rngs[i])
-                };
+                let s = cast_sweep(&sim, h, &lidar, &noise, &sweep, &mut lidar_rngs[i], !pipeline);
                 checksum += s.ranges.iter().filter(|r| r.is_finite()).map(|&r| r as f64).sum::<f64>();
                 rays += s.ranges.len() as u64;
                 last_scan_pose[i] = now;

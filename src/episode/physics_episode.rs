@@ -62,18 +62,19 @@ fn near_returns(scan: &LaserScan, range: f64) -> Vec<(f64, f64)> {
 /// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
 /// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
 fn corridor_free(pose: &Pose2, radius: f64, points: &[(f64, f64)]) -> f64 {
-    let (c, s) = (pose.yaw.cos(), pose.yaw.sin());
+    let dir = (pose.yaw.cos(), pose.yaw.sin());
     let reach = radius + 0.05;
-    let mut free = f64::INFINITY;
-    for &(x, y) in points {
-        let (dx, dy) = (x - pose.x, y - pose.y);
-        let ahead = dx * c + dy * s;
-        let lateral = (dy * c - dx * s).abs();
-        if ahead > 0.0 && lateral < reach {
-            free = free.min(ahead - (reach * reach - lateral * lateral).sqrt());
-        }
-    }
-    free
+    points.iter().filter_map(|&q| free_along(pose, dir, q, reach, reach)).fold(f64::INFINITY, f64::min)
+}
+
+/// How far (m) a disc at `pose` moving along `dir` (cos, sin of the heading) travels before
+/// its centre comes within `reach` of `point`, if the point lies ahead within `include` of the
+/// heading line.
+fn free_along(pose: &Pose2, dir: (f64, f64), point: (f64, f64), reach: f64, include: f64) -> Option<f64> {
+    let (dx, dy) = (point.0 - pose.x, point.1 - pose.y);
+    let ahead = dx * dir.0 + dy * dir.1;
+    let lateral = (dy * dir.0 - dx * dir.1).abs();
+    (ahead > 0.0 && lateral < include).then(|| ahead - (reach * reach - lateral.min(reach).powi(2)).sqrt())
 }
 
 /// Per-robot outcome of a physics run.
@@ -397,15 +398,10 @@ impl PhysicsEpisode {
             if j == i {
                 continue;
             }
-            let (dx, dy) = (q.x - p.x, q.y - p.y);
-            let ahead = dx * c + dy * s;
-            let lateral = (dy * c - dx * s).abs();
             let reach = self.radii[i] + self.radii[j];
-            if ahead > 0.0 && lateral < reach + PATH_MARGIN {
-                // Centre distance at which the discs touch, measured along the heading.
-                let touch = (reach * reach - lateral.min(reach).powi(2)).sqrt();
-                if ahead - touch < free.0 {
-                    free = (ahead - touch, Some(j));
+            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PATH_MARGIN) {
+                if d < free.0 {
+                    free = (d, Some(j));
                 }
             }
         }

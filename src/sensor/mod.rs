@@ -12,4 +12,4 @@ pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
 pub use scene::{BinnedScene, RayScene, StaticIndex};
-pub use unit::LidarUnit;
+pub use unit::{cast_sweep, LidarUnit};

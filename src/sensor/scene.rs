@@ -4,7 +4,7 @@
 use rapier2d::parry::bounding_volume::Aabb;
 use rapier2d::parry::query::RayCast;
 use rapier2d::parry::shape::{Ball, Cuboid};
-use rapier2d::prelude::{Collider, ColliderHandle, ColliderSet, Pose, QueryPipeline, Ray, Vector};
+use rapier2d::prelude::{Collider, ColliderHandle, ColliderSet, Pose, QueryPipeline, Ray};
 use std::f64::consts::{PI, TAU};
 
 /// A scene that answers "how far along this ray is the first surface, if closer than `max`".
@@ -26,9 +26,9 @@ impl RayScene for QueryPipeline<'_> {
 /// anywhere within `pad` of that position (a sweep's beams start on the short path the sensor
 /// travels during the sweep). A ray looks only at the colliders of its bearing bin, nearest
 /// first, and stops once the next one cannot be closer than its best hit. Built once per
-/// sweep from the query pipeline (so the same filter applies: the scanning robot is not in
-/// it); exact, not approximate: every collider whose shape a ray can hit within range is in
-/// that ray's bin.
+/// sweep ([`crate::physics::PhysicsSim::binned_scene`]: the fixed colliders and every robot but
+/// the scanning one); exact, not approximate: every collider whose shape a ray can hit within
+/// range is in that ray's bin.
 pub struct BinnedScene<'a> {
     colliders: Vec<(Part<'a>, f32)>,
     /// CSR: the colliders of bin `b` are `items[start[b]..start[b + 1]]`, nearest first.
@@ -64,18 +64,10 @@ type Found<'a> = (&'a Collider, f64, Option<(f64, f64)>);
 const ANGLE_EPS: f64 = 1e-4;
 
 impl<'a> BinnedScene<'a> {
-    /// `center`: a sensor position; `pad`: how far any beam origin of the sweep may lie from it
-    /// (m); `range`: the largest range that matters (m); `bins`: bearing bins over the circle.
-    pub fn build(query: &'a QueryPipeline<'a>, center: (f64, f64), pad: f64, range: f64, bins: usize) -> Self {
-        let reach = (range + pad) as f32 + 0.01;
-        let (cx, cy) = (center.0 as f32, center.1 as f32);
-        let region = Aabb::new(Vector::new(cx - reach, cy - reach), Vector::new(cx + reach, cy + reach));
-        let colliders = query.intersect_aabb_conservative(region).map(|(_, co)| (co, box_of(&co.compute_aabb())));
-        Self::from_colliders(colliders, center, pad, range, bins)
-    }
-
-    /// The same scene from a [`StaticIndex`] of the fixed colliders (their boxes computed once)
-    /// plus the moving colliders `others` (the other robots): no tree walk per sweep.
+    /// The scene from a [`StaticIndex`] of the fixed colliders (their boxes computed once) plus
+    /// the moving colliders `others` (the robots other than the scanning one). `center`: a
+    /// sensor position; `pad`: how far any beam origin of the sweep may lie from it (m);
+    /// `range`: the largest range that matters (m); `bins`: bearing bins over the circle.
     pub fn build_indexed(
         index: &'a StaticIndex,
         colliders: &'a ColliderSet,
@@ -197,15 +189,6 @@ impl<'a> BinnedScene<'a> {
             })
             .collect();
         BinnedScene { colliders, start, items, bins }
-    }
-
-    /// Colliders kept for this sweep.
-    pub fn len(&self) -> usize {
-        self.colliders.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.colliders.is_empty()
     }
 }
 

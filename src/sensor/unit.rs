@@ -63,17 +63,31 @@ impl LidarUnit {
     fn scan_impl(&mut self, sim: &PhysicsSim, robot: RobotHandle, binned: bool) -> LaserScan {
         let now = sim.pose(robot);
         let sweep = Sweep { end_time: sim.time(), base_start: self.last_pose, base_end: now };
-        let query = sim.query_excluding(robot);
-        let s = if binned {
-            let (center, pad) = sweep.origin_spread(&self.config, &self.noise);
-            let bins = (self.config.samples / 2).clamp(64, 1440);
-            let scene = sim.binned_scene(robot, center, pad, self.config.range_max, bins);
-            scan(&self.config, &self.noise, &scene, &sweep, &mut self.rng)
-        } else {
-            scan(&self.config, &self.noise, &query, &sweep, &mut self.rng)
-        };
+        let s = cast_sweep(sim, robot, &self.config, &self.noise, &sweep, &mut self.rng, binned);
         self.last_pose = now;
         self.next_time += self.config.scan_time();
         s
+    }
+}
+
+/// Casts one sweep of `robot`'s LiDAR: into the per-sweep binned scene
+/// ([`PhysicsSim::binned_scene`], one bearing bin per two beams) or, with `binned` false,
+/// through the rapier query pipeline; the ranges are the same. Call `sim.sync_queries()` first.
+pub fn cast_sweep(
+    sim: &PhysicsSim,
+    robot: RobotHandle,
+    cfg: &LidarConfig,
+    noise: &LidarNoise,
+    sweep: &Sweep,
+    rng: &mut impl rand::Rng,
+    binned: bool,
+) -> LaserScan {
+    if binned {
+        let (center, pad) = sweep.origin_spread(cfg, noise);
+        let bins = (cfg.samples / 2).clamp(64, 1440);
+        let scene = sim.binned_scene(robot, center, pad, cfg.range_max, bins);
+        scan(cfg, noise, &scene, sweep, rng)
+    } else {
+        scan(cfg, noise, &sim.query_excluding(robot), sweep, rng)
     }
 }
