@@ -117,6 +117,8 @@ pub struct PhysicsResult {
     pub success: bool,
     /// Latest arrival time over robots (s); None unless all arrived.
     pub makespan: Option<f64>,
+    /// Share of the ground truth's free cells that the team's map shows free
+    /// (`TeamMaps::observed_free_fraction`, at most 1).
     pub explored_rate: f64,
     pub robots: Vec<RobotResult>,
     /// Every contact start, in time order.
@@ -709,7 +711,7 @@ impl PhysicsEpisode {
             sim_time: self.sim.time(),
             success,
             makespan: if success { robots.iter().filter_map(|r| r.arrival_time).reduce(f64::max) } else { None },
-            explored_rate: self.belief.maps.explored_rate(),
+            explored_rate: self.belief.maps.observed_free_fraction(),
             robots,
             contacts: self.contacts.clone(),
         }

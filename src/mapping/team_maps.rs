@@ -203,11 +203,50 @@ impl TeamMaps {
         std::mem::take(&mut self.changed)
     }
 
+    /// (#cells FREE in both the current map and the ground truth) / (#ground-truth cells FREE):
+    /// the share of the free space that has been seen free, at most 1. (`explored_rate` counts
+    /// every current FREE cell, as the reference does; a LiDAR also frees cells that the
+    /// rasterised truth marks occupied because a shelf covers part of them.)
+    pub fn observed_free_fraction(&self) -> f64 {
+        if self.truth_free == 0 {
+            return 0.0;
+        }
+        let both = self
+            .current
+            .data
+            .iter()
+            .zip(&self.truth.data)
+            .filter(|&(&c, &t)| c == codes::FREE && t == codes::FREE)
+            .count();
+        both as f64 / self.truth_free as f64
+    }
+
     /// (#current-map cells FREE) / (#ground-truth cells FREE).
     pub fn explored_rate(&self) -> f64 {
         if self.truth_free == 0 {
             return 0.0;
         }
         self.current.count(codes::FREE) as f64 / self.truth_free as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Grid;
+
+    #[test]
+    fn observed_free_fraction_counts_only_truly_free_cells() {
+        // 10 × 1 cells: the truth has 8 free, 2 occupied (cells 8, 9).
+        let mut truth = Grid::filled(10, 1, codes::FREE);
+        truth.set(8, 0, codes::OCCUPIED);
+        truth.set(9, 0, codes::OCCUPIED);
+        let mut m = TeamMaps::new(truth.clone(), truth, 0.2, 0.2, 0.4);
+        // Seen free: 4 truly free cells and one the truth calls occupied.
+        for i in [0, 1, 2, 3, 8] {
+            m.observe_cell(i, codes::FREE);
+        }
+        assert!((m.observed_free_fraction() - 4.0 / 8.0).abs() < 1e-12);
+        assert!((m.explored_rate() - 5.0 / 8.0).abs() < 1e-12, "the reference's rate counts all five");
     }
 }
