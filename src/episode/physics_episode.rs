@@ -16,8 +16,13 @@ use serde::Serialize;
 /// Free distance (m) a robot keeps in front of another robot in its path.
 const STOP_GAP: f64 = 0.3;
 /// A robot counts as in another's path when its centre lies within this distance (m) beyond the
-/// two footprints of the other's heading line.
+/// two footprints of the other's heading line (passing closer than this slows nobody down).
+const PASS_MARGIN: f64 = 0.05;
+/// Crossing traffic: a lower-id robot whose predicted path comes within this distance (m) of
+/// the two footprints makes the other wait.
 const PATH_MARGIN: f64 = 0.2;
+/// How far ahead (s) crossing traffic is looked for.
+const CROSSING_HORIZON: f64 = 2.0;
 /// A robot held up this long (s) by a robot that is itself held up by it, or that stands still,
 /// gives way: the one with the higher id steps aside to a free neighbouring node.
 const GIVE_WAY_AFTER: f64 = 2.0;
@@ -46,18 +51,16 @@ fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
     }
 }
 
+/// Distance (m) from `p` to the segment a–b.
+fn segment_distance(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
+    let (ux, uy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = ux * ux + uy * uy;
+    let t = if len2 > 0.0 { (((p.0 - a.0) * ux + (p.1 - a.1) * uy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (a.0 + t * ux - p.0).hypot(a.1 + t * uy - p.1)
+}
+
 /// Returns closer than this (m) feed a robot's safety field.
 const SAFETY_RANGE: f64 = 3.0;
-
-/// The map-frame points of a scan's returns closer than `range`.
-fn near_returns(scan: &LaserScan, range: f64) -> Vec<(f64, f64)> {
-    (0..scan.ranges.len())
-        .filter_map(|i| match scan.beam(i) {
-            BeamReturn::Hit(r) if r < range => Some(scan.point(i, r)),
-            _ => None,
-        })
-        .collect()
-}
 
 /// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
 /// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
@@ -390,6 +393,25 @@ impl PhysicsEpisode {
         out
     }
 
+    /// The map-frame points of robot `i`'s scan returns within [`SAFETY_RANGE`] that are not on
+    /// a teammate (teammates are kept apart by their known positions instead).
+    fn static_returns(&self, robot: usize, scan: &LaserScan) -> Vec<(f64, f64)> {
+        let others: Vec<(f64, f64, f64)> = (0..self.n_robots())
+            .filter(|&j| j != robot)
+            .map(|j| {
+                let p = self.sim.pose(self.handles[j]);
+                (p.x, p.y, self.radii[j] + 0.15)
+            })
+            .collect();
+        (0..scan.ranges.len())
+            .filter_map(|b| match scan.beam(b) {
+                BeamReturn::Hit(r) if r < SAFETY_RANGE => Some(scan.point(b, r)),
+                _ => None,
+            })
+            .filter(|&(x, y)| others.iter().all(|&(ox, oy, rr)| (x - ox).powi(2) + (y - oy).powi(2) > rr * rr))
+            .collect()
+    }
+
     /// Free distance (m) along robot `i`'s heading before its footprint would touch another
     /// robot in its path (∞ when none is).
     fn free_ahead(&self, i: usize, poses: &[Pose2]) -> (f64, Option<usize>) {
@@ -401,7 +423,7 @@ impl PhysicsEpisode {
                 continue;
             }
             let reach = self.radii[i] + self.radii[j];
-            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PATH_MARGIN) {
+            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PASS_MARGIN) {
                 if d < free.0 {
                     free = (d, Some(j));
                 }
@@ -410,11 +432,36 @@ impl PhysicsEpisode {
         free
     }
 
+    /// A moving lower-id robot that, both moving straight on (robot `i` at speed `v`, the
+    /// others at their current speeds), would come within [`PATH_MARGIN`] of robot `i`'s footprint in
+    /// the next [`CROSSING_HORIZON`] seconds while closing in.
+    fn crossing(&self, i: usize, poses: &[Pose2], speeds: &[f64], v: f64) -> Option<usize> {
+        let p = poses[i];
+        let vi = (v * p.yaw.cos(), v * p.yaw.sin());
+        (0..i).find(|&j| {
+            // Standing robots are kept clear of by the path rule (`free_ahead`).
+            if speeds[j].abs() < 0.05 {
+                return false;
+            }
+            let q = poses[j];
+            let r = (q.x - p.x, q.y - p.y);
+            let u = (speeds[j] * q.yaw.cos() - vi.0, speeds[j] * q.yaw.sin() - vi.1);
+            let (ru, uu) = (r.0 * u.0 + r.1 * u.1, u.0 * u.0 + u.1 * u.1);
+            if ru >= 0.0 || uu < 1e-9 {
+                return false;
+            }
+            let t = (-ru / uu).min(CROSSING_HORIZON);
+            let closest = ((r.0 + u.0 * t).powi(2) + (r.1 + u.1 * t).powi(2)).sqrt();
+            closest < self.radii[i] + self.radii[j] + PATH_MARGIN
+        })
+    }
+
     /// Deadlock breaking between robots that hold each other up: after [`GIVE_WAY_AFTER`], a
     /// robot held up by a robot that is held up by it (the higher id of the two moves) or by
-    /// one standing still (finished, or waiting) steps aside to the neighbouring node of the
-    /// combined graph farthest from the other robot that no robot stands on or is heading for,
-    /// and stays there [`GIVE_WAY_HOLD`] before asking its planner again.
+    /// one standing still (finished, or waiting) steps aside to a neighbouring node of the
+    /// combined graph that no robot stands on or is heading for and whose straight way passes
+    /// the other robot at a distance, the one most directly away from it, and stays there
+    /// [`GIVE_WAY_HOLD`] before asking its planner again.
     fn give_way(&mut self, t: f64, poses: &[Pose2]) {
         for i in 0..self.n_robots() {
             let Some((since, j)) = self.held[i] else { continue };
@@ -433,7 +480,17 @@ impl PhysicsEpisode {
                 .collect();
             let (px, py) = (poses[j].x, poses[j].y);
             let here = (poses[i].x, poses[i].y);
+            let away = (here.0 - px, here.1 - py);
+            let away_len = away.0.hypot(away.1).max(1e-9);
+            let keep = self.radii[i] + self.radii[j] + PATH_MARGIN;
             let clearance = self.belief.combined.clearance();
+            // Candidates: free neighbour nodes reachable in a straight line that passes the
+            // other robot at a distance; the one most directly away from it wins.
+            let score = |k: NodeKey| {
+                let (x, y) = node_coords(k);
+                let (dx, dy) = (x - here.0, y - here.1);
+                (dx * away.0 + dy * away.1) / (dx.hypot(dy).max(1e-9) * away_len)
+            };
             let pick = self
                 .belief
                 .combined
@@ -442,17 +499,12 @@ impl PhysicsEpisode {
                 .iter()
                 .copied()
                 .filter(|k| !taken.contains(k))
+                .filter(|&k| segment_distance(here, node_coords(k), (px, py)) >= keep)
                 .filter(|&k| {
                     let m = &self.belief.maps;
                     segment_clear(m, &m.combined, here, node_coords(k), Blocks::OccupiedFalseNegative, clearance)
                 })
-                .max_by(|&a, &b| {
-                    let d = |k: NodeKey| {
-                        let (x, y) = node_coords(k);
-                        (x - px).hypot(y - py)
-                    };
-                    d(a).total_cmp(&d(b)).then(b.cmp(&a))
-                });
+                .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)));
             if let Some(k) = pick {
                 self.waypoint_nodes[i] = k;
                 self.waypoints[i] = node_coords(k);
@@ -510,7 +562,7 @@ impl PhysicsEpisode {
                         self.mapped_scans += 1;
                     }
                     self.charge(c, |p| &mut p.mapping);
-                    self.near_returns[i] = near_returns(&s, SAFETY_RANGE);
+                    self.near_returns[i] = self.static_returns(i, &s);
                     scans.push((i, s));
                 }
             }
@@ -559,6 +611,7 @@ impl PhysicsEpisode {
         // footprint width along its heading), whatever their ids, as a follower does behind a
         // leader; two robots in each other's path both stop until a decision moves one.
         let poses: Vec<Pose2> = self.handles.iter().map(|&h| self.sim.pose(h)).collect();
+        let speeds: Vec<f64> = self.handles.iter().map(|&h| self.sim.velocity(h).0).collect();
         for i in 0..n {
             let pose = poses[i];
             let cmd = if self.done[i] { None } else { Some(self.trackers[i].command(&pose, self.waypoints[i])) };
@@ -567,7 +620,8 @@ impl PhysicsEpisode {
             if v > 0.0 {
                 let (free, by) = self.free_ahead(i, &poses);
                 let decel = self.trackers[i].params.max_decel;
-                let limit = (2.0 * decel * (free - STOP_GAP).max(0.0)).sqrt();
+                // Half the braking budget: the other robot may be closing in too.
+                let limit = (decel * (free - STOP_GAP).max(0.0)).sqrt();
                 // The safety field: returns of the robot's own latest scan in its path.
                 let seen = corridor_free(&pose, self.radii[i], &self.near_returns[i]);
                 v = v.min((2.0 * decel * (seen - STOP_GAP).max(0.0)).sqrt());
@@ -575,6 +629,11 @@ impl PhysicsEpisode {
                     blocker = by;
                 }
                 v = v.min(limit);
+                // Crossing traffic: give way to a lower id whose path comes close to ours.
+                if let Some(j) = self.crossing(i, &poses, &speeds, v) {
+                    v = 0.0;
+                    blocker = Some(j);
+                }
             }
             self.held[i] = match (blocker, self.held[i]) {
                 (Some(j), Some((since, k))) if k == j => Some((since, j)),
