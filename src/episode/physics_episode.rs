@@ -134,7 +134,7 @@ pub struct PhysicsResult {
 pub struct StepProfile {
     /// Casting LiDAR sweeps (including the scene-query refresh before them).
     pub lidar: f64,
-    /// Turning scans into map evidence.
+    /// Turning scans into map evidence (and the safety field's points).
     pub mapping: f64,
     /// Belief refresh (combined map, graphs) and planner calls.
     pub decide: f64,
@@ -561,8 +561,8 @@ impl PhysicsEpisode {
                         self.mapped[i] = (self.sim.pose(self.handles[i]), t);
                         self.mapped_scans += 1;
                     }
-                    self.charge(c, |p| &mut p.mapping);
                     self.near_returns[i] = self.static_returns(i, &s);
+                    self.charge(c, |p| &mut p.mapping);
                     scans.push((i, s));
                 }
             }
@@ -606,10 +606,10 @@ impl PhysicsEpisode {
         }
         self.charge(c, |p| &mut p.decide);
         let c = self.clock();
-        // Control and integration. Robots keep their distance from each other: a robot slows so
-        // that it can stop STOP_GAP short of any robot in its path (the corridor of its
-        // footprint width along its heading), whatever their ids, as a follower does behind a
-        // leader; two robots in each other's path both stop until a decision moves one.
+        // Control and integration. A robot slows so that it can stop STOP_GAP short of any
+        // robot in its path (the corridor of its footprint width along its heading) and of its
+        // own scan's returns there; it waits for crossing traffic of lower id; robots that hold
+        // each other up are sorted out by `give_way`.
         let poses: Vec<Pose2> = self.handles.iter().map(|&h| self.sim.pose(h)).collect();
         let speeds: Vec<f64> = self.handles.iter().map(|&h| self.sim.velocity(h).0).collect();
         for i in 0..n {
