@@ -351,16 +351,20 @@ impl PhysicsEpisode {
         }
     }
 
-    /// Beams of a scan in map coordinates; returns that land on a teammate (whose position the
-    /// team knows) carry no obstacle evidence, so robots are not mapped as shelves.
-    fn beams(&self, robot: usize, scan: &LaserScan) -> Vec<Beam> {
-        let others: Vec<(f64, f64, f64)> = (0..self.n_robots())
+    /// The other robots as discs `(x, y, radius + 0.15 m)`: a return inside one is on a teammate.
+    fn teammates(&self, robot: usize) -> Vec<(f64, f64, f64)> {
+        (0..self.n_robots())
             .filter(|&j| j != robot)
             .map(|j| {
                 let p = self.sim.pose(self.handles[j]);
                 (p.x, p.y, self.radii[j] + 0.15)
             })
-            .collect();
+            .collect()
+    }
+
+    /// Beams of a scan in map coordinates; returns that land on a teammate (whose position the
+    /// team knows) carry no obstacle evidence, so robots are not mapped as shelves.
+    fn beams(&self, scan: &LaserScan, others: &[(f64, f64, f64)]) -> Vec<Beam> {
         let thin = self.scenario.scenario.mapping.thin_beams;
         let (inc, cell) = (scan.angle_increment.abs(), self.belief.maps.cell_size);
         let mut out = Vec::with_capacity(scan.ranges.len());
@@ -395,14 +399,7 @@ impl PhysicsEpisode {
 
     /// The map-frame points of robot `i`'s scan returns within [`SAFETY_RANGE`] that are not on
     /// a teammate (teammates are kept apart by their known positions instead).
-    fn static_returns(&self, robot: usize, scan: &LaserScan) -> Vec<(f64, f64)> {
-        let others: Vec<(f64, f64, f64)> = (0..self.n_robots())
-            .filter(|&j| j != robot)
-            .map(|j| {
-                let p = self.sim.pose(self.handles[j]);
-                (p.x, p.y, self.radii[j] + 0.15)
-            })
-            .collect();
+    fn static_returns(scan: &LaserScan, others: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
         (0..scan.ranges.len())
             .filter_map(|b| match scan.beam(b) {
                 BeamReturn::Hit(r) if r < SAFETY_RANGE => Some(scan.point(b, r)),
@@ -555,13 +552,14 @@ impl PhysicsEpisode {
                     };
                     self.charge(c, |p| &mut p.lidar);
                     let c = self.clock();
+                    let others = self.teammates(i);
                     if self.map_due(i, t) {
-                        let beams = self.beams(i, &s);
+                        let beams = self.beams(&s, &others);
                         self.mapper.integrate(&mut self.belief.maps, &beams);
                         self.mapped[i] = (self.sim.pose(self.handles[i]), t);
                         self.mapped_scans += 1;
                     }
-                    self.near_returns[i] = self.static_returns(i, &s);
+                    self.near_returns[i] = Self::static_returns(&s, &others);
                     self.charge(c, |p| &mut p.mapping);
                     scans.push((i, s));
                 }
