@@ -29,9 +29,12 @@ enum Command {
     },
     /// Solve one MovingAI MAPF instance with a classical solver.
     Mapf(cli::mapf::Args),
+    /// Train the ORION policy on CPU (DAgger imitation stage), with checkpoints and resume.
+    Train(cli::train::Args),
 }
 
 fn main() {
+    orion_sim::tune_allocator();
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),
@@ -41,6 +44,7 @@ fn main() {
         Command::InspectWeights(args) => cli::weights::run(args),
         Command::Bench { which } => cli::bench::run(which),
         Command::Mapf(args) => cli::mapf::run(args),
+        Command::Train(args) => cli::train::run(args),
     };
     if let Err(err) = result {
         let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };

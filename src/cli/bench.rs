@@ -17,6 +17,8 @@ pub enum Which {
     /// The full physics-mode loop (LiDAR, mapping, belief refresh, planner, tracking, rapier)
     /// on a scenario, for N robots; real-time factor and where the time goes.
     Loop(super::bench_loop::LoopArgs),
+    /// Trainable PolicyNet: forward + backward + Adam per sample vs the inference forward.
+    Train(super::bench_train::TrainArgs),
 }
 
 pub fn run(which: Which) -> anyhow::Result<()> {
@@ -26,5 +28,6 @@ pub fn run(which: Which) -> anyhow::Result<()> {
         Which::Nn(args) => super::bench_nn::run(args),
         Which::Physics(args) => super::bench_physics::run_physics(args),
         Which::Loop(args) => super::bench_loop::run_loop(args),
+        Which::Train(args) => super::bench_train::run_train(args),
     }
 }

@@ -52,7 +52,7 @@ fn read_obs(p: &Path) -> Result<Observation, InputError> {
 /// `None` where unavailable. Why: the benchmark machines are shared, and wall time there
 /// measures the neighbours' load as much as this code. The counter advances in scheduler
 /// ticks, so it is read around a whole loop, never around one short call.
-fn thread_cpu_ms() -> Option<f64> {
+pub(crate) fn thread_cpu_ms() -> Option<f64> {
     let s = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
     let ns: f64 = s.split_whitespace().next()?.parse().ok()?;
     Some(ns / 1e6)
@@ -60,14 +60,14 @@ fn thread_cpu_ms() -> Option<f64> {
 
 /// Per-call timing in ms: wall mean and min, and CPU mean (total thread CPU / iters;
 /// equal to the wall mean where the thread CPU clock is unavailable).
-struct Timing {
-    wall_mean: f64,
-    wall_min: f64,
-    cpu_mean: f64,
+pub(crate) struct Timing {
+    pub wall_mean: f64,
+    pub wall_min: f64,
+    pub cpu_mean: f64,
 }
 
 /// Time `iters` calls of `f` after one warm-up.
-fn time<F: FnMut()>(iters: usize, mut f: F) -> Timing {
+pub(crate) fn time<F: FnMut()>(iters: usize, mut f: F) -> Timing {
     f();
     let mut wall = Vec::with_capacity(iters);
     let c0 = thread_cpu_ms();

@@ -199,6 +199,12 @@ impl GraphEpisode {
         Ok(ep)
     }
 
+    /// **Privileged**: the ground-truth graph. Only the imitation expert and the training
+    /// critic read it (`crate::train`); planners and observations never do.
+    pub fn privileged_gt(&self) -> &GtGraph {
+        &self.gt
+    }
+
     pub fn n_agents(&self) -> usize {
         self.positions.len()
     }

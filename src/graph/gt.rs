@@ -40,6 +40,13 @@ impl GtGraph {
         }
     }
 
+    /// Ground-truth distances (metres) from `from` to every node (unreached: `UNREACHED`).
+    /// Edges are symmetric, so these are also the distances *to* `from`.
+    pub fn distances_from(&self, from: NodeKey) -> super::search::DijkstraResult {
+        let order = self.graph.ordered();
+        dijkstra(&order, from, |k| self.graph.neighbors(k))
+    }
+
     /// Shortest ground-truth distance (metres, edges rounded to 0.01), or None.
     pub fn distance(&self, from: NodeKey, to: NodeKey) -> Option<f64> {
         ucs_path(from, to, |k| self.graph.neighbors(k)).map(|(_, d)| d)

@@ -67,7 +67,8 @@ pub fn detect_format(path: &Path) -> InputResult<CheckpointFormat> {
 ///
 /// For a `.pth` holding a dict of state_dicts (the reference's training checkpoint), `entry`
 /// selects one (e.g. `"policy_model"`); when the file has no such entry it is read as a bare
-/// state_dict. Safetensors files hold exactly one state_dict and ignore `entry`.
+/// state_dict. A safetensors file holds a bare state_dict, or a training checkpoint whose
+/// entries are name prefixes (`policy_model.<name>`), selected the same way.
 /// Every failure (missing file, truncated archive, bad header) is an [`InputError`] naming the
 /// file; a panic inside the third-party readers is caught and reported the same way.
 pub fn read_state_dict(path: &Path, entry: Option<&str>) -> InputResult<StateDict> {
@@ -79,7 +80,7 @@ pub fn read_state_dict(path: &Path, entry: Option<&str>) -> InputResult<StateDic
     let entry_owned = entry.map(str::to_owned);
     let result = std::panic::catch_unwind(move || match format {
         CheckpointFormat::Pth => read_pth(&p, entry_owned.as_deref()),
-        CheckpointFormat::Safetensors => read_safetensors(&p).map(|t| (t, None)),
+        CheckpointFormat::Safetensors => read_safetensors(&p).map(|t| select_entry(t, entry_owned.as_deref())),
     });
     let (tensors, entry) = match result {
         Ok(Ok(v)) => v,
@@ -120,6 +121,18 @@ fn read_pth(path: &Path, entry: Option<&str>) -> Result<(Tensors, Option<String>
         out.insert(name.clone(), t);
     }
     Ok((out, used))
+}
+
+/// A safetensors training checkpoint stores each entry's tensors as `<entry>.<name>`; with
+/// `entry` given and present, that entry's tensors are returned with the prefix removed.
+fn select_entry(t: Tensors, entry: Option<&str>) -> (Tensors, Option<String>) {
+    let Some(e) = entry else { return (t, None) };
+    let prefix = format!("{e}.");
+    if !t.keys().any(|k| k.starts_with(&prefix)) {
+        return (t, None);
+    }
+    let sel = t.into_iter().filter_map(|(k, v)| k.strip_prefix(&prefix).map(|n| (n.to_string(), v))).collect();
+    (sel, Some(e.to_string()))
 }
 
 fn pth_msg(e: &candle_core::Error) -> String {

@@ -1,0 +1,209 @@
+//! The training configuration (TOML). Every field has a default; paths are relative to the
+//! config file. Unknown fields are rejected, values are range-checked, and each problem is
+//! reported as one line naming the file and the field.
+//!
+//! ```toml
+//! seed = 1                    # every random draw derives from it
+//! prior_dir = "../../../shared/data/orion-maps/maps_priori"   # training priors (img_K.png)
+//! truth_dir = "../../../shared/data/orion-maps/maps_GT"       # training ground truths
+//! agents = [3]                # team sizes, drawn uniformly per episode
+//! held_out = 10               # the last N maps (by image number) are never trained on: curves
+//! max_steps = 128             # episode step limit
+//!
+//! [dagger]                    # imitation warm start
+//! iterations = 60             # rollout + training rounds
+//! episodes_per_iteration = 8  # rollouts per round, run in parallel
+//! beta0 = 1.0                 # probability of executing the expert's move at round 0 …
+//! beta_decay = 0.8            # … multiplied by this each round …
+//! beta_min = 0.0              # … and never below this
+//! sample = false              # learner moves: argmax (false) or a sample of its distribution
+//! dataset_cap = 12000         # aggregated samples kept (oldest dropped first)
+//! grad_steps = 30             # gradient steps per round
+//! batch = 16                  # samples per gradient step
+//! lr = 1e-4                   # Adam learning rate
+//! clip = 100.0                # global gradient-norm clip
+//! termination_weight = 0.05   # weight of the termination-head loss
+//!
+//! [eval]                      # held-out curve
+//! every = 5                   # rounds between evaluations (0 = never)
+//! agents = 3
+//!
+//! [checkpoint]
+//! every = 5                   # rounds between checkpoints (the last round always writes one)
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+use crate::error::{InputError, InputResult};
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct DaggerConfig {
+    pub iterations: usize,
+    pub episodes_per_iteration: usize,
+    pub beta0: f64,
+    pub beta_decay: f64,
+    pub beta_min: f64,
+    pub sample: bool,
+    pub dataset_cap: usize,
+    pub grad_steps: usize,
+    pub batch: usize,
+    pub lr: f64,
+    pub clip: f64,
+    pub termination_weight: f64,
+}
+
+impl Default for DaggerConfig {
+    fn default() -> Self {
+        DaggerConfig {
+            iterations: 60,
+            episodes_per_iteration: 8,
+            beta0: 1.0,
+            beta_decay: 0.8,
+            beta_min: 0.0,
+            sample: false,
+            dataset_cap: 12000,
+            grad_steps: 30,
+            batch: 16,
+            lr: 1e-4,
+            clip: 100.0,
+            termination_weight: 0.05,
+        }
+    }
+}
+
+impl DaggerConfig {
+    /// β of round `i`.
+    pub fn beta(&self, i: usize) -> f64 {
+        (self.beta0 * self.beta_decay.powi(i as i32)).max(self.beta_min)
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    pub every: usize,
+    pub agents: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        EvalConfig { every: 5, agents: 3 }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct CheckpointConfig {
+    pub every: usize,
+}
+
+impl Default for CheckpointConfig {
+    fn default() -> Self {
+        CheckpointConfig { every: 5 }
+    }
+}
+
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    pub seed: u64,
+    pub prior_dir: PathBuf,
+    pub truth_dir: PathBuf,
+    pub agents: Vec<usize>,
+    pub held_out: usize,
+    pub max_steps: usize,
+    pub dagger: DaggerConfig,
+    pub eval: EvalConfig,
+    pub checkpoint: CheckpointConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            seed: 1,
+            prior_dir: PathBuf::from("../../../shared/data/orion-maps/maps_priori"),
+            truth_dir: PathBuf::from("../../../shared/data/orion-maps/maps_GT"),
+            agents: vec![3],
+            held_out: 10,
+            max_steps: 128,
+            dagger: DaggerConfig::default(),
+            eval: EvalConfig::default(),
+            checkpoint: CheckpointConfig::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Reads, validates and resolves the paths against the file's folder.
+    pub fn load(path: &Path) -> InputResult<TrainConfig> {
+        let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read: {e}")))?;
+        let mut c: TrainConfig = toml::from_str(&text).map_err(|e| {
+            let msg = e.message().to_string();
+            InputError::new(path, format!("invalid training config: {}", msg.lines().next().unwrap_or("")))
+        })?;
+        let base = path.parent().unwrap_or(Path::new("."));
+        for p in [&mut c.prior_dir, &mut c.truth_dir] {
+            if p.is_relative() {
+                *p = base.join(&*p);
+            }
+        }
+        c.validate(path)?;
+        Ok(c)
+    }
+
+    pub fn validate(&self, path: &Path) -> InputResult<()> {
+        let bad = |field: &str, why: String| Err(InputError::new(path, format!("field `{field}`: {why}")));
+        if self.agents.is_empty() || self.agents.iter().any(|&a| a == 0 || a > 10) {
+            return bad("agents", format!("team sizes must be 1..=10, got {:?}", self.agents));
+        }
+        if self.max_steps == 0 || self.max_steps > 10_000 {
+            return bad("max_steps", format!("must be 1..=10000, got {}", self.max_steps));
+        }
+        let d = &self.dagger;
+        if d.iterations > 1_000_000 {
+            return bad("dagger.iterations", format!("{} is absurd", d.iterations));
+        }
+        if d.episodes_per_iteration == 0 || d.episodes_per_iteration > 10_000 {
+            return bad(
+                "dagger.episodes_per_iteration",
+                format!("must be 1..=10000, got {}", d.episodes_per_iteration),
+            );
+        }
+        for (f, v) in [("dagger.beta0", d.beta0), ("dagger.beta_decay", d.beta_decay), ("dagger.beta_min", d.beta_min)]
+        {
+            if !(0.0..=1.0).contains(&v) {
+                return bad(f, format!("must be within [0, 1], got {v}"));
+            }
+        }
+        if d.batch == 0 || d.batch > 4096 {
+            return bad("dagger.batch", format!("must be 1..=4096, got {}", d.batch));
+        }
+        if d.dataset_cap < d.batch || d.dataset_cap > 2_000_000 {
+            return bad("dagger.dataset_cap", format!("must be batch..=2000000, got {}", d.dataset_cap));
+        }
+        if d.grad_steps > 100_000 {
+            return bad("dagger.grad_steps", format!("{} is absurd", d.grad_steps));
+        }
+        if !(d.lr.is_finite() && d.lr > 0.0 && d.lr < 1.0) {
+            return bad("dagger.lr", format!("must be in (0, 1), got {}", d.lr));
+        }
+        if !(d.clip.is_finite() && d.clip > 0.0) {
+            return bad("dagger.clip", format!("must be a positive number, got {}", d.clip));
+        }
+        if !(d.termination_weight.is_finite() && d.termination_weight >= 0.0) {
+            return bad("dagger.termination_weight", format!("must be ≥ 0, got {}", d.termination_weight));
+        }
+        if self.eval.agents == 0 || self.eval.agents > 10 {
+            return bad("eval.agents", format!("must be 1..=10, got {}", self.eval.agents));
+        }
+        for (f, p) in [("prior_dir", &self.prior_dir), ("truth_dir", &self.truth_dir)] {
+            if !p.is_dir() {
+                return bad(f, format!("{} is not a folder", p.display()));
+            }
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,120 @@
+//! The trainable PolicyNet against the inference network, its gradients, and learning.
+
+mod nn_common;
+use nn_common::fixtures;
+
+use orion_sim::nn::{read_state_dict, AttentionMode, PolicyNet};
+use orion_sim::observe::Observation;
+use orion_sim::train::{forward, imitation_loss, rows, Adam, Batch, Params, Sample};
+
+fn observations() -> Vec<(String, Observation)> {
+    let mut v = Vec::new();
+    for e in std::fs::read_dir(fixtures()).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().to_string();
+        if name.contains("_agent") && name.ends_with(".json") {
+            let o: Observation = serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap();
+            v.push((name, o));
+        }
+    }
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    assert!(v.len() >= 9, "expected the fixture observations");
+    v
+}
+
+fn fixture_params() -> Params {
+    let path = fixtures().join("policy_random_seed1155.safetensors");
+    Params::from_state_dict(&read_state_dict(&path, None).unwrap(), &path).unwrap()
+}
+
+/// Same weights, same observations: the trainable forward (all fixtures in one batch) gives
+/// the inference network's log-probabilities and termination logits.
+#[test]
+fn trainable_forward_equals_inference_forward() {
+    let obs = observations();
+    let params = fixture_params();
+    let net = PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap();
+    let dense = net.clone().with_mode(AttentionMode::Dense);
+    let outs: Vec<_> = obs.iter().map(|(_, o)| net.forward(o)).collect();
+    let douts: Vec<_> = obs.iter().map(|(_, o)| dense.forward(o)).collect();
+    let refs: Vec<&Observation> = obs.iter().map(|(_, o)| o).collect();
+    let options: Vec<u8> = outs.iter().map(|o| o.option).collect();
+    let batch = Batch::new(&refs, &options, None).unwrap();
+    let f = forward(&params, &batch).unwrap();
+    let logp = rows(&f.logp, &batch.slot_counts).unwrap();
+    let term = f.term_logit.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let (mut worst_sparse, mut worst_dense) = (0f32, 0f32);
+    for (i, (name, o)) in obs.iter().enumerate() {
+        for (k, (&a, (&b, &c))) in logp[i].iter().zip(outs[i].logp.iter().zip(&douts[i].logp)).enumerate() {
+            if o.edge_padding_mask[k] != 0 {
+                assert!(a < -1e7 && b < -1e7, "{name}: masked slot {k}: {a} vs {b}");
+                continue;
+            }
+            worst_sparse = worst_sparse.max((a - b).abs());
+            worst_dense = worst_dense.max((a - c).abs());
+        }
+        worst_sparse = worst_sparse.max((term[i] - outs[i].termination_logit).abs());
+        worst_dense = worst_dense.max((term[i] - douts[i].termination_logit).abs());
+    }
+    println!("trainable vs inference: sparse {worst_sparse:.2e}, dense {worst_dense:.2e}");
+    assert!(worst_sparse <= 1e-5, "trainable vs sparse inference: {worst_sparse:e}");
+    assert!(worst_dense <= 1e-5, "trainable vs dense inference: {worst_dense:e}");
+}
+
+/// A batch is the same as its samples one by one (block-diagonal patterns).
+#[test]
+fn batching_does_not_mix_samples() {
+    let obs = observations();
+    let params = fixture_params();
+    let refs: Vec<&Observation> = obs.iter().take(4).map(|(_, o)| o).collect();
+    let opts = vec![0u8; refs.len()];
+    let all = forward(&params, &Batch::new(&refs, &opts, None).unwrap()).unwrap();
+    let all = all.logp.to_vec2::<f32>().unwrap();
+    for (i, o) in refs.iter().enumerate() {
+        let one = forward(&params, &Batch::new(&[o], &[0], None).unwrap()).unwrap();
+        let one = one.logp.to_vec2::<f32>().unwrap();
+        for (a, b) in all[i].iter().zip(&one[0]) {
+            assert!((a - b).abs() <= 1e-6, "sample {i}: {a} vs {b}");
+        }
+    }
+}
+
+/// Every parameter that forward uses gets a gradient (fused no-backward ops would silently
+/// drop some), and Adam on a tiny dataset drives the imitation loss down.
+#[test]
+fn imitation_loss_decreases_on_a_tiny_dataset() {
+    let obs = observations();
+    let params = Params::init(7).unwrap();
+    let samples: Vec<Sample> = obs
+        .iter()
+        .take(6)
+        .enumerate()
+        .map(|(i, (_, o))| {
+            let free: Vec<usize> = (0..o.current_edge.len()).filter(|&k| o.edge_padding_mask[k] == 0).collect();
+            Sample { obs: o.clone(), action: free[i % free.len()], option: (i % 2) as u8 }
+        })
+        .collect();
+    let refs: Vec<&Sample> = samples.iter().collect();
+    let batch = Batch::from_samples(&refs).unwrap();
+    let mut adam = Adam::new(1e-3, &params.vars).unwrap();
+    let mut losses = Vec::new();
+    for step in 0..25 {
+        let f = forward(&params, &batch).unwrap();
+        let (ce, bce) = imitation_loss(&f, &batch).unwrap();
+        let loss = (&ce + &bce).unwrap();
+        let grads = loss.backward().unwrap();
+        if step == 0 {
+            let missing: Vec<&String> = params
+                .vars
+                .iter()
+                .filter(|(k, v)| !k.starts_with("option_selector") && grads.get(v.as_tensor()).is_none())
+                .map(|(k, _)| k)
+                .collect();
+            assert!(missing.is_empty(), "parameters without a gradient: {missing:?}");
+        }
+        adam.step(&params.vars, &grads, Some(100.0)).unwrap();
+        losses.push(loss.to_scalar::<f32>().unwrap());
+    }
+    println!("losses {losses:?}");
+    assert!(losses[24] < 0.3 * losses[0], "loss {} → {}", losses[0], losses[24]);
+}
