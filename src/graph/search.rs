@@ -1,8 +1,8 @@
 //! The reference's graph searches, with proper heaps. `ucs_path` reproduces its "A*" exactly
 //! (uniform cost, heap keyed by (g at discovery, x, y), no re-push on improvement, closed
 //! nodes never re-expanded); `dijkstra` relaxes with costs rounded to 0.01 m as the reference
-//! does. Ties between equal distances are broken by the caller's node order (the reference
-//! uses Python set order there, which is not reproducible).
+//! does. Ties between equal distances follow [`TieBreak`]: the reference's Python set order
+//! (emulated) or the caller's node order.
 
 use super::lattice::{node_coords, NodeKey};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -125,14 +125,97 @@ impl DijkstraResult {
     }
 }
 
-/// How Dijkstra breaks ties between equal distances. The reference breaks them by Python set
-/// iteration order, which depends on hash-table history and is not reproduced; `NodeOrder` is
-/// the default, `ReverseNodeOrder` exists to show that a divergence from the reference is a tie.
+/// How Dijkstra breaks ties between equal distances. The reference selects the minimum by a
+/// linear scan over a Python set built by adding the nodes in node order, so among equal
+/// distances the node that comes first in the set's iteration order wins; that order is the
+/// slot order of CPython's hash table, a deterministic function of the tuple hashes of the
+/// coordinates and of the insertion order. `PythonSet` emulates it ([`python_set_slots`]);
+/// `NodeOrder` and `ReverseNodeOrder` are simpler deterministic orders (the planners use
+/// `NodeOrder`; `ReverseNodeOrder` is kept to show that a decision hinges on a tie).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TieBreak {
     #[default]
+    PythonSet,
     NodeOrder,
     ReverseNodeOrder,
+}
+
+/// CPython's `hash(float(v))` for an integral value (node coordinates in metres are multiples
+/// of 4, far below the 2^61 − 1 modulus); −1 is reserved and becomes −2.
+#[inline]
+fn py_hash_integral(v: i64) -> u64 {
+    (if v == -1 { -2 } else { v }) as u64
+}
+
+/// CPython's (3.8+, 64-bit) `hash((x, y))` of a node's coordinate tuple (xxHash-based tuple hash).
+pub fn py_tuple_hash(k: NodeKey) -> u64 {
+    const P1: u64 = 11400714785074694791;
+    const P2: u64 = 14029467366897019727;
+    const P5: u64 = 2870177450012600261;
+    let (x, y) = node_coords(k);
+    let mut acc = P5;
+    for lane in [py_hash_integral(x as i64), py_hash_integral(y as i64)] {
+        acc = acc.wrapping_add(lane.wrapping_mul(P2));
+        acc = acc.rotate_left(31);
+        acc = acc.wrapping_mul(P1);
+    }
+    acc = acc.wrapping_add(2 ^ (P5 ^ 3527539));
+    if acc == u64::MAX {
+        1546275796
+    } else {
+        acc
+    }
+}
+
+/// Slot of each key in the hash table of a CPython set built by `add`ing `keys` in order (no
+/// removals; keys distinct): 8 slots to start with, probing 10 consecutive slots (when they fit)
+/// before a perturbed jump `i = 5i + 1 + perturb`, `perturb >>= 5`, and a resize to the
+/// smallest power of two above 4 × used once 5 × fill ≥ 3 × mask. Iterating the set visits
+/// the keys in ascending slot order; removing keys leaves the others in place.
+pub fn python_set_slots(keys: &[NodeKey]) -> Vec<usize> {
+    const LINEAR_PROBES: usize = 9;
+    const PERTURB_SHIFT: u32 = 5;
+    let hashes: Vec<u64> = keys.iter().map(|&k| py_tuple_hash(k)).collect();
+    fn place(table: &mut [Option<u32>], h: u64, e: u32) {
+        let mask = table.len() - 1;
+        let mut perturb = h;
+        let mut i = (h as usize) & mask;
+        loop {
+            let probes = if i + LINEAR_PROBES <= mask { LINEAR_PROBES } else { 0 };
+            for j in i..=i + probes {
+                if table[j].is_none() {
+                    table[j] = Some(e);
+                    return;
+                }
+            }
+            perturb >>= PERTURB_SHIFT;
+            i = (i.wrapping_mul(5).wrapping_add(1).wrapping_add(perturb as usize)) & mask;
+        }
+    }
+    let mut table: Vec<Option<u32>> = vec![None; 8];
+    for (e, &h) in hashes.iter().enumerate() {
+        place(&mut table, h, e as u32);
+        let used = e + 1;
+        let mask = table.len() - 1;
+        if used * 5 >= mask * 3 {
+            let minused = if used > 50000 { used * 2 } else { used * 4 };
+            let mut size = 8;
+            while size <= minused {
+                size <<= 1;
+            }
+            let old = std::mem::replace(&mut table, vec![None; size]);
+            for o in old.into_iter().flatten() {
+                place(&mut table, hashes[o as usize], o);
+            }
+        }
+    }
+    let mut slots = vec![0; keys.len()];
+    for (s, e) in table.iter().enumerate() {
+        if let Some(e) = e {
+            slots[*e as usize] = s;
+        }
+    }
+    slots
 }
 
 /// Dijkstra over `nodes` (in the caller's order, used for tie-breaks) from `start`.
@@ -143,9 +226,18 @@ where
     dijkstra_until(nodes, start, &HashSet::default(), TieBreak::NodeOrder, neighbours)
 }
 
+/// Dijkstra over `nodes` from `start` with the given tie-breaking (`nodes` in node order, the
+/// order in which the reference builds its set).
+pub fn dijkstra_ties<'a, F>(nodes: &[NodeKey], start: NodeKey, ties: TieBreak, neighbours: F) -> DijkstraResult
+where
+    F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+{
+    dijkstra_until(nodes, start, &HashSet::default(), ties, neighbours)
+}
+
 /// Dijkstra that stops when it settles a node of `interest` (returned in `found`). When the
-/// interest points are unreachable, the first of them in `nodes` order is returned, as the
-/// reference returns some unreached one.
+/// interest points are unreachable, the reference goes on popping the unreached nodes (all at
+/// 1e8) in tie order, so the first unreached interest point in tie order is returned.
 pub fn dijkstra_until<'a, F>(
     nodes: &[NodeKey],
     start: NodeKey,
@@ -156,46 +248,53 @@ pub fn dijkstra_until<'a, F>(
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
-    let rank = |i: usize| if ties == TieBreak::ReverseNodeOrder { nodes.len() - 1 - i } else { i };
-    let order: HashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, rank(i))).collect();
+    let n = nodes.len();
+    let rank: Vec<usize> = match ties {
+        TieBreak::NodeOrder => (0..n).collect(),
+        TieBreak::ReverseNodeOrder => (0..n).map(|i| n - 1 - i).collect(),
+        TieBreak::PythonSet => python_set_slots(nodes),
+    };
+    let index: HashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
     let mut res = DijkstraResult::default();
     for &k in nodes {
         res.dist.insert(k, UNREACHED);
     }
-    if !order.contains_key(&start) {
+    let Some(&s) = index.get(&start) else {
         return res;
-    }
+    };
     res.dist.insert(start, 0.0);
-    let mut settled: HashSet<NodeKey> = HashSet::default();
-    // (dist, order index) min-heap.
-    let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, usize)>> = BinaryHeap::new();
-    heap.push(std::cmp::Reverse((OrdF64(0.0), order[&start])));
-    while let Some(std::cmp::Reverse((OrdF64(d), i))) = heap.pop() {
-        let u = nodes[rank(i)];
-        if settled.contains(&u) || d > res.dist[&u] {
+    let mut settled = vec![false; n];
+    // (dist, tie rank, node index) min-heap.
+    let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, usize, usize)>> = BinaryHeap::new();
+    heap.push(std::cmp::Reverse((OrdF64(0.0), rank[s], s)));
+    while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = heap.pop() {
+        let u = nodes[i];
+        if settled[i] || d > res.dist[&u] {
             continue;
         }
-        settled.insert(u);
+        settled[i] = true;
         if interest.contains(&u) {
             res.found = Some(u);
             return res;
         }
         if let Some(nbrs) = neighbours(u) {
             for &v in nbrs {
-                if settled.contains(&v) || !order.contains_key(&v) {
+                let Some(&j) = index.get(&v) else { continue };
+                if settled[j] {
                     continue;
                 }
                 let alt = d + round2(edge_len(u, v));
                 if alt < res.dist[&v] {
                     res.dist.insert(v, alt);
                     res.prev.insert(v, u);
-                    heap.push(std::cmp::Reverse((OrdF64(alt), order[&v])));
+                    heap.push(std::cmp::Reverse((OrdF64(alt), rank[j], j)));
                 }
             }
         }
     }
     if !interest.is_empty() {
-        res.found = nodes.iter().copied().find(|k| interest.contains(k) && !settled.contains(k));
+        res.found =
+            (0..n).filter(|&i| !settled[i] && interest.contains(&nodes[i])).min_by_key(|&i| rank[i]).map(|i| nodes[i]);
     }
     res
 }
