@@ -3,8 +3,8 @@
 
 use super::observation::{Observation, FEATURE_DIM};
 use crate::graph::{
-    dijkstra, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph, CurrentGraph,
-    DijkstraResult, NodeKey, TieBreak, UNREACHED,
+    dijkstra_ties, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph,
+    CurrentGraph, DijkstraResult, NodeKey, TieBreak, UNREACHED,
 };
 use crate::mapping::TeamMaps;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -32,7 +32,7 @@ pub struct ObsInput<'a> {
     pub collaboration: &'a [usize],
     pub agent: usize,
     pub prev_option: u8,
-    /// Tie-breaking of the guidepost searches (default: node order).
+    /// Tie-breaking of the guidepost searches (default: the reference's Python set order).
     pub ties: TieBreak,
 }
 
@@ -208,7 +208,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     // Guideposts.
     let searches = Searches { current, all_current: current.ordered(), ties };
     let free_nodes = current.free_nodes();
-    let tree = dijkstra(&free_nodes, loc, |k| current.neighbors(k));
+    let tree = dijkstra_ties(&free_nodes, loc, ties, |k| current.neighbors(k));
     let reachable: Vec<NodeKey> =
         util_nodes.iter().map(|&i| keys[i]).filter(|&k| k != loc && tree.dist_to(k) < UNREACHED).collect();
     let beacon_set = beacons(maps, &reachable);
