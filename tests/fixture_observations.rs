@@ -1,6 +1,8 @@
 //! Observations of the graph-mode environment against the reference fixtures
 //! (../shared/fixtures/orion-reference): the reset states, and step 3 of img_0 reached by
-//! driving the episode with the ORION planner and the fixtures' seeded random weights.
+//! driving the episode with the ORION planner and the fixtures' seeded random weights; the
+//! 5-agent reset of test map img_7 (maps_*_test_new_5), whose navigation guidepost of agent 4
+//! depends on the reference's tie order between two equally distant beacons.
 
 use orion_sim::episode::{ConflictRules, EpisodeConfig, GraphEpisode};
 use orion_sim::map::{load_orion_pair, read_grey_png};
@@ -33,8 +35,9 @@ fn key(p: &[f64]) -> Key {
     ((p[0] * 10.0).round() as i64, (p[1] * 10.0).round() as i64)
 }
 
-/// Compares one observation; returns (mismatch messages, number of guidepost tie cases).
-fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) -> (Vec<String>, usize) {
+/// Compares one observation; returns the mismatch messages. The guidepost columns (7, 8) are
+/// compared like the others: the reference's tie order among equally distant beacons is emulated.
+fn compare(ours: &Observation, refj: &Value) -> Vec<String> {
     let mut errs = Vec::new();
     let ref_nodes: Vec<Key> = refj["nodes"]
         .as_array()
@@ -49,13 +52,12 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
     b.sort();
     if a != b {
         errs.push(format!("node sets differ: ref {} ours {}", a.len(), b.len()));
-        return (errs, 0);
+        return errs;
     }
     let our_idx: HashMap<Key, usize> = our_nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
     let map_ref = |i: usize| our_idx[&ref_nodes[i]];
     let ni: Vec<Vec<f64>> = serde_json::from_value(refj["node_inputs"].clone()).unwrap();
     let nni: Vec<Vec<f64>> = serde_json::from_value(refj["navi_node_inputs"].clone()).unwrap();
-    let mut guidepost_diff = [false; 2];
     for (ri, (rf, rn)) in ni.iter().zip(&nni).enumerate() {
         let oi = map_ref(ri);
         for c in 0..9 {
@@ -64,11 +66,7 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
                 ("navi_node_inputs", rn[c], ours.navi_node_inputs[oi][c]),
             ] {
                 if (refv - ourv as f64).abs() > 1e-6 {
-                    if c == 7 || c == 8 {
-                        guidepost_diff[c - 7] = true;
-                    } else {
-                        errs.push(format!("{name}[{:?}][{c}]: ref {refv} ours {ourv}", ref_nodes[ri]));
-                    }
+                    errs.push(format!("{name}[{:?}][{c}]: ref {refv} ours {ourv}", ref_nodes[ri]));
                 }
             }
         }
@@ -104,27 +102,7 @@ fn compare(ours: &Observation, refj: &Value, ep: &GraphEpisode, agent: usize) ->
     if rpad != opad {
         errs.push("edge_padding_mask differs".into());
     }
-    // Guideposts: where they differ, both paths must end at the same node with the same cost.
-    let mut ties = 0;
-    for (gi, differs) in guidepost_diff.iter().enumerate() {
-        if !differs {
-            continue;
-        }
-        let col = 7 + gi;
-        let rset: Vec<Key> = ni.iter().enumerate().filter(|(_, f)| f[col] > 0.5).map(|(i, _)| ref_nodes[i]).collect();
-        let oset: Vec<Key> =
-            (0..our_nodes.len()).filter(|&i| ours.node_inputs[i][col] > 0.5).map(|i| our_nodes[i]).collect();
-        let built = ep.observe(agent);
-        let path = if gi == 0 { &built.navi_path } else { &built.explore_path };
-        let end = path.last().map(|k| key(&[k.0 as f64 * 4.0, k.1 as f64 * 4.0]));
-        let ok = end.is_some_and(|e| rset.contains(&e)) && rset.len() == oset.len();
-        if ok {
-            ties += 1;
-        } else {
-            errs.push(format!("guidepost column {col}: ref {rset:?} ours {oset:?}"));
-        }
-    }
-    (errs, ties)
+    errs
 }
 
 fn check_case(case: &str) {
@@ -151,16 +129,13 @@ fn check_case(case: &str) {
         assert_eq!(diff, 0, "{png}: {diff} cells differ");
     }
     assert_eq!(ep.belief.combined.len() as u64, maps_j["n_nodes"].as_u64().unwrap(), "combined node count");
-    let mut total_ties = 0;
     let mut all_errs = Vec::new();
     for agent in 0..a0["n_agents"].as_u64().unwrap() as usize {
         let refj = fixture(&format!("{case}_agent{agent}.json"));
         let ours = ep.observe(agent).obs;
-        let (errs, ties) = compare(&ours, &refj, &ep, agent);
-        total_ties += ties;
+        let errs = compare(&ours, &refj);
         all_errs.extend(errs.into_iter().map(|e| format!("agent {agent}: {e}")));
     }
-    println!("{case}: guidepost columns differing only by an equal-cost path: {total_ties}");
     assert!(
         all_errs.is_empty(),
         "{} mismatches:\n{}",
@@ -182,4 +157,9 @@ fn training_map_img_1_reset_matches_reference() {
 #[test]
 fn test_map_img_0_step3_matches_reference() {
     check_case("img_0_3agents_step3");
+}
+
+#[test]
+fn test_map_img_7_5agents_reset_matches_reference() {
+    check_case("img_7_5agents_step0");
 }
