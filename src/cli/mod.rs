@@ -15,5 +15,6 @@ pub mod map;
 pub mod mapf;
 pub mod observe;
 pub mod run;
+pub mod table;
 pub mod train;
 pub mod weights;

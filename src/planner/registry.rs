@@ -1,5 +1,6 @@
 use super::greedy::GreedyPlanner;
 use super::mapf_replan::MapfReplanner;
+use super::optimistic::OptimisticPlanner;
 use super::orion::OrionPlanner;
 use super::traits::Planner;
 use crate::error::{InputError, InputResult};
@@ -9,7 +10,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 /// Planner names accepted by the CLI and scenarios.
-pub const PLANNER_NAMES: &[&str] = &["greedy", "orion", "eecbs", "lns2", "pibt"];
+pub const PLANNER_NAMES: &[&str] = &["greedy", "optimistic", "orion", "eecbs", "lns2", "pibt"];
 
 /// A validated planner choice with its loaded weights; `build` makes one planner per episode
 /// (weights are shared, not reloaded).
@@ -23,7 +24,7 @@ impl PlannerSpec {
     /// Checks the name and loads the weights a network planner needs.
     pub fn new(name: &str, weights: Option<&Path>) -> InputResult<Self> {
         match name {
-            "greedy" | "eecbs" | "lns2" | "pibt" => Ok(PlannerSpec { name: name.into(), net: None }),
+            "greedy" | "optimistic" | "eecbs" | "lns2" | "pibt" => Ok(PlannerSpec { name: name.into(), net: None }),
             "orion" => {
                 let w = weights.ok_or_else(|| {
                     InputError::new("--weights", "the orion planner needs --weights FILE (.pth or .safetensors)")
@@ -48,6 +49,7 @@ impl PlannerSpec {
             "eecbs" => Box::new(MapfReplanner::new("eecbs", Solver::Eecbs)),
             "lns2" => Box::new(MapfReplanner::new("lns2", Solver::Lns2)),
             "pibt" => Box::new(MapfReplanner::new("pibt", Solver::Pibt)),
+            "optimistic" => Box::new(OptimisticPlanner),
             _ => Box::new(GreedyPlanner),
         }
     }

@@ -38,6 +38,29 @@ use serde::Deserialize;
 
 use crate::error::{InputError, InputResult};
 
+/// "field `section.key` (line N): " for the TOML position of an error, when there is one.
+fn locate(text: &str, span: Option<std::ops::Range<usize>>) -> String {
+    let Some(span) = span else { return String::new() };
+    let before = &text[..span.start.min(text.len())];
+    let line_no = before.matches('\n').count() + 1;
+    let line = text.lines().nth(line_no - 1).unwrap_or("");
+    let section = before
+        .lines()
+        .rev()
+        .find_map(|l| l.trim().strip_prefix('[').and_then(|r| r.strip_suffix(']')).map(str::to_owned));
+    match line.split_once('=') {
+        Some((k, _)) => {
+            let k = k.trim();
+            let full = match section {
+                Some(sec) => format!("{sec}.{k}"),
+                None => k.to_string(),
+            };
+            format!("field `{full}` (line {line_no}): ")
+        }
+        None => format!("line {line_no}: "),
+    }
+}
+
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct DaggerConfig {
@@ -141,8 +164,8 @@ impl TrainConfig {
     pub fn load(path: &Path) -> InputResult<TrainConfig> {
         let text = std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read: {e}")))?;
         let mut c: TrainConfig = toml::from_str(&text).map_err(|e| {
-            let msg = e.message().to_string();
-            InputError::new(path, format!("invalid training config: {}", msg.lines().next().unwrap_or("")))
+            let msg = e.message().lines().next().unwrap_or("").to_string();
+            InputError::new(path, format!("invalid training config: {}{msg}", locate(&text, e.span())))
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
         for p in [&mut c.prior_dir, &mut c.truth_dir] {

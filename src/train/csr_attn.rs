@@ -242,3 +242,61 @@ pub fn csr_attention(q: &Tensor, k: &Tensor, v: &Tensor, pattern: &Arc<AttnPatte
         Arc::new(Box::new(CsrAttention { pattern: pattern.clone(), heads })),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// The hand-written backward against central finite differences (in f64 around f32
+    /// evaluations), on a pattern with listed rows, a bias row and a fully masked row.
+    #[test]
+    fn backward_matches_finite_differences() {
+        let (rows, nk, d, heads) = (4, 5, 8, 2);
+        let mut p = AttnPattern::new(nk);
+        p.push_row([(0, 0.0), (2, 0.0), (3, 0.0)], true);
+        p.push_row([(1, 0.0), (4, 0.3_f32.ln())], true);
+        p.push_row((0..nk as u32).map(|j| (j, ((j + 1) as f32).ln())), false);
+        p.push_row([(4, 0.0)], true);
+        let op = CsrAttention { pattern: Arc::new(p), heads };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut r = |n: usize| (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<f32>>();
+        let (q, k, v, go) = (r(rows * d), r(nk * d), r(nk * d), r(rows * d));
+        let (gq, gk, gv) = op.backward_slices(&q, &k, &v, &go, d);
+        let loss = |q: &[f32], k: &[f32], v: &[f32]| -> f64 {
+            op.forward_slices(q, k, v, d).iter().zip(&go).map(|(a, b)| (*a as f64) * (*b as f64)).sum()
+        };
+        let eps = 1e-2f32;
+        let check = |which: usize, g: &[f32]| {
+            for i in 0..g.len() {
+                let (mut qp, mut kp, mut vp) = (q.clone(), k.clone(), v.clone());
+                let (mut qm, mut km, mut vm) = (q.clone(), k.clone(), v.clone());
+                match which {
+                    0 => {
+                        qp[i] += eps;
+                        qm[i] -= eps;
+                    }
+                    1 => {
+                        kp[i] += eps;
+                        km[i] -= eps;
+                    }
+                    _ => {
+                        vp[i] += eps;
+                        vm[i] -= eps;
+                    }
+                }
+                let fd = (loss(&qp, &kp, &vp) - loss(&qm, &km, &vm)) / (2.0 * eps as f64);
+                assert!(
+                    (fd - g[i] as f64).abs() < 2e-3,
+                    "input {which} element {i}: finite difference {fd}, backward {}",
+                    g[i]
+                );
+            }
+        };
+        check(0, &gq);
+        check(1, &gk);
+        check(2, &gv);
+        // The fully masked row does not depend on its query.
+        assert!(gq[2 * d..3 * d].iter().all(|&x| x == 0.0));
+    }
+}

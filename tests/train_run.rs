@@ -1,0 +1,168 @@
+//! `orion-sim train`: exact resume, thread-count independence, checkpoint loading, bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use orion_sim::nn::{read_state_dict, PolicyNet};
+use orion_sim::train::{Budget, TrainConfig, Trainer, CHECKPOINT, POLICY};
+
+fn shared() -> PathBuf {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    for up in ["..", "../.."] {
+        let p = root.join(up).join("shared/data/orion-maps");
+        if p.is_dir() {
+            return p;
+        }
+    }
+    panic!("shared/data/orion-maps not found");
+}
+
+/// A tiny run: short episodes on training maps, a few gradient steps per round.
+fn tiny_config(dir: &Path, rounds: usize) -> PathBuf {
+    let cfg = format!(
+        r#"seed = 11
+prior_dir = "{p}"
+truth_dir = "{t}"
+agents = [3]
+held_out = 2
+max_steps = 10
+[dagger]
+iterations = {rounds}
+episodes_per_iteration = 2
+beta0 = 0.6
+beta_decay = 0.5
+dataset_cap = 40
+grad_steps = 2
+batch = 3
+lr = 1e-3
+[eval]
+every = 0
+[checkpoint]
+every = 1
+"#,
+        p = shared().join("maps_priori").display(),
+        t = shared().join("maps_GT").display()
+    );
+    let path = dir.join("tiny.toml");
+    std::fs::write(&path, cfg).unwrap();
+    path
+}
+
+fn weights(dir: &Path) -> Vec<(String, Vec<f32>)> {
+    let sd = read_state_dict(&dir.join(POLICY), None).unwrap();
+    let mut v: Vec<(String, Vec<f32>)> =
+        sd.tensors.iter().map(|(k, t)| (k.clone(), t.flatten_all().unwrap().to_vec1::<f32>().unwrap())).collect();
+    v.sort_by(|a, b| a.0.cmp(&b.0));
+    v
+}
+
+fn run(cfg_path: &Path, out: &Path, resume: bool, budget: Budget, threads: usize) {
+    let cfg = TrainConfig::load(cfg_path).unwrap();
+    let mut t = if resume {
+        Trainer::resume(cfg, cfg_path, out, threads).unwrap()
+    } else {
+        Trainer::new(cfg, cfg_path, out, threads).unwrap()
+    };
+    t.run(budget, &indicatif::ProgressBar::hidden()).unwrap();
+}
+
+/// Three rounds straight, against one round, a stop, and a resume for the other two (on
+/// another thread count): the final weights are bit-identical, and they moved from the init.
+#[test]
+fn resumed_run_equals_uninterrupted_run() {
+    let tmp = tempdir("resume");
+    let cfg = tiny_config(&tmp, 3);
+    let (a, b) = (tmp.join("a"), tmp.join("b"));
+    run(&cfg, &a, false, Budget::default(), 2);
+    run(&cfg, &b, false, Budget { rounds: Some(1), wall_s: None }, 2);
+    let mid = weights(&b);
+    run(&cfg, &b, true, Budget::default(), 1);
+    let (wa, wb) = (weights(&a), weights(&b));
+    assert_eq!(wa.len(), 184);
+    assert!(wa == wb, "resumed run ended with other weights than the uninterrupted one");
+    assert!(mid != wb, "the resumed rounds changed nothing");
+    // Both files load into the inference network; the checkpoint through its policy_model entry.
+    PolicyNet::load(a.join(POLICY)).unwrap();
+    PolicyNet::load(a.join(CHECKPOINT)).unwrap();
+    let lines = std::fs::read_to_string(b.join("metrics.jsonl")).unwrap();
+    assert_eq!(lines.lines().filter(|l| l.contains("\"kind\":\"round\"")).count(), 3, "{lines}");
+}
+
+fn tempdir(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("orion-train-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_orion-sim"))
+}
+
+fn expect_exit2(args: &[&str], needle: &str) {
+    let out = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "args {args:?}: stderr {err}");
+    assert_eq!(err.trim().lines().count(), 1, "one line expected: {err}");
+    assert!(err.contains(needle), "expected `{needle}` in: {err}");
+}
+
+#[test]
+fn bad_training_input_is_one_line_and_exit_2() {
+    let tmp = tempdir("bad");
+    let good = std::fs::read_to_string(tiny_config(&tmp, 1)).unwrap();
+    let cases = [
+        ("lr = 1e-3", "lr = -1", "dagger.lr"),
+        ("agents = [3]", "agents = [0]", "agents"),
+        ("batch = 3", "batch = 0", "dagger.batch"),
+        ("every = 1", "every = 1\nbogus = 2", "bogus"),
+        ("max_steps = 10", "max_steps = \"ten\"", "max_steps"),
+    ];
+    for (i, (from, to, needle)) in cases.iter().enumerate() {
+        let p = tmp.join(format!("bad{i}.toml"));
+        std::fs::write(&p, good.replacen(from, to, 1)).unwrap();
+        let out = tmp.join(format!("out{i}"));
+        expect_exit2(&["train", p.to_str().unwrap(), "--out", out.to_str().unwrap()], needle);
+    }
+    let p = tmp.join("nomaps.toml");
+    std::fs::write(&p, good.replace(&shared().join("maps_GT").display().to_string(), "/nonexistent/maps")).unwrap();
+    expect_exit2(&["train", p.to_str().unwrap()], "truth_dir");
+    expect_exit2(&["train", tmp.join("missing.toml").to_str().unwrap()], "missing.toml");
+    let cfg = tmp.join("tiny.toml");
+    expect_exit2(&["train", cfg.to_str().unwrap(), "--resume", tmp.join("norun").to_str().unwrap()], "state.json");
+}
+
+/// A checkpoint of another architecture (a QNet-sized tensor set, or a truncated file) is
+/// refused with one line naming the file.
+#[test]
+fn checkpoint_of_another_architecture_is_refused() {
+    let tmp = tempdir("arch");
+    let mut t = std::collections::HashMap::new();
+    t.insert(
+        "policy_model.initial_embedding.weight".to_string(),
+        candle_core::Tensor::zeros((64, 9), candle_core::DType::F32, &candle_core::Device::Cpu).unwrap(),
+    );
+    let p = tmp.join("other.safetensors");
+    candle_core::safetensors::save(&t, &p).unwrap();
+    let err = PolicyNet::load(&p).unwrap_err().to_string();
+    assert!(err.contains("other.safetensors") && err.contains("PolicyNet"), "{err}");
+    let (pd, td) = (shared().join("maps_priori_test_new_3"), shared().join("maps_GT_test_new_3"));
+    expect_exit2(
+        &[
+            "eval",
+            "--prior-dir",
+            pd.to_str().unwrap(),
+            "--truth-dir",
+            td.to_str().unwrap(),
+            "--agents",
+            "3",
+            "--maps",
+            "img_0",
+            "--planner",
+            "orion",
+            "--weights",
+            p.to_str().unwrap(),
+        ],
+        "other.safetensors",
+    );
+}
