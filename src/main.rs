@@ -29,6 +29,8 @@ enum Command {
     },
     /// Solve one MovingAI MAPF instance with a classical solver.
     Mapf(cli::mapf::Args),
+    /// Training curves of a run's metrics log (PNG or SVG).
+    Plot(cli::plot::Args),
     /// Results table of several `eval --json` files, with the paired comparison.
     Table(cli::table::Args),
     /// Train the ORION policy on CPU (DAgger imitation stage), with checkpoints and resume.
@@ -48,6 +50,7 @@ fn main() {
         Command::Mapf(args) => cli::mapf::run(args),
         Command::Train(args) => cli::train::run(args),
         Command::Table(args) => cli::table::run(args),
+        Command::Plot(args) => cli::plot::run(args),
     };
     if let Err(err) = result {
         let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };

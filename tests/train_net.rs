@@ -118,6 +118,11 @@ fn imitation_loss_decreases_on_a_tiny_dataset() {
         losses.push(loss.to_scalar::<f32>().unwrap());
     }
     println!("losses {losses:?}");
+    // The optimiser state must not hold on to the backward graphs (that chains every step's
+    // graph and grows memory without bound).
+    for (k, (m, v)) in &adam.moments {
+        assert!(!m.track_op() && !v.track_op(), "{k}: optimiser moments track their ops");
+    }
     let last = *losses.last().unwrap();
     assert!(last < 0.6 * losses[0], "loss {} → {last}", losses[0]);
 }

@@ -14,6 +14,7 @@ pub mod eval;
 pub mod map;
 pub mod mapf;
 pub mod observe;
+pub mod plot;
 pub mod run;
 pub mod table;
 pub mod train;

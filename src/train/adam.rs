@@ -49,14 +49,16 @@ impl Adam {
         let bc1 = 1.0 - self.beta1.powi(t);
         let bc2 = 1.0 - self.beta2.powi(t);
         for (k, v, g) in gs {
-            let g = if scale != 1.0 { (g * scale)? } else { g };
+            // Detached: a gradient carries its backward graph (it was computed from the
+            // variables), and moments built from it would chain every step's graph.
+            let g = if scale != 1.0 { (g.detach() * scale)? } else { g.detach() };
             let (m, s) =
                 self.moments.get_mut(k).ok_or_else(|| candle_core::Error::Msg(format!("no moments for {k}")))?;
-            *m = ((&*m * self.beta1)? + (&g * (1.0 - self.beta1))?)?;
-            *s = ((&*s * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?;
+            *m = ((&*m * self.beta1)? + (&g * (1.0 - self.beta1))?)?.detach();
+            *s = ((&*s * self.beta2)? + (g.sqr()? * (1.0 - self.beta2))?)?.detach();
             let denom = ((s.clone() / bc2)?.sqrt()? + self.eps)?;
             let upd = ((m.clone() / bc1)? / denom)?;
-            v.set(&(v.as_tensor() - (upd * self.lr)?)?)?;
+            v.set(&(v.as_tensor().detach() - (upd * self.lr)?)?)?;
         }
         Ok(norm)
     }

@@ -371,8 +371,8 @@ impl Trainer {
                 for v in self.params.vars.values() {
                     if let Some(g2) = p.grads.get(v.as_tensor()) {
                         let sum = match grads.grads.get(v.as_tensor()) {
-                            Some(g1) => (g1 + g2)?,
-                            None => g2.clone(),
+                            Some(g1) => (g1.detach() + g2.detach())?,
+                            None => g2.detach(),
                         };
                         grads.grads.insert(v.as_tensor(), sum);
                     }
