@@ -43,6 +43,7 @@ fn same_seed_same_run_other_seed_other_noise() {
 fn noise_free_scan_mapping_matches_the_world_where_observed() {
     let (_, ep) = run_with(7, 20.0, true);
     let m = &ep.belief.maps;
+    let truth = m.privileged_truth();
     let (mut agree, mut observed) = (0usize, 0usize);
     for (i, &c) in m.current.data.iter().enumerate() {
         if c == codes::UNKNOWN {
@@ -56,13 +57,13 @@ fn noise_free_scan_mapping_matches_the_world_where_observed() {
         let near = (-1..=1).any(|dc| {
             (-1..=1).any(|dr| {
                 let (cc, rr) = (col + dc, row + dr);
-                cc >= 0 && rr >= 0 && cc < w && rr < h && m.truth.data[(rr * w + cc) as usize] == c
+                cc >= 0 && rr >= 0 && cc < w && rr < h && truth.data[(rr * w + cc) as usize] == c
             })
         });
         if near {
             agree += 1;
         } else if std::env::var("DIAG").is_ok() {
-            eprintln!("cell ({col},{row}) current {c} truth {}", m.truth.data[i]);
+            eprintln!("cell ({col},{row}) current {c} truth {}", truth.data[i]);
         }
     }
     assert!(observed > 500, "observed {observed} cells");

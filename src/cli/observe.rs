@@ -154,7 +154,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "combined_png": comb_png,
         "current_counts": counts(&ep.belief.maps.current.data),
         "combined_counts": counts(&ep.belief.maps.combined.data),
-        "ground_truth_free_cells": ep.belief.maps.truth.count(codes::FREE),
+        "ground_truth_free_cells": ep.belief.maps.privileged_truth().count(codes::FREE),
         "n_nodes": ep.belief.combined.len(),
         "n_current_nodes": ep.belief.current.len(),
         "n_free_current_nodes": ep.belief.current.free_nodes().len(),

@@ -12,8 +12,9 @@ pub struct GtGraph {
 }
 
 impl GtGraph {
+    /// Built from the privileged truth ([`TeamMaps::privileged_truth`]).
     pub fn new(maps: &TeamMaps) -> Self {
-        GtGraph { graph: CombinedGraph::from_grid(maps, &maps.truth) }
+        GtGraph { graph: CombinedGraph::from_grid(maps, maps.privileged_truth()) }
     }
 
     pub fn contains(&self, k: NodeKey) -> bool {

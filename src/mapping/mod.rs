@@ -7,4 +7,4 @@ mod scan_mapper;
 mod team_maps;
 
 pub use scan_mapper::{Beam, EvidenceParams, ScanMapper};
-pub use team_maps::{TeamMaps, SENSOR_RANGE_M};
+pub use team_maps::{BeliefMaps, TeamMaps, SENSOR_RANGE_M};

@@ -19,13 +19,14 @@ fn ray_directions() -> &'static [(f64, f64)] {
     })
 }
 
-/// The maps one team shares ("perfect communication"), plus the bookkeeping of which cells
-/// changed since the graphs last looked (the reference's "increase mask").
+/// The team's belief ("perfect communication"): the prior, the current and combined maps, the
+/// belief mask, their geometry, and the bookkeeping of which cells changed since the graphs last
+/// looked (the reference's "increase mask"). Holds no ground truth: this is what planners
+/// ([`crate::planner::TeamView`]) and the observation builder ([`crate::observe::ObsInput`])
+/// read, so they cannot name the truth at all. [`TeamMaps`] adds the truth behind a privileged
+/// accessor and dereferences to this.
 #[derive(Clone, Debug)]
-pub struct TeamMaps {
-    /// Ground truth (FREE / OCCUPIED). Read only by the graph-mode sensor, metrics and the
-    /// reference's privileged scripted moves; never by the observation builder.
-    pub truth: Grid,
+pub struct BeliefMaps {
     /// The prior map (FREE / OCCUPIED).
     pub prior: Grid,
     /// Observed cells only (FREE / OCCUPIED / UNKNOWN).
@@ -41,34 +42,31 @@ pub struct TeamMaps {
     changed: Vec<u32>,
     changed_flag: Vec<bool>,
     changes: u64,
-    truth_free: usize,
 }
 
-impl TeamMaps {
-    pub fn new(truth: Grid, prior: Grid, origin_x: f64, origin_y: f64, cell_size: f64) -> Self {
-        let (w, h) = (truth.width, truth.height);
-        let truth_free = truth.count(codes::FREE);
-        TeamMaps {
+impl BeliefMaps {
+    /// The belief before any observation: combined = prior, current and mask all unknown.
+    pub fn new(prior: Grid, origin_x: f64, origin_y: f64, cell_size: f64) -> Self {
+        let (w, h) = (prior.width, prior.height);
+        BeliefMaps {
             combined: prior.clone(),
             prior,
             current: Grid::filled(w, h, codes::UNKNOWN),
             mask: Grid::filled(w, h, codes::UNKNOWN),
-            truth,
             origin_x,
             origin_y,
             cell_size,
             changed: Vec::new(),
             changed_flag: vec![false; w * h],
             changes: 0,
-            truth_free,
         }
     }
 
     pub fn width(&self) -> usize {
-        self.truth.width
+        self.current.width
     }
     pub fn height(&self) -> usize {
-        self.truth.height
+        self.current.height
     }
 
     /// World → cell (round half to even, as the reference).
@@ -95,34 +93,6 @@ impl TeamMaps {
             if !self.changed_flag[idx] {
                 self.changed_flag[idx] = true;
                 self.changed.push(idx as u32);
-            }
-        }
-    }
-
-    /// The reference sensor at `cell`: 720 rays of `range_cells`, each writing free cells and
-    /// the first obstacle from the ground truth, never the exact end cell (§3.2).
-    pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
-        let (w, h) = (self.width(), self.height());
-        let (x0, y0) = cell;
-        for &(c, s) in ray_directions() {
-            let x1 = round_half_even(x0 as f64 + c * range_cells as f64) as i64;
-            let y1 = round_half_even(y0 as f64 + s * range_cells as f64) as i64;
-            let mut hits = 0;
-            for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
-                let idx = y as usize * w + x as usize;
-                let k = self.truth.data[idx];
-                if k == codes::OCCUPIED {
-                    hits += 1;
-                    if hits >= 2 {
-                        break;
-                    }
-                } else if hits > 0 {
-                    break;
-                }
-                if end {
-                    break;
-                }
-                self.observe_cell(idx, k);
             }
         }
     }
@@ -201,6 +171,97 @@ impl TeamMaps {
             self.changed_flag[i as usize] = false;
         }
         std::mem::take(&mut self.changed)
+    }
+}
+
+/// The maps one team shares: the belief ([`BeliefMaps`], reached through `Deref`, so
+/// `maps.current`, `maps.cell_of(..)` etc. read the belief) plus the ground truth, which is
+/// private. Only privileged code reads the truth, through [`TeamMaps::privileged_truth`] or the
+/// methods here that use it (the graph-mode sensor and the explored-rate metrics).
+///
+/// ```
+/// use orion_sim::map::{codes, Grid};
+/// use orion_sim::mapping::{BeliefMaps, TeamMaps};
+///
+/// let truth = Grid::filled(4, 3, codes::FREE);
+/// let maps = TeamMaps::new(truth.clone(), truth, 0.2, 0.2, 0.4);
+/// assert_eq!(maps.privileged_truth().count(codes::FREE), 12);
+/// // Belief-only code takes `&BeliefMaps`; a `&TeamMaps` coerces to it.
+/// fn unknown_cells(belief: &BeliefMaps) -> usize {
+///     belief.current.count(codes::UNKNOWN)
+/// }
+/// assert_eq!(unknown_cells(&maps), 12);
+/// ```
+#[derive(Clone, Debug)]
+pub struct TeamMaps {
+    belief: BeliefMaps,
+    /// Ground truth (FREE / OCCUPIED); see [`TeamMaps::privileged_truth`].
+    truth: Grid,
+    truth_free: usize,
+}
+
+impl std::ops::Deref for TeamMaps {
+    type Target = BeliefMaps;
+    fn deref(&self) -> &BeliefMaps {
+        &self.belief
+    }
+}
+
+impl std::ops::DerefMut for TeamMaps {
+    fn deref_mut(&mut self) -> &mut BeliefMaps {
+        &mut self.belief
+    }
+}
+
+impl TeamMaps {
+    /// Panics if the truth and the prior differ in size.
+    pub fn new(truth: Grid, prior: Grid, origin_x: f64, origin_y: f64, cell_size: f64) -> Self {
+        assert_eq!((truth.width, truth.height), (prior.width, prior.height), "truth and prior sizes differ");
+        let truth_free = truth.count(codes::FREE);
+        TeamMaps { belief: BeliefMaps::new(prior, origin_x, origin_y, cell_size), truth, truth_free }
+    }
+
+    /// The team's belief, the only part planners and observations may read.
+    pub fn belief(&self) -> &BeliefMaps {
+        &self.belief
+    }
+
+    /// **Privileged**: the ground truth (FREE / OCCUPIED). Its readers are the graph-mode
+    /// sensor ([`Self::sense_reference`]), the metrics ([`Self::explored_rate`],
+    /// [`Self::observed_free_fraction`], the `observe` CLI's free-cell count), the ground-truth
+    /// graph [`crate::graph::GtGraph`] (the reference's scripted moves, start and target
+    /// placement, metrics) and, through it, the training code. Never planners or the observation
+    /// builder: they get a [`BeliefMaps`], which has no truth.
+    pub fn privileged_truth(&self) -> &Grid {
+        &self.truth
+    }
+
+    /// The reference sensor at `cell`: 720 rays of `range_cells`, each writing free cells and
+    /// the first obstacle from the ground truth, never the exact end cell (§3.2).
+    pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
+        let (w, h) = (self.width(), self.height());
+        let (x0, y0) = cell;
+        for &(c, s) in ray_directions() {
+            let x1 = round_half_even(x0 as f64 + c * range_cells as f64) as i64;
+            let y1 = round_half_even(y0 as f64 + s * range_cells as f64) as i64;
+            let mut hits = 0;
+            for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
+                let idx = y as usize * w + x as usize;
+                let k = self.truth.data[idx];
+                if k == codes::OCCUPIED {
+                    hits += 1;
+                    if hits >= 2 {
+                        break;
+                    }
+                } else if hits > 0 {
+                    break;
+                }
+                if end {
+                    break;
+                }
+                self.belief.observe_cell(idx, k);
+            }
+        }
     }
 
     /// (#cells FREE in both the current map and the ground truth) / (#ground-truth cells FREE):
