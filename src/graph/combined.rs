@@ -5,7 +5,7 @@ use super::lattice::{
 };
 use super::quadtree::QuadOrder;
 use crate::map::{codes, Grid};
-use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
+use crate::mapping::{BeliefMaps, SENSOR_RANGE_M};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Utility range (metres, strict <).
@@ -58,7 +58,7 @@ pub struct CombinedGraph {
 
 /// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
 fn observable(
-    maps: &TeamMaps,
+    maps: &BeliefMaps,
     grid: &Grid,
     node: NodeKey,
     candidates: impl Iterator<Item = u32>,
@@ -127,13 +127,13 @@ impl CombinedGraph {
 
     /// Initial graph from the prior: a node on every FREE lattice point, add-only edges with
     /// `check_node_collision` on the prior (§4.3, reset).
-    pub fn from_prior(maps: &TeamMaps) -> Self {
+    pub fn from_prior(maps: &BeliefMaps) -> Self {
         Self::from_grid(maps, &maps.prior)
     }
 
     /// The prior graph for bodies of half-width `clearance` (m): every edge check also walks
     /// the two lines offset by ±clearance (physics mode; see `edge_clear`).
-    pub fn from_prior_with_clearance(maps: &TeamMaps, clearance: f64) -> Self {
+    pub fn from_prior_with_clearance(maps: &BeliefMaps, clearance: f64) -> Self {
         let mut g = CombinedGraph { clearance, ..Default::default() };
         g.build(maps, &maps.prior);
         g
@@ -141,7 +141,7 @@ impl CombinedGraph {
 
     /// A graph with a node on every FREE/FP lattice point of `grid` and add-only edges checked
     /// with `check_node_collision` on it (also used for the ground-truth graph).
-    pub fn from_grid(maps: &TeamMaps, grid: &Grid) -> Self {
+    pub fn from_grid(maps: &BeliefMaps, grid: &Grid) -> Self {
         let mut g = CombinedGraph::default();
         g.build(maps, grid);
         g
@@ -150,7 +150,7 @@ impl CombinedGraph {
     /// Whether `k` can hold a node on `grid`: its cell is FREE or FP and, with a clearance,
     /// every cell whose centre lies within the clearance of the node is inside the map and
     /// neither OCCUPIED nor FN (a body standing on the node touches nothing).
-    fn node_free(&self, maps: &TeamMaps, grid: &Grid, k: NodeKey) -> bool {
+    fn node_free(&self, maps: &BeliefMaps, grid: &Grid, k: NodeKey) -> bool {
         let (c, r) = node_cell(maps, k);
         let v = grid.get(c as usize, r as usize);
         if v != codes::FREE && v != codes::FALSE_POSITIVE {
@@ -180,7 +180,7 @@ impl CombinedGraph {
         true
     }
 
-    fn build(&mut self, maps: &TeamMaps, grid: &Grid) {
+    fn build(&mut self, maps: &BeliefMaps, grid: &Grid) {
         let w = Window::full(maps);
         let keys: Vec<NodeKey> =
             lattice_keys(maps, &w).into_iter().filter(|&k| self.node_free(maps, grid, k)).collect();
@@ -194,14 +194,14 @@ impl CombinedGraph {
     }
 
     /// Add-only edge pass of `k` with `check_node_collision` on `grid` (reset).
-    fn link_add_only(&mut self, maps: &TeamMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
+    fn link_add_only(&mut self, maps: &BeliefMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
         let c = self.clearance;
         let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, grid, a, b, blocks, c);
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
     /// Add/remove edge pass of `k` on the global combined map (§4.3 step 4).
-    fn relink(&mut self, maps: &TeamMaps, k: NodeKey) {
+    fn relink(&mut self, maps: &BeliefMaps, k: NodeKey) {
         let c = self.clearance;
         let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c);
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddRemove, |_| true, clear);
@@ -221,7 +221,7 @@ impl CombinedGraph {
     /// re-check edges of window nodes within 24 m on the global combined map.
     pub fn update_window(
         &mut self,
-        maps: &TeamMaps,
+        maps: &BeliefMaps,
         loc: (f64, f64),
         window: &Window,
         frontiers: &(FrontierSet, FrontierSet),
@@ -294,7 +294,7 @@ impl CombinedGraph {
     /// blocks loses its node, a free point without a node gets one (CERTAIN, no utilities),
     /// and every remaining examined node has its edges re-checked both ways. Frontier
     /// utilities are not maintained; observations need [`Self::update_window`] instead.
-    pub fn refresh_around(&mut self, maps: &TeamMaps, changed: &[u32]) {
+    pub fn refresh_around(&mut self, maps: &BeliefMaps, changed: &[u32]) {
         if changed.is_empty() {
             return;
         }
@@ -368,7 +368,7 @@ impl CombinedGraph {
     }
 
     /// Deletes every node whose cell is in `changed` (global cell indices).
-    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &HashSet<u32>) {
+    pub fn delete_changed(&mut self, maps: &BeliefMaps, changed: &HashSet<u32>) {
         let w = maps.width();
         for k in self.ordered() {
             let (c, r) = node_cell(maps, k);
@@ -389,7 +389,7 @@ struct ChangedBlocks {
 const BLOCK: usize = 8;
 
 impl ChangedBlocks {
-    fn new(maps: &TeamMaps, changed: &[u32]) -> Self {
+    fn new(maps: &BeliefMaps, changed: &[u32]) -> Self {
         let w = maps.width();
         let (cols, rows) = (w.div_ceil(BLOCK), maps.height().div_ceil(BLOCK));
         let mut marked = vec![false; cols * rows];
@@ -401,7 +401,7 @@ impl ChangedBlocks {
     }
 
     /// Whether a changed cell may lie within `pad` (m) of the segment a–b (its bounding box).
-    fn near_segment(&self, maps: &TeamMaps, a: (f64, f64), b: (f64, f64), pad: f64) -> bool {
+    fn near_segment(&self, maps: &BeliefMaps, a: (f64, f64), b: (f64, f64), pad: f64) -> bool {
         let (c0, r0) = maps.cell_of(a.0.min(b.0) - pad, a.1.min(b.1) - pad);
         let (c1, r1) = maps.cell_of(a.0.max(b.0) + pad, a.1.max(b.1) + pad);
         let clamp = |v: i64, n: usize| (v.max(0) as usize / BLOCK).min(n - 1);
@@ -429,7 +429,7 @@ mod tests {
 
     /// The reference for `refresh_around`: every lattice point re-examined and every node's
     /// edges re-checked, whatever changed.
-    fn refresh_everything(g: &mut CombinedGraph, maps: &TeamMaps) {
+    fn refresh_everything(g: &mut CombinedGraph, maps: &BeliefMaps) {
         let keys = lattice_keys(maps, &Window::full(maps));
         for &k in &keys {
             match (g.contains(k), g.node_free(maps, &maps.combined, k)) {
@@ -474,7 +474,7 @@ mod tests {
                 }
             }
         }
-        let mut maps = TeamMaps::new(prior.clone(), prior, 0.2, 0.2, 0.4);
+        let mut maps = BeliefMaps::new(prior, 0.2, 0.2, 0.4);
         let mut inc = CombinedGraph::from_prior_with_clearance(&maps, 0.7);
         let mut full = inc.clone();
         for round in 0..30 {

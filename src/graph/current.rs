@@ -2,7 +2,7 @@ use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
 use crate::map::codes;
-use crate::mapping::{TeamMaps, SENSOR_RANGE_M};
+use crate::mapping::{BeliefMaps, SENSOR_RANGE_M};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Status of a current-graph node: FREE ⇔ its cell is observed free.
@@ -41,7 +41,7 @@ pub struct CurrentGraph {
 
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
 /// current map (within the window) that contains `loc`.
-fn connected_keys(maps: &TeamMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
+fn connected_keys(maps: &BeliefMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
     // Flood fill on a copy of the window with a one-cell blocked border, so that the inner
     // loop needs no bounds checks.
     let (ww, wh) = (window.width() as usize, window.height() as usize);
@@ -137,7 +137,7 @@ impl CurrentGraph {
     /// Reset (`update_all_current_graph`): called on the all-unknown current map, so every
     /// lattice point of the map except the outer ring becomes an UNKNOWN node with optimistic
     /// add-only edges.
-    pub fn initial(maps: &TeamMaps, loc: (f64, f64)) -> Self {
+    pub fn initial(maps: &BeliefMaps, loc: (f64, f64)) -> Self {
         let mut g = CurrentGraph::default();
         let keys = connected_keys(maps, &Window::full(maps), loc);
         if keys.is_empty() {
@@ -160,19 +160,19 @@ impl CurrentGraph {
         g
     }
 
-    fn link_free_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
+    fn link_free_add_only(&mut self, maps: &BeliefMaps, k: NodeKey) {
         let clear =
             |a: NodeKey, b: NodeKey| los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::Occupied);
         edge_pass(&mut self.nodes, |n| &mut n.free_edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
-    fn relink_free(&mut self, maps: &TeamMaps, k: NodeKey) {
+    fn relink_free(&mut self, maps: &BeliefMaps, k: NodeKey) {
         let clear =
             |a: NodeKey, b: NodeKey| los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::Occupied);
         edge_pass(&mut self.nodes, |n| &mut n.free_edges, k, EdgePass::AddRemove, |_| true, clear);
     }
 
-    fn link_known_add_only(&mut self, maps: &TeamMaps, k: NodeKey) {
+    fn link_known_add_only(&mut self, maps: &BeliefMaps, k: NodeKey) {
         let clear = |a: NodeKey, b: NodeKey| {
             los_clear(&maps.current, node_cell(maps, a), node_cell(maps, b), Blocks::OccupiedUnknown)
         };
@@ -181,7 +181,7 @@ impl CurrentGraph {
     }
 
     /// One agent's update (`update_current_graph`, §4.4).
-    pub fn update_window(&mut self, maps: &TeamMaps, loc: (f64, f64), window: &Window) {
+    pub fn update_window(&mut self, maps: &BeliefMaps, loc: (f64, f64), window: &Window) {
         let keys: Vec<NodeKey> = connected_keys(maps, window, loc).into_iter().filter(|&k| !self.in_ring(k)).collect();
         for &k in &keys {
             if !self.nodes.contains_key(&k) {
@@ -200,7 +200,7 @@ impl CurrentGraph {
     }
 
     /// Deletes every node whose cell is in `changed` and unlinks it from both neighbour sets.
-    pub fn delete_changed(&mut self, maps: &TeamMaps, changed: &HashSet<u32>) {
+    pub fn delete_changed(&mut self, maps: &BeliefMaps, changed: &HashSet<u32>) {
         let w = maps.width();
         for k in self.ordered() {
             let (c, r) = node_cell(maps, k);

@@ -1,6 +1,6 @@
 use super::lattice::Window;
 use crate::map::codes;
-use crate::mapping::TeamMaps;
+use crate::mapping::BeliefMaps;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Frontier voxel size (metres).
@@ -32,7 +32,7 @@ fn count_neighbours(data: &[u8], width: usize, w: &Window, c: i64, r: i64, pred:
 
 /// Keeps, per 0.8 m voxel (index truncated toward zero), the point closest to the voxel's
 /// corner; the first one wins ties. `cells` must be in the reference's x-major order.
-fn down_sample(maps: &TeamMaps, cells: &[(i64, i64)]) -> FrontierSet {
+fn down_sample(maps: &BeliefMaps, cells: &[(i64, i64)]) -> FrontierSet {
     let width = maps.width();
     let mut best: HashMap<(i64, i64), ((f64, f64), u32)> = HashMap::default();
     for &(c, r) in cells {
@@ -61,7 +61,7 @@ fn down_sample(maps: &TeamMaps, cells: &[(i64, i64)]) -> FrontierSet {
 /// Current frontiers: FREE cells of the current map with 2–7 UNKNOWN 8-neighbours in the window.
 /// Prior frontiers: FREE cells of the combined map with 2–7 FP/FN neighbours that are also
 /// current frontiers. Both down-sampled to 0.8 m.
-pub fn window_frontiers(maps: &TeamMaps, w: &Window) -> (FrontierSet, FrontierSet) {
+pub fn window_frontiers(maps: &BeliefMaps, w: &Window) -> (FrontierSet, FrontierSet) {
     let width = maps.width();
     let cur = &maps.current.data;
     let comb = &maps.combined.data;
@@ -95,6 +95,6 @@ pub fn window_frontiers(maps: &TeamMaps, w: &Window) -> (FrontierSet, FrontierSe
 }
 
 /// Frontiers over the whole maps, used to prune stale remembered frontiers.
-pub fn global_frontiers(maps: &TeamMaps) -> (FrontierSet, FrontierSet) {
+pub fn global_frontiers(maps: &BeliefMaps) -> (FrontierSet, FrontierSet) {
     window_frontiers(maps, &Window::full(maps))
 }

@@ -1,5 +1,5 @@
 use crate::map::{codes, py_divmod, py_floordiv, round1, round_half_even, Grid, RayWalk};
-use crate::mapping::TeamMaps;
+use crate::mapping::BeliefMaps;
 
 /// Lattice spacing of the node grid (metres), aligned with world (0, 0).
 pub const NODE_RESOLUTION: f64 = 4.0;
@@ -23,7 +23,7 @@ pub fn key_of_coords(x: f64, y: f64) -> Option<NodeKey> {
 }
 
 #[inline]
-pub fn node_cell(maps: &TeamMaps, k: NodeKey) -> (i64, i64) {
+pub fn node_cell(maps: &BeliefMaps, k: NodeKey) -> (i64, i64) {
     let (x, y) = node_coords(k);
     maps.cell_of(x, y)
 }
@@ -73,7 +73,7 @@ pub fn los_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocks: Blocks) -> b
 /// `los_clear` between two nodes for a body of half-width `clearance` (m): the centre line and
 /// the two lines offset by ±clearance perpendicular to it must all be clear. With 0 this is the
 /// reference's single line.
-pub fn edge_clear(maps: &TeamMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: Blocks, clearance: f64) -> bool {
+pub fn edge_clear(maps: &BeliefMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: Blocks, clearance: f64) -> bool {
     segment_clear(maps, grid, node_coords(a), node_coords(b), blocks, clearance)
 }
 
@@ -81,7 +81,7 @@ pub fn edge_clear(maps: &TeamMaps, grid: &Grid, a: NodeKey, b: NodeKey, blocks: 
 /// `b` and, with `clearance > 0`, the two lines offset by ±clearance; an offset line leaving
 /// the map is blocked.
 pub fn segment_clear(
-    maps: &TeamMaps,
+    maps: &BeliefMaps,
     grid: &Grid,
     a: (f64, f64),
     b: (f64, f64),
@@ -122,7 +122,7 @@ pub struct Window {
 impl Window {
     /// The 96 m window around `loc`, clipped to the map and snapped to cells exactly as the
     /// reference does (the lower corner always moves up one cell).
-    pub fn around(maps: &TeamMaps, loc: (f64, f64)) -> Self {
+    pub fn around(maps: &BeliefMaps, loc: (f64, f64)) -> Self {
         let cs = maps.cell_size;
         let mut ox = loc.0 - UPDATING_MAP_SIZE / 2.0;
         let mut oy = loc.1 - UPDATING_MAP_SIZE / 2.0;
@@ -152,7 +152,7 @@ impl Window {
     }
 
     /// The whole map as a window.
-    pub fn full(maps: &TeamMaps) -> Self {
+    pub fn full(maps: &BeliefMaps) -> Self {
         Window {
             c0: 0,
             r0: 0,
@@ -193,7 +193,7 @@ fn lattice_axis(lo: f64, hi: f64) -> Vec<i32> {
 }
 
 /// Lattice points of a window, x-major then y ascending (the reference's generation order).
-pub fn lattice_keys(maps: &TeamMaps, w: &Window) -> Vec<NodeKey> {
+pub fn lattice_keys(maps: &BeliefMaps, w: &Window) -> Vec<NodeKey> {
     let cs = maps.cell_size;
     let xs = lattice_axis(w.origin_x, w.origin_x + (w.width() as f64 - 1.0) * cs);
     let ys = lattice_axis(w.origin_y, w.origin_y + (w.height() as f64 - 1.0) * cs);

@@ -1,4 +1,4 @@
-use super::team_maps::TeamMaps;
+use super::team_maps::BeliefMaps;
 use crate::map::{codes, RayWalk};
 
 /// Evidence parameters of the scan mapper (log-odds).
@@ -35,7 +35,7 @@ pub struct Beam {
 }
 
 /// Physics mode's mapping: LiDAR beams → hit/miss evidence per cell → the *same* current map
-/// (and, through `TeamMaps::update_combined`, the same combined map) as graph mode. Evidence
+/// (and, through `BeliefMaps::update_combined`, the same combined map) as graph mode. Evidence
 /// with thresholds rather than first-return overwrite, so noise does not punch holes in walls.
 ///
 /// The map it writes is a configuration-space map: a confirmed obstacle cell marks every cell
@@ -55,7 +55,7 @@ pub struct ScanMapper {
 
 impl ScanMapper {
     /// `inflation`: obstacle inflation radius in metres (0: none).
-    pub fn new(maps: &TeamMaps, params: EvidenceParams, inflation: f64) -> Self {
+    pub fn new(maps: &BeliefMaps, params: EvidenceParams, inflation: f64) -> Self {
         let n = maps.width() * maps.height();
         let r = (inflation / maps.cell_size).ceil() as i64;
         let lim = inflation / maps.cell_size + 0.5;
@@ -73,7 +73,7 @@ impl ScanMapper {
         ScanMapper { params, logodds: vec![0.0; n], state: vec![0; n], near_obstacles: vec![0; n], disc }
     }
 
-    fn write(&self, maps: &mut TeamMaps, idx: usize) {
+    fn write(&self, maps: &mut BeliefMaps, idx: usize) {
         if self.near_obstacles[idx] > 0 {
             maps.observe_cell(idx, codes::OCCUPIED);
         } else if self.state[idx] == 1 {
@@ -81,7 +81,7 @@ impl ScanMapper {
         }
     }
 
-    fn set_state(&mut self, maps: &mut TeamMaps, idx: usize, new: u8) {
+    fn set_state(&mut self, maps: &mut BeliefMaps, idx: usize, new: u8) {
         let old = self.state[idx];
         if old == new {
             return;
@@ -108,7 +108,7 @@ impl ScanMapper {
     }
 
     /// Integrates beams; cells crossing a threshold are written to `maps.current`.
-    pub fn integrate(&mut self, maps: &mut TeamMaps, beams: &[Beam]) {
+    pub fn integrate(&mut self, maps: &mut BeliefMaps, beams: &[Beam]) {
         let (w, h) = (maps.width(), maps.height());
         let p = self.params;
         for b in beams {
@@ -143,9 +143,8 @@ mod tests {
     use super::*;
     use crate::map::Grid;
 
-    fn maps() -> TeamMaps {
-        let g = Grid::filled(50, 10, codes::FREE);
-        TeamMaps::new(g.clone(), g, 0.2, 0.2, 0.4)
+    fn maps() -> BeliefMaps {
+        BeliefMaps::new(Grid::filled(50, 10, codes::FREE), 0.2, 0.2, 0.4)
     }
 
     #[test]
