@@ -6,7 +6,7 @@ use crate::graph::{
     dijkstra_ties, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph,
     CurrentGraph, DijkstraResult, NodeKey, TieBreak, UNREACHED,
 };
-use crate::mapping::TeamMaps;
+use crate::mapping::BeliefMaps;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 /// Scale of relative coordinates (metres).
@@ -17,9 +17,19 @@ const UTILITY_SCALE: f64 = 78.0;
 const BEACON_RADIUS: f64 = 20.0;
 const MIN_CENTERS_BEFORE_SPARSIFY: usize = 25;
 
-/// What the observation builder reads: the team's belief and the agent's bookkeeping.
+/// What the observation builder reads: the team's belief and the agent's bookkeeping. `maps`
+/// is a [`BeliefMaps`], so the builder cannot reach the ground truth:
+///
+/// ```compile_fail
+/// use orion_sim::observe::ObsInput;
+/// fn peek(input: &ObsInput) -> usize {
+///     input.maps.privileged_truth().data.len()
+/// }
+/// ```
+///
+/// (the same function reading `input.maps.current` compiles).
 pub struct ObsInput<'a> {
-    pub maps: &'a TeamMaps,
+    pub maps: &'a BeliefMaps,
     pub combined: &'a CombinedGraph,
     pub current: &'a CurrentGraph,
     /// Node of every agent.
@@ -94,7 +104,7 @@ impl<'a> Searches<'a> {
 
 /// Greedy beacon covering (`get_beacons`): with ≥ 25 candidates, a candidate not yet covered
 /// becomes a beacon and covers every candidate within 20 m it sees on the current map.
-fn beacons(maps: &TeamMaps, candidates: &[NodeKey]) -> HashSet<NodeKey> {
+fn beacons(maps: &BeliefMaps, candidates: &[NodeKey]) -> HashSet<NodeKey> {
     if candidates.len() < MIN_CENTERS_BEFORE_SPARSIFY {
         return candidates.iter().copied().collect();
     }

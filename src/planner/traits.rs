@@ -1,5 +1,5 @@
 use crate::graph::{CombinedGraph, CurrentGraph, NodeKey};
-use crate::mapping::TeamMaps;
+use crate::mapping::BeliefMaps;
 use crate::observe::Observation;
 
 /// Which episode rules a planner runs under.
@@ -13,8 +13,36 @@ pub enum StageRules {
 }
 
 /// Everything a planner may read when it decides: the team's belief, never the ground truth.
+///
+/// The boundary is a type: `maps` is a [`BeliefMaps`], which holds no truth, and the privileged
+/// accessor lives on [`crate::mapping::TeamMaps`] only. A planner reads the belief:
+///
+/// ```
+/// use orion_sim::planner::TeamView;
+/// fn known_cells(view: &TeamView) -> usize {
+///     view.maps.current.data.iter().filter(|&&c| c != orion_sim::map::codes::UNKNOWN).count()
+/// }
+/// ```
+///
+/// but cannot name the ground truth, neither as a field:
+///
+/// ```compile_fail
+/// use orion_sim::planner::TeamView;
+/// fn peek(view: &TeamView) -> usize {
+///     view.maps.truth.data.len()
+/// }
+/// ```
+///
+/// nor through the privileged accessor:
+///
+/// ```compile_fail
+/// use orion_sim::planner::TeamView;
+/// fn peek(view: &TeamView) -> usize {
+///     view.maps.privileged_truth().data.len()
+/// }
+/// ```
 pub struct TeamView<'a> {
-    pub maps: &'a TeamMaps,
+    pub maps: &'a BeliefMaps,
     pub combined: &'a CombinedGraph,
     pub current: &'a CurrentGraph,
     /// Node of every agent.
