@@ -39,6 +39,11 @@ enum Command {
 
 fn main() {
     orion_sim::tune_allocator();
+    // Parallelism is per episode (eval, train) or explicit; candle's own element-wise pool
+    // spins on a barrier and measured as pure overhead next to it.
+    if std::env::var_os("CANDLE_NUM_THREADS").is_none() {
+        std::env::set_var("CANDLE_NUM_THREADS", "1");
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Run(a) => cli::run::run(a),

@@ -98,9 +98,9 @@ fn imitation_loss_decreases_on_a_tiny_dataset() {
         .collect();
     let refs: Vec<&Sample> = samples.iter().collect();
     let batch = Batch::from_samples(&refs).unwrap();
-    let mut adam = Adam::new(1e-3, &params.vars).unwrap();
+    let mut adam = Adam::new(1e-4, &params.vars).unwrap();
     let mut losses = Vec::new();
-    for step in 0..30 {
+    for step in 0..12 {
         let f = forward(&params, &batch).unwrap();
         let (ce, bce) = imitation_loss(&f, &batch).unwrap();
         let loss = (&ce + &bce).unwrap();
@@ -124,5 +124,5 @@ fn imitation_loss_decreases_on_a_tiny_dataset() {
         assert!(!m.track_op() && !v.track_op(), "{k}: optimiser moments track their ops");
     }
     let last = *losses.last().unwrap();
-    assert!(last < 0.6 * losses[0], "loss {} → {last}", losses[0]);
+    assert!(last < 0.3 * losses[0], "loss {} → {last}", losses[0]);
 }

@@ -20,7 +20,7 @@
 //! dataset_cap = 12000         # aggregated samples kept (oldest dropped first)
 //! grad_steps = 30             # gradient steps per round
 //! batch = 16                  # samples per gradient step
-//! lr = 1e-4                   # Adam learning rate
+//! lr = 1e-4                   # Adam learning rate (1e-3 saturates the pointer: see Params::init)
 //! clip = 100.0                # global gradient-norm clip
 //! termination_weight = 0.05   # weight of the termination-head loss
 //!

@@ -39,19 +39,19 @@ pub struct Params {
 }
 
 impl Params {
-    /// Fresh parameters, drawn from a seeded stream: PyTorch's defaults for linear layers
-    /// (U(±1/√fan_in) for weights and biases), U(±1/√last_dim) for attention matrices (as the
-    /// reference's attention modules), N(0, 1) for embeddings, LayerNorm 1 and 0.
+    /// Fresh parameters, drawn from a seeded stream: U(±1/√fan_in) for linear weights and
+    /// U(±1/√last_dim) for attention matrices (PyTorch's and the reference's bounds), with the
+    /// last matrix of every residual branch (attention `w_out`, `feedForward.2`) scaled by
+    /// 1/√12; biases 0; option embeddings N(0, 0.02²); LayerNorm 1 and 0.
+    ///
+    /// Why not PyTorch's defaults (random biases, N(0, 1) embeddings): they give every node's
+    /// embedding a large common part, the pointer's keys are then nearly parallel, and the
+    /// first Adam steps push all 10·tanh scores into saturation together, a uniform policy
+    /// with zero gradient from which training never recovers (seen at lr 1e-5 to 1e-3).
     pub fn init(seed: u64) -> Result<Params> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut vars = BTreeMap::new();
         let specs = policy_specs();
-        // Bias bounds follow their weight's fan-in.
-        let fan_in: BTreeMap<String, usize> = specs
-            .iter()
-            .filter(|s| s.name.ends_with(".weight") && s.shape.len() == 2)
-            .map(|s| (s.name.trim_end_matches(".weight").to_string(), s.shape[1]))
-            .collect();
         for spec in &specs {
             let n: usize = spec.shape.iter().product();
             let name = &spec.name;
@@ -60,16 +60,29 @@ impl Params {
             } else if name.contains("normalizer.bias") {
                 vec![0.0; n]
             } else if name.starts_with("option_embedding") {
-                (0..n).map(|_| StandardNormal.sample(&mut rng)).collect()
+                (0..n)
+                    .map(|_| {
+                        let z: f32 = StandardNormal.sample(&mut rng);
+                        z * 0.02
+                    })
+                    .collect()
             } else {
                 let bound = if name.ends_with(".bias") {
-                    1.0 / (fan_in[name.trim_end_matches(".bias")] as f32).sqrt()
+                    0.0
                 } else if name.ends_with(".weight") {
                     1.0 / (spec.shape[1] as f32).sqrt()
                 } else {
                     1.0 / (*spec.shape.last().unwrap() as f32).sqrt()
                 };
-                (0..n).map(|_| rng.random_range(-bound..bound)).collect()
+                // Residual branches end small (1/√(2·layers)), so that the stream's
+                // node-independent part does not swamp the differences between nodes.
+                let residual_out = name.ends_with("w_out") || name.ends_with("feedForward.2.weight");
+                let bound = if residual_out { bound / (2.0 * ENCODER_LAYERS as f32).sqrt() } else { bound };
+                if bound == 0.0 {
+                    vec![0.0; n]
+                } else {
+                    (0..n).map(|_| rng.random_range(-bound..bound)).collect()
+                }
             };
             let t = Tensor::from_vec(data, spec.shape.as_slice(), &Device::Cpu)?;
             vars.insert(name.clone(), Var::from_tensor(&t)?);
