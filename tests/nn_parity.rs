@@ -40,7 +40,11 @@ fn cases() -> &'static Vec<(String, Fixture)> {
             }
         }
         v.sort_by(|a, b| a.0.cmp(&b.0));
-        assert_eq!(v.len(), 14, "expected 14 agent observation fixtures (3-agent img_0 steps 0 and 3, training img_1, 5-agent img_7)");
+        assert_eq!(
+            v.len(),
+            14,
+            "expected 14 agent observation fixtures (3-agent img_0 steps 0 and 3, training img_1, 5-agent img_7)"
+        );
         v
     })
 }

@@ -32,6 +32,9 @@ pub struct Args {
     /// Step limit of an episode.
     #[arg(long, default_value_t = 128)]
     pub max_steps: usize,
+    /// Ablation "w/o dual-stage" (orion only): finish on arrival, no scripted moves.
+    #[arg(long)]
+    pub single_stage: bool,
     /// Use the reference's conflict rules (swaps allowed, finished agents do not block).
     #[arg(long)]
     pub reference_conflicts: bool,
@@ -48,7 +51,13 @@ pub struct Args {
 
 pub fn run(args: Args) -> anyhow::Result<()> {
     let pairs = map_pairs(&args.prior_dir, &args.truth_dir, args.maps.as_deref())?;
-    let spec = PlannerSpec::new(&args.planner, args.weights.as_deref())?;
+    let mut spec = PlannerSpec::new(&args.planner, args.weights.as_deref())?;
+    if args.single_stage {
+        if spec.name != "orion" {
+            return Err(crate::error::InputError::new("--single-stage", "applies to --planner orion only").into());
+        }
+        spec.single_stage = true;
+    }
     let conflicts = if args.reference_conflicts { ConflictRules::reference() } else { ConflictRules::default() };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(args.threads.unwrap_or(0)).build()?;
     let bar = indicatif::ProgressBar::new(pairs.len() as u64);
@@ -78,7 +87,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         episodes.push(r?);
     }
     let wall = started.elapsed().as_secs_f64();
-    let summary = Summary::of(&args.planner, args.agents, &episodes);
+    let label = if args.single_stage { format!("{}-single-stage", args.planner) } else { args.planner.clone() };
+    let summary = Summary::of(&label, args.agents, &episodes);
     println!("{}", Summary::table_header());
     println!("{}", summary.table_row());
     println!(

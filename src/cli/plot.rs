@@ -160,7 +160,11 @@ where
         "success rate",
         c.rounds,
         (0.0, 1.05),
-        &[("held-out maps (learner)", &c.held, BLUE), ("rollouts (mix)", &c.rollout, RGBColor(150, 150, 150)), ("train accuracy", &c.acc, GREEN)],
+        &[
+            ("held-out maps (learner)", &c.held, BLUE),
+            ("rollouts (mix)", &c.rollout, RGBColor(150, 150, 150)),
+            ("train accuracy", &c.acc, GREEN),
+        ],
         c.greedy_success.map(|g| ("greedy, held-out", g, RED)),
     )?;
     let mmax = c.held_makespan.iter().map(|p| p.1).chain(c.greedy_makespan).fold(1.0, f64::max) * 1.15;

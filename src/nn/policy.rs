@@ -114,6 +114,18 @@ impl PolicyNet {
         Self::from_state_dict(&sd, path)
     }
 
+    /// The weights shipped in the repository (`weights/orion.safetensors`, trained by
+    /// `orion-sim train`; see weights/README.md), embedded in the binary: the default of the
+    /// `orion` planner.
+    pub fn shipped() -> InputResult<PolicyNet> {
+        static BYTES: &[u8] = include_bytes!("../../weights/orion.safetensors");
+        let path = Path::new("weights/orion.safetensors (embedded)");
+        let tensors = candle_core::safetensors::load_buffer(BYTES, &Device::Cpu)
+            .map_err(|e| InputError::new(path, format!("not a readable safetensors file: {e}")))?;
+        let sd = StateDict { tensors, entry: None, format: super::weights::CheckpointFormat::Safetensors };
+        Self::from_state_dict(&sd, path)
+    }
+
     /// Build from an already read state_dict; `path` only names the file in errors.
     pub fn from_state_dict(sd: &StateDict, path: &Path) -> InputResult<PolicyNet> {
         sd.check(&Self::specs(), IGNORED_PREFIXES)

@@ -9,11 +9,18 @@ use std::sync::Arc;
 #[derive(Clone, Debug)]
 pub struct OrionPlanner {
     net: Arc<PolicyNet>,
+    rules: StageRules,
 }
 
 impl OrionPlanner {
     pub fn new(net: Arc<PolicyNet>) -> Self {
-        OrionPlanner { net }
+        OrionPlanner { net, rules: StageRules::ReferenceDualStage }
+    }
+
+    /// The "w/o dual-stage" ablation: the network decides until arrival, an agent is finished
+    /// on reaching its target, and there are no scripted moves.
+    pub fn single_stage(net: Arc<PolicyNet>) -> Self {
+        OrionPlanner { net, rules: StageRules::SingleStage }
     }
 }
 
@@ -22,7 +29,7 @@ impl Planner for OrionPlanner {
         "orion"
     }
     fn rules(&self) -> StageRules {
-        StageRules::ReferenceDualStage
+        self.rules
     }
     fn needs_observations(&self) -> bool {
         true

@@ -18,18 +18,23 @@ pub const PLANNER_NAMES: &[&str] = &["greedy", "optimistic", "orion", "eecbs", "
 pub struct PlannerSpec {
     pub name: String,
     net: Option<Arc<PolicyNet>>,
+    /// `orion` without the dual stage (the paper's "w/o dual-stage" ablation).
+    pub single_stage: bool,
 }
 
 impl PlannerSpec {
     /// Checks the name and loads the weights a network planner needs.
     pub fn new(name: &str, weights: Option<&Path>) -> InputResult<Self> {
         match name {
-            "greedy" | "optimistic" | "eecbs" | "lns2" | "pibt" => Ok(PlannerSpec { name: name.into(), net: None }),
+            "greedy" | "optimistic" | "eecbs" | "lns2" | "pibt" => {
+                Ok(PlannerSpec { name: name.into(), net: None, single_stage: false })
+            }
             "orion" => {
-                let w = weights.ok_or_else(|| {
-                    InputError::new("--weights", "the orion planner needs --weights FILE (.pth or .safetensors)")
-                })?;
-                Ok(PlannerSpec { name: name.into(), net: Some(Arc::new(PolicyNet::load(w)?)) })
+                let net = match weights {
+                    Some(w) => PolicyNet::load(w)?,
+                    None => PolicyNet::shipped()?,
+                };
+                Ok(PlannerSpec { name: name.into(), net: Some(Arc::new(net)), single_stage: false })
             }
             other => Err(InputError::new(
                 "--planner",
@@ -45,7 +50,14 @@ impl PlannerSpec {
 
     pub fn build(&self) -> Box<dyn Planner> {
         match self.name.as_str() {
-            "orion" => Box::new(OrionPlanner::new(self.net.clone().expect("orion spec holds weights"))),
+            "orion" => {
+                let net = self.net.clone().expect("orion spec holds weights");
+                if self.single_stage {
+                    Box::new(OrionPlanner::single_stage(net))
+                } else {
+                    Box::new(OrionPlanner::new(net))
+                }
+            }
             "eecbs" => Box::new(MapfReplanner::new("eecbs", Solver::Eecbs)),
             "lns2" => Box::new(MapfReplanner::new("lns2", Solver::Lns2)),
             "pibt" => Box::new(MapfReplanner::new("pibt", Solver::Pibt)),

@@ -10,7 +10,7 @@
 //! decision_timeout = 20.0                     # s: replan when a waypoint takes longer
 //! [planner]
 //! name = "greedy"                             # one of KNOWN_PLANNERS
-//! weights = "../weights/orion.safetensors"    # optional; required by "orion"
+//! weights = "../weights/orion.safetensors"    # optional; "orion" defaults to the shipped weights
 //! [rates]
 //! physics_hz = 50.0                           # >= 50
 //! lidar_hz = 10.0                             # optional: default the URDF's update_rate
@@ -45,7 +45,7 @@ use serde::Deserialize;
 use std::path::{Path, PathBuf};
 
 /// Planner names a scenario may ask for.
-pub const KNOWN_PLANNERS: &[&str] = &["orion", "greedy", "eecbs", "lns2", "pibt", "prioritized"];
+pub const KNOWN_PLANNERS: &[&str] = &["orion", "greedy", "optimistic", "eecbs", "lns2", "pibt", "prioritized"];
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -221,9 +221,6 @@ impl Scenario {
         }
         let weights = match &f.planner.weights {
             Some(w) => Some(existing(path, "planner.weights", w)?),
-            None if f.planner.name == "orion" => {
-                return Err(InputError::new(path, "planner.weights: required for planner \"orion\""));
-            }
             None => None,
         };
         let rates = f.rates.as_ref();
