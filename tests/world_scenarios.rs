@@ -63,8 +63,9 @@ fn errors_name_the_file_and_the_field() {
     assert!(e.starts_with("x.toml: world: file not found"), "{e}");
     let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("greedy", "magic")));
     assert!(e.starts_with("x.toml: planner.name: unknown planner \"magic\""), "{e}");
-    let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("greedy", "orion")));
-    assert!(e.starts_with("x.toml: planner.weights: required"), "{e}");
+    // `orion` without `weights` uses the shipped weights; a named weights file must exist.
+    let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("\"greedy\"", "\"orion\"\nweights = \"none.safetensors\"")));
+    assert!(e.starts_with("x.toml: planner.weights: file not found"), "{e}");
     let e = error_of(&format!("{}{ROBOT0}", HEAD.replace("time_limit = 60.0", "time_limit = -1.0")));
     assert!(e.starts_with("x.toml: time_limit: must be a positive number"), "{e}");
     let e = error_of(&format!("{HEAD}[rates]\nphysics_hz = 20.0\n{ROBOT0}"));
