@@ -5,17 +5,12 @@ use orion_sim::episode::{EpisodeConfig, GraphEpisode};
 use orion_sim::graph::{node_coords, NodeKey};
 use orion_sim::map::load_orion_pair;
 use orion_sim::planner::{GreedyPlanner, OptimisticPlanner, Planner};
-use std::path::{Path, PathBuf};
+mod nn_common;
+
+use std::path::PathBuf;
 
 fn shared() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for up in ["..", "../.."] {
-        let p = root.join(up).join("shared/data/orion-maps");
-        if p.is_dir() {
-            return p;
-        }
-    }
-    panic!("shared/data/orion-maps not found");
+    nn_common::orion_maps()
 }
 
 fn edge_len(a: NodeKey, b: NodeKey) -> f64 {

@@ -111,10 +111,7 @@ fn python_ready() -> Result<(), String> {
 #[test]
 fn python_readers_open_the_recordings() {
     if let Err(why) = python_ready() {
-        let msg = format!("Python reader tests need `pip install -r .ci/requirements.txt` ({why})");
-        assert!(std::env::var_os("CI").is_none(), "{msg}");
-        eprintln!("SKIPPED: {msg}");
-        return;
+        panic!("Python reader tests need `pip install -r .ci/requirements.txt` ({why})");
     }
     let dir = std::env::temp_dir().join(format!("orion_record_py_{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);

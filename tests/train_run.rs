@@ -1,5 +1,7 @@
 //! `orion-sim train`: exact resume, thread-count independence, checkpoint loading, bad input.
 
+mod nn_common;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
@@ -7,14 +9,7 @@ use orion_sim::nn::{read_state_dict, PolicyNet};
 use orion_sim::train::{Budget, TrainConfig, Trainer, CHECKPOINT, POLICY};
 
 fn shared() -> PathBuf {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for up in ["..", "../.."] {
-        let p = root.join(up).join("shared/data/orion-maps");
-        if p.is_dir() {
-            return p;
-        }
-    }
-    panic!("shared/data/orion-maps not found");
+    nn_common::orion_maps()
 }
 
 /// A tiny run: short episodes on training maps, a few gradient steps per round.

@@ -21,6 +21,7 @@ pub use lattice::{
     K_SIZE, NODE_RESOLUTION,
 };
 pub use quadtree::QuadOrder;
+pub(crate) use search::MinItem;
 pub use search::{
     dijkstra, dijkstra_ties, dijkstra_until, py_tuple_hash, python_set_slots, round2, ucs_path, DijkstraResult,
     TieBreak, UNREACHED,

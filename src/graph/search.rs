@@ -26,8 +26,9 @@ fn edge_len(a: NodeKey, b: NodeKey) -> f64 {
     (dx * dx + dy * dy).sqrt()
 }
 
+/// A min-heap entry (distance, node); ties by node key. Shared by the planners' searches.
 #[derive(PartialEq)]
-struct MinItem(f64, NodeKey);
+pub(crate) struct MinItem(pub f64, pub NodeKey);
 impl Eq for MinItem {}
 impl PartialOrd for MinItem {
     fn partial_cmp(&self, o: &Self) -> Option<Ordering> {

@@ -21,6 +21,15 @@ pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: 
         .unwrap_or(from)
 }
 
+/// The greedy planner's move for one agent: the first node of the belief shortest path to
+/// `belief_goal`, or `from` (wait) when there is none.
+pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
+    let order = view.combined.ordered();
+    let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
+    let goal = belief_goal(&order, &tree, from, to);
+    tree.path_to(goal).first().copied().unwrap_or(from)
+}
+
 /// Every agent follows its shortest path to its target on the combined graph (the current
 /// belief), replanned at every decision, with no cooperation. When the belief has no path to
 /// the target (the true route runs through space the prior believes blocked), the agent heads
@@ -37,15 +46,6 @@ impl Planner for GreedyPlanner {
         StageRules::SingleStage
     }
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
-        let order = view.combined.ordered();
-        Ok(agents
-            .iter()
-            .map(|&a| {
-                let (from, to) = (view.positions[a], view.targets[a]);
-                let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
-                let goal = belief_goal(&order, &tree, from, to);
-                Decision::goto(tree.path_to(goal).first().copied().unwrap_or(from))
-            })
-            .collect())
+        Ok(agents.iter().map(|&a| Decision::goto(greedy_step(view, view.positions[a], view.targets[a]))).collect())
     }
 }

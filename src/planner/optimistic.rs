@@ -1,11 +1,10 @@
-use std::cmp::Ordering;
 use std::collections::BinaryHeap;
 
 use rustc_hash::FxHashMap as HashMap;
 
-use super::greedy::belief_goal;
+use super::greedy::greedy_step;
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::{dijkstra, node_coords, NodeKey};
+use crate::graph::{node_coords, MinItem, NodeKey};
 
 /// Extra cost factor of an edge that only the freespace assumption allows (see
 /// [`OptimisticPlanner`]): such an edge costs `(1 + UNVERIFIED_PENALTY)` × its length.
@@ -14,20 +13,6 @@ pub const UNVERIFIED_PENALTY: f64 = 1.0;
 fn len(a: NodeKey, b: NodeKey) -> f64 {
     let (p, q) = (node_coords(a), node_coords(b));
     ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt()
-}
-
-#[derive(PartialEq)]
-struct Item(f64, NodeKey);
-impl Eq for Item {}
-impl PartialOrd for Item {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for Item {
-    fn cmp(&self, o: &Self) -> Ordering {
-        o.0.total_cmp(&self.0).then_with(|| o.1.cmp(&self.1))
-    }
 }
 
 /// Replanning under the freespace assumption (the navigation use of D* Lite): space that the
@@ -51,8 +36,8 @@ fn distances(view: &TeamView, target: NodeKey, blocked: &[NodeKey]) -> HashMap<N
     let mut dist: HashMap<NodeKey, f64> = HashMap::default();
     let mut heap = BinaryHeap::new();
     dist.insert(target, 0.0);
-    heap.push(Item(0.0, target));
-    while let Some(Item(d, k)) = heap.pop() {
+    heap.push(MinItem(0.0, target));
+    while let Some(MinItem(d, k)) = heap.pop() {
         if d > dist[&k] {
             continue;
         }
@@ -65,7 +50,7 @@ fn distances(view: &TeamView, target: NodeKey, blocked: &[NodeKey]) -> HashMap<N
             let nd = d + factor * len(k, m);
             if dist.get(&m).is_none_or(|&old| nd < old) {
                 dist.insert(m, nd);
-                heap.push(Item(nd, m));
+                heap.push(MinItem(nd, m));
             }
         };
         for &m in belief {
@@ -107,12 +92,7 @@ impl Planner for OptimisticPlanner {
                 .min_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
             let next = match best {
                 Some((_, q)) => q,
-                None => {
-                    let order = view.combined.ordered();
-                    let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
-                    let goal = belief_goal(&order, &tree, from, to);
-                    tree.path_to(goal).first().copied().unwrap_or(from)
-                }
+                None => greedy_step(view, from, to),
             };
             out.push(Decision::goto(next));
         }

@@ -15,3 +15,15 @@ pub fn fixtures() -> PathBuf {
     }
     panic!("shared/fixtures/orion-reference not found next to {}", root.display());
 }
+
+/// The ORION map pairs in `../shared/data/orion-maps` (main checkout or a worktree).
+pub fn orion_maps() -> PathBuf {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    for up in ["..", "../.."] {
+        let p = root.join(up).join("shared/data/orion-maps");
+        if p.is_dir() {
+            return p;
+        }
+    }
+    panic!("shared/data/orion-maps not found next to {}", root.display());
+}
