@@ -21,6 +21,11 @@
 //! grad_steps = 30             # gradient steps per round
 //! batch = 16                  # samples per gradient step
 //! lr = 1e-4                   # Adam learning rate (1e-3 saturates the pointer: see Params::init)
+//! lr_half_life = 0            # rounds per halving of the learning rate (0 = constant) …
+//! lr_decay_from = 0           # … counted from this round …
+//! lr_min = 1e-5               # … and never below this
+//! ema = 0.0                   # per-step decay of a weight average (0 = off); when on, the
+//!                             # average is the run's policy: rollouts, curves, policy.safetensors
 //! clip = 100.0                # global gradient-norm clip
 //! termination_weight = 0.05   # weight of the termination-head loss
 //!
@@ -74,6 +79,10 @@ pub struct DaggerConfig {
     pub grad_steps: usize,
     pub batch: usize,
     pub lr: f64,
+    pub lr_half_life: usize,
+    pub lr_decay_from: usize,
+    pub lr_min: f64,
+    pub ema: f64,
     pub clip: f64,
     pub termination_weight: f64,
 }
@@ -91,6 +100,10 @@ impl Default for DaggerConfig {
             grad_steps: 30,
             batch: 16,
             lr: 1e-4,
+            lr_half_life: 0,
+            lr_decay_from: 0,
+            lr_min: 1e-5,
+            ema: 0.0,
             clip: 100.0,
             termination_weight: 0.05,
         }
@@ -101,6 +114,16 @@ impl DaggerConfig {
     /// β of round `i`.
     pub fn beta(&self, i: usize) -> f64 {
         (self.beta0 * self.beta_decay.powi(i as i32)).max(self.beta_min)
+    }
+
+    /// The learning rate of round `i`: `lr`, halved every `lr_half_life` rounds after
+    /// `lr_decay_from`, never below `lr_min` (nor above `lr`).
+    pub fn lr_at(&self, i: usize) -> f64 {
+        if self.lr_half_life == 0 || i <= self.lr_decay_from {
+            return self.lr;
+        }
+        let halvings = (i - self.lr_decay_from) as f64 / self.lr_half_life as f64;
+        (self.lr * 0.5f64.powf(halvings)).max(self.lr_min.min(self.lr))
     }
 }
 
@@ -212,6 +235,15 @@ impl TrainConfig {
         }
         if !(d.lr.is_finite() && d.lr > 0.0 && d.lr < 1.0) {
             return bad("dagger.lr", format!("must be in (0, 1), got {}", d.lr));
+        }
+        if !(d.lr_min.is_finite() && d.lr_min > 0.0 && d.lr_min < 1.0) {
+            return bad("dagger.lr_min", format!("must be in (0, 1), got {}", d.lr_min));
+        }
+        if d.lr_half_life > 1_000_000 {
+            return bad("dagger.lr_half_life", format!("{} is absurd", d.lr_half_life));
+        }
+        if !(d.ema.is_finite() && (0.0..1.0).contains(&d.ema)) {
+            return bad("dagger.ema", format!("must be within [0, 1), got {}", d.ema));
         }
         if !(d.clip.is_finite() && d.clip > 0.0) {
             return bad("dagger.clip", format!("must be a positive number, got {}", d.clip));

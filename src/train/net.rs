@@ -130,6 +130,24 @@ impl Params {
             .ok_or_else(|| candle_core::Error::Msg(format!("parameter {name} missing")))
     }
 
+    /// Independent copies of every parameter.
+    pub fn deep_copy(&self) -> Result<Params> {
+        let mut vars = BTreeMap::new();
+        for (k, v) in &self.vars {
+            vars.insert(k.clone(), Var::from_tensor(&v.as_tensor().copy()?)?);
+        }
+        Ok(Params { vars })
+    }
+
+    /// Moves every parameter towards `other`'s: `self ← decay·self + (1 − decay)·other`.
+    pub fn blend(&self, other: &Params, decay: f64) -> Result<()> {
+        for (k, v) in &self.vars {
+            let o = other.get(k)?;
+            v.set(&((v.as_tensor().detach() * decay)? + (o.detach() * (1.0 - decay))?)?)?;
+        }
+        Ok(())
+    }
+
     pub fn parameter_count(&self) -> usize {
         self.vars.values().map(|v| v.elem_count()).sum()
     }

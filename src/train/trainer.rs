@@ -79,6 +79,8 @@ pub struct Trainer {
     pub out: PathBuf,
     pub params: Params,
     pub adam: Adam,
+    /// The weight average (`dagger.ema` > 0): the run's policy when present.
+    pub ema: Option<Params>,
     pub dataset: VecDeque<Sample>,
     pub state: TrainState,
     train_maps: Vec<(PathBuf, PathBuf)>,
@@ -142,6 +144,7 @@ impl Trainer {
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
         let params = Params::init(cfg.seed)?;
         let adam = Adam::new(cfg.dagger.lr, &params.vars)?;
+        let ema = if cfg.dagger.ema > 0.0 { Some(params.deep_copy()?) } else { None };
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
         fs::write(out.join(METRICS), "")?;
         Ok(Trainer {
@@ -149,6 +152,7 @@ impl Trainer {
             out: out.to_path_buf(),
             params,
             adam,
+            ema,
             dataset: VecDeque::new(),
             state: TrainState::default(),
             train_maps,
@@ -157,8 +161,12 @@ impl Trainer {
         })
     }
 
-    /// Continues the run in `out`. `cfg` must equal the run's config except for
-    /// `dagger.iterations` (a run may be extended).
+    /// Continues the run in `out`. The data fields (seed, map folders, team sizes, held-out
+    /// count, step limit) must equal the run's; the `[dagger]`, `[eval]` and `[checkpoint]`
+    /// sections may change (a longer run, a learning-rate decay, a weight average), and a
+    /// change is logged to `metrics.jsonl` as a `config` record at the round it takes effect.
+    /// With the config unchanged, the resumed run computes exactly what the uninterrupted
+    /// one would.
     pub fn resume(cfg: TrainConfig, cfg_path: &Path, out: &Path, threads: usize) -> anyhow::Result<Trainer> {
         let state_path = out.join(STATE);
         let state: TrainState = serde_json::from_str(
@@ -168,20 +176,33 @@ impl Trainer {
         .map_err(|e| InputError::new(&state_path, format!("unreadable run state: {e}")))?;
         let saved: TrainConfig = serde_json::from_str(&fs::read_to_string(out.join(CONFIG))?)
             .map_err(|e| InputError::new(out.join(CONFIG), format!("unreadable: {e}")))?;
-        let mut a = saved.clone();
-        let mut b = cfg.clone();
-        a.dagger.iterations = 0;
-        b.dagger.iterations = 0;
-        if a != b {
+        let data_fields = |c: &TrainConfig| {
+            let mut c = c.clone();
+            c.dagger = Default::default();
+            c.eval = Default::default();
+            c.checkpoint = Default::default();
+            c
+        };
+        if data_fields(&saved) != data_fields(&cfg) {
             return Err(InputError::new(
                 cfg_path,
-                format!("differs from the config of the run in {} (only dagger.iterations may change)", out.display()),
+                format!(
+                    "differs from the config of the run in {} in a data field (seed, prior_dir, truth_dir, \
+                     agents, held_out, max_steps); only [dagger], [eval] and [checkpoint] may change",
+                    out.display()
+                ),
             )
             .into());
         }
+        let changed = saved.dagger != cfg.dagger || saved.eval != cfg.eval || saved.checkpoint != cfg.checkpoint;
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
         let ck = out.join(CHECKPOINT);
-        let (params, adam) = load_checkpoint(&ck, cfg.dagger.lr)?;
+        let (params, adam, ema) = load_checkpoint(&ck, cfg.dagger.lr)?;
+        let ema = match (cfg.dagger.ema > 0.0, ema) {
+            (true, Some(e)) => Some(e),
+            (true, None) => Some(params.deep_copy()?),
+            (false, _) => None,
+        };
         let dataset = read_dataset(&out.join(DATASET))?;
         // Drop metric lines of rounds after the checkpoint (they will be recomputed).
         let mpath = out.join(METRICS);
@@ -193,7 +214,21 @@ impl Trainer {
             .collect();
         fs::write(&mpath, kept.iter().map(|l| format!("{l}\n")).collect::<String>())?;
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
-        Ok(Trainer { cfg, out: out.to_path_buf(), params, adam, dataset, state, train_maps, held_out, threads })
+        let t = Trainer { cfg, out: out.to_path_buf(), params, adam, ema, dataset, state, train_maps, held_out, threads };
+        if changed {
+            t.log(
+                "config",
+                serde_json::json!({
+                    "dagger": t.cfg.dagger, "eval": t.cfg.eval, "checkpoint": t.cfg.checkpoint,
+                }),
+            )?;
+        }
+        Ok(t)
+    }
+
+    /// The run's policy: the weight average when one is kept, else the trained parameters.
+    pub fn policy(&self) -> &Params {
+        self.ema.as_ref().unwrap_or(&self.params)
     }
 
     fn log(&self, kind: &str, values: serde_json::Value) -> anyhow::Result<()> {
@@ -216,7 +251,7 @@ impl Trainer {
         if self.state.round == 0 && self.cfg.eval.every > 0 {
             let greedy = self.evaluate(&pool, None)?;
             self.log("eval_greedy", summary_json(&greedy))?;
-            let e = self.evaluate(&pool, Some(Arc::new(self.params.inference_net()?)))?;
+            let e = self.evaluate(&pool, Some(Arc::new(self.policy().inference_net()?)))?;
             self.log("eval", summary_json(&e))?;
         }
         let mut done_here = 0;
@@ -251,7 +286,7 @@ impl Trainer {
                     "rollout_success": succ,
                     "rollout_agreement": stats.agree as f64 / stats.learner_evaluated.max(1) as f64,
                     "dataset": self.dataset.len(), "decisions": stats.decisions,
-                    "rollout_s": t_roll, "train_s": t_train,
+                    "rollout_s": t_roll, "train_s": t_train, "lr": self.adam.lr,
                 }),
             )?;
             let eps = self.state.episodes as f64 / (wall0 + started.elapsed().as_secs_f64()).max(1e-9);
@@ -266,7 +301,7 @@ impl Trainer {
             ));
             let last = self.state.round == self.cfg.dagger.iterations;
             if self.cfg.eval.every > 0 && (self.state.round % self.cfg.eval.every == 0 || last) {
-                let e = self.evaluate(&pool, Some(Arc::new(self.params.inference_net()?)))?;
+                let e = self.evaluate(&pool, Some(Arc::new(self.policy().inference_net()?)))?;
                 self.log("eval", summary_json(&e))?;
             }
             if self.cfg.checkpoint.every > 0 && self.state.round % self.cfg.checkpoint.every == 0 && !last {
@@ -282,7 +317,7 @@ impl Trainer {
     fn rollouts(&mut self, pool: &rayon::ThreadPool) -> anyhow::Result<(Vec<EpisodeResult>, MixStats)> {
         let round = self.state.round;
         let beta = self.cfg.dagger.beta(round);
-        let net = if beta < 1.0 { Some(Arc::new(self.params.inference_net()?)) } else { None };
+        let net = if beta < 1.0 { Some(Arc::new(self.policy().inference_net()?)) } else { None };
         let n = self.cfg.dagger.episodes_per_iteration;
         let cfg = &self.cfg;
         let maps = &self.train_maps;
@@ -335,6 +370,7 @@ impl Trainer {
             return Ok((0.0, 0.0, 0.0));
         }
         let (mut ce_sum, mut bce_sum, mut acc_sum) = (0.0, 0.0, 0.0);
+        self.adam.lr = d.lr_at(self.state.round);
         for g in 0..d.grad_steps {
             let mut rng = stream_rng(self.cfg.seed, (self.state.round * 100_000 + g) as u64, "dagger-batch");
             let idx = sample_indices(&mut rng, self.dataset.len(), b).into_vec();
@@ -382,6 +418,9 @@ impl Trainer {
                 grads.correct += p.correct;
             }
             self.adam.step(&self.params.vars, &grads.grads, Some(d.clip))?;
+            if let Some(ema) = &self.ema {
+                ema.blend(&self.params, d.ema)?;
+            }
             ce_sum += grads.ce;
             bce_sum += grads.bce;
             acc_sum += grads.correct as f64 / b as f64;
@@ -421,8 +460,8 @@ impl Trainer {
     /// Writes the checkpoint, the bare policy, the dataset and (last, as the commit point)
     /// the run state.
     pub fn save(&self) -> anyhow::Result<()> {
-        save_checkpoint(&self.out.join(CHECKPOINT), &self.params, &self.adam, &self.state)?;
-        let sd = self.params.state_dict()?;
+        save_checkpoint(&self.out.join(CHECKPOINT), &self.params, &self.adam, self.ema.as_ref(), &self.state)?;
+        let sd = self.policy().state_dict()?;
         let tmp = self.out.join("policy.tmp");
         candle_core::safetensors::save(&sd.tensors, &tmp)?;
         fs::rename(&tmp, self.out.join(POLICY))?;
@@ -451,9 +490,21 @@ fn summary_json(eps: &[EpisodeResult]) -> serde_json::Value {
 
 /// Checkpoint layout (one safetensors file): `policy_model.<name>`,
 /// `policy_optimizer.exp_avg.<name>`, `policy_optimizer.exp_avg_sq.<name>`,
-/// `policy_optimizer.step`, `episode` — the reference's checkpoint entries, flattened.
-pub fn save_checkpoint(path: &Path, p: &Params, adam: &Adam, st: &TrainState) -> anyhow::Result<()> {
+/// `policy_optimizer.step`, `episode` — the reference's checkpoint entries, flattened — plus
+/// `policy_ema.<name>` when a weight average is kept.
+pub fn save_checkpoint(
+    path: &Path,
+    p: &Params,
+    adam: &Adam,
+    ema: Option<&Params>,
+    st: &TrainState,
+) -> anyhow::Result<()> {
     let mut t = std::collections::HashMap::new();
+    if let Some(e) = ema {
+        for (k, v) in &e.vars {
+            t.insert(format!("policy_ema.{k}"), v.as_tensor().copy()?);
+        }
+    }
     for (k, v) in &p.vars {
         t.insert(format!("policy_model.{k}"), v.as_tensor().copy()?);
         let (m, s) = &adam.moments[k];
@@ -468,9 +519,14 @@ pub fn save_checkpoint(path: &Path, p: &Params, adam: &Adam, st: &TrainState) ->
     Ok(())
 }
 
-pub fn load_checkpoint(path: &Path, lr: f64) -> anyhow::Result<(Params, Adam)> {
+/// The parameters, the optimiser and the weight average (when the checkpoint has one).
+pub fn load_checkpoint(path: &Path, lr: f64) -> anyhow::Result<(Params, Adam, Option<Params>)> {
     let sd = crate::nn::read_state_dict(path, Some("policy_model"))?;
     let params = Params::from_state_dict(&sd, path)?;
+    let ema = match crate::nn::read_state_dict(path, Some("policy_ema")) {
+        Ok(e) if e.entry.as_deref() == Some("policy_ema") => Some(Params::from_state_dict(&e, path)?),
+        _ => None,
+    };
     let all = candle_core::safetensors::load(path, &Device::Cpu)
         .map_err(|e| InputError::new(path, format!("unreadable checkpoint: {e}")))?;
     let mut adam = Adam::new(lr, &params.vars)?;
@@ -487,7 +543,7 @@ pub fn load_checkpoint(path: &Path, lr: f64) -> anyhow::Result<(Params, Adam)> {
         .to_dtype(DType::I64)?
         .to_vec1::<i64>()?[0];
     adam.step = step as u64;
-    Ok((params, adam))
+    Ok((params, adam, ema))
 }
 
 fn write_dataset(path: &Path, d: &VecDeque<Sample>) -> anyhow::Result<()> {
