@@ -22,7 +22,7 @@ fn open_world(shelves: Vec<Rect>) -> World {
         shelves,
         obstacles: vec![],
         start_areas: vec![],
-        prior_changes: None,
+        prior_changes: None, notes: vec![],
     }
 }
 

@@ -19,7 +19,7 @@ fn world(shelves: Vec<Rect>) -> World {
         shelves,
         obstacles: vec![],
         start_areas: vec![],
-        prior_changes: None,
+        prior_changes: None, notes: vec![],
     }
 }
 

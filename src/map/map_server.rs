@@ -4,62 +4,71 @@
 
 use super::grid::{codes, Grid, MapInfo};
 use crate::error::{InputError, InputResult};
-use std::collections::HashMap;
 use std::path::Path;
 
-/// Loads a map_server YAML (and the image it names, relative to the YAML).
+/// The map_server YAML fields (other keys, which some tools add, are ignored).
+#[derive(serde::Deserialize)]
+struct MapYaml {
+    image: Option<String>,
+    resolution: Option<serde_yaml_ng::Value>,
+    origin: Option<serde_yaml_ng::Value>,
+    negate: Option<serde_yaml_ng::Value>,
+    occupied_thresh: Option<serde_yaml_ng::Value>,
+    free_thresh: Option<serde_yaml_ng::Value>,
+    mode: Option<String>,
+}
+
+/// Loads a map_server YAML (and the image it names, relative to the YAML). The YAML is read
+/// by a YAML parser, so quoted paths, flow or block lists and comments all work; the image
+/// is a PGM (P5/P2) or a PNG (grey, grey+alpha, RGB or RGBA: the mean of the colour channels,
+/// as map_server takes it).
 pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
     let text =
         std::fs::read_to_string(yaml_path).map_err(|e| InputError::new(yaml_path, format!("cannot read: {e}")))?;
-    let mut fields = HashMap::new();
-    for (lineno, line) in text.lines().enumerate() {
-        let line = line.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
-        let Some((k, v)) = line.split_once(':') else {
-            return Err(InputError::new(yaml_path, format!("line {}: expected `key: value`", lineno + 1)));
-        };
-        fields.insert(k.trim().to_string(), v.trim().trim_matches(|c| c == '"' || c == '\'').to_string());
-    }
-    let get = |k: &str| fields.get(k).ok_or_else(|| InputError::new(yaml_path, format!("missing field `{k}`")));
-    let num = |k: &str| -> InputResult<f64> {
-        let v = get(k)?;
-        v.parse::<f64>()
-            .ok()
+    let y: MapYaml = serde_yaml_ng::from_str(&text).map_err(|e| {
+        let at = e.location().map(|l| format!("line {}: ", l.line())).unwrap_or_default();
+        InputError::new(yaml_path, format!("{at}not a map_server YAML: {}", e.to_string().lines().next().unwrap_or("")))
+    })?;
+    let missing = |k: &str| InputError::new(yaml_path, format!("missing field `{k}`"));
+    let num_of = |k: &str, v: &Option<serde_yaml_ng::Value>| -> InputResult<f64> {
+        let v = v.as_ref().ok_or_else(|| missing(k))?;
+        v.as_f64()
             .filter(|x| x.is_finite())
-            .ok_or_else(|| InputError::new(yaml_path, format!("field `{k}`: `{v}` is not a number")))
+            .ok_or_else(|| InputError::new(yaml_path, format!("field `{k}`: `{}` is not a number", show(v))))
     };
-    let image = get("image")?.clone();
-    let resolution = num("resolution")?;
+    let image = y.image.clone().ok_or_else(|| missing("image"))?;
+    let resolution = num_of("resolution", &y.resolution)?;
     if resolution <= 0.0 {
         return Err(InputError::new(yaml_path, "field `resolution`: must be positive"));
     }
-    let origin_text = get("origin")?;
-    let origin: Vec<f64> = origin_text
-        .trim_start_matches('[')
-        .trim_end_matches(']')
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| InputError::new(yaml_path, format!("field `origin`: `{origin_text}` is not [x, y, yaw]")))?;
-    if origin.len() != 3 {
-        return Err(InputError::new(yaml_path, "field `origin`: expected [x, y, yaw]"));
-    }
+    let origin_v = y.origin.as_ref().ok_or_else(|| missing("origin"))?;
+    let origin: Vec<f64> = origin_v
+        .as_sequence()
+        .map(|s| s.iter().map(|v| v.as_f64()).collect::<Option<Vec<f64>>>())
+        .unwrap_or(None)
+        .filter(|o| o.len() == 3)
+        .ok_or_else(|| {
+            InputError::new(yaml_path, format!("field `origin`: `{}` is not [x, y, yaw]", show(origin_v)))
+        })?;
     if !origin.iter().all(|v| v.is_finite() && v.abs() <= 1e7) {
         return Err(InputError::new(
             yaml_path,
-            format!("field `origin`: `{origin_text}` must be finite numbers within ±1e7 m"),
+            format!("field `origin`: `{}` must be finite numbers within ±1e7 m", show(origin_v)),
         ));
     }
-    let negate =
-        get("negate")?.parse::<i64>().map_err(|_| InputError::new(yaml_path, "field `negate`: expected 0 or 1"))?;
-    let occ = num("occupied_thresh")?;
-    let free = num("free_thresh")?;
+    let negate_v = y.negate.as_ref().ok_or_else(|| missing("negate"))?;
+    let negate = match negate_v {
+        serde_yaml_ng::Value::Bool(b) => *b as i64,
+        v => v.as_i64().filter(|n| *n == 0 || *n == 1).ok_or_else(|| {
+            InputError::new(yaml_path, format!("field `negate`: expected 0 or 1, got `{}`", show(v)))
+        })?,
+    };
+    let occ = num_of("occupied_thresh", &y.occupied_thresh)?;
+    let free = num_of("free_thresh", &y.free_thresh)?;
     if !(0.0..=1.0).contains(&occ) || !(0.0..=1.0).contains(&free) || free > occ {
         return Err(InputError::new(yaml_path, "fields `free_thresh`/`occupied_thresh`: need 0 ≤ free ≤ occupied ≤ 1"));
     }
-    if let Some(mode) = fields.get("mode") {
+    if let Some(mode) = &y.mode {
         if mode != "trinary" && mode != "scale" {
             return Err(InputError::new(
                 yaml_path,
@@ -68,7 +77,8 @@ pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
         }
     }
     let img_path = yaml_path.parent().unwrap_or(Path::new(".")).join(&image);
-    let (w, h, px) = read_pgm(&img_path)?;
+    let is_png = img_path.extension().is_some_and(|e| e.eq_ignore_ascii_case("png"));
+    let (w, h, px) = if is_png { read_png_grey(&img_path)? } else { read_pgm(&img_path)? };
     let mut grid = Grid::filled(w, h, codes::UNKNOWN);
     for r in 0..h {
         for c in 0..w {
@@ -85,6 +95,46 @@ pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
         }
     }
     Ok(MapInfo { grid, origin_x: origin[0], origin_y: origin[1], cell_size: resolution })
+}
+
+/// A YAML value as the file wrote it, for messages.
+fn show(v: &serde_yaml_ng::Value) -> String {
+    serde_yaml_ng::to_string(v).map(|s| s.trim().replace('\n', " ")).unwrap_or_default()
+}
+
+/// Reads an 8-bit PNG as one grey value per pixel (the mean of the colour channels; alpha
+/// ignored), top row first.
+fn read_png_grey(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
+    let bad = |m: String| InputError::new(path, m);
+    let f = std::fs::File::open(path).map_err(|e| bad(format!("cannot read map image: {e}")))?;
+    let mut dec = png::Decoder::new(std::io::BufReader::new(f));
+    dec.set_transformations(png::Transformations::EXPAND | png::Transformations::STRIP_16);
+    let mut reader = dec.read_info().map_err(|e| bad(format!("not a readable PNG: {e}")))?;
+    let (w, h) = (reader.info().width as usize, reader.info().height as usize);
+    if w.checked_mul(h).is_none_or(|c| c > crate::map::MAX_GRID_CELLS || c == 0) {
+        return Err(bad(format!(
+            "PNG header: {w} × {h} pixels is outside 1..={} cells",
+            crate::map::MAX_GRID_CELLS
+        )));
+    }
+    let size = reader.output_buffer_size().ok_or_else(|| bad("PNG too large".into()))?;
+    let mut buf = vec![0u8; size];
+    let frame = reader.next_frame(&mut buf).map_err(|e| bad(format!("corrupt PNG data: {e}")))?;
+    let (ct, _) = reader.output_color_type();
+    let ch = ct.samples();
+    let colour = match ct {
+        png::ColorType::Grayscale | png::ColorType::GrayscaleAlpha => 1,
+        _ => 3,
+    };
+    let line = frame.line_size;
+    let mut out = Vec::with_capacity(w * h);
+    for r in 0..h {
+        for c in 0..w {
+            let px = &buf[r * line + c * ch..r * line + c * ch + colour];
+            out.push((px.iter().map(|&v| v as u32).sum::<u32>() / colour as u32) as u8);
+        }
+    }
+    Ok((w, h, out))
 }
 
 /// Reads a binary (P5) or ASCII (P2) PGM with maxval ≤ 255.

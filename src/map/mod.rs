@@ -1,12 +1,14 @@
 //! Occupancy grids with the reference cell codes, their loaders (ORION PNG pairs, ROS
 //! map_server PGM+YAML) and the reference's 4-connected ray walk.
 
+mod compare;
 mod grid;
 mod map_server;
 mod orion;
 mod pyfloat;
 mod raywalk;
 
+pub use compare::{compare, compare_registered, Agreement};
 pub use grid::{codes, Grid, MapInfo, MAX_GRID_CELLS};
 pub use map_server::load_map_server;
 pub use orion::{load_orion_pair, read_grey_png, write_grey_png, OrionPair};

@@ -43,6 +43,20 @@
 //! truth = "orion/maps_GT_test_new_3/img_0.png"      # relative to this file
 //! prior = "orion/maps_priori_test_new_3/img_0.png"  # map_server: optional, default the truth
 //! ```
+//! A world can also come from Gazebo SDF worlds (no `bounds`, shelves, obstacles, start
+//! areas or `[prior]` then either): every collision's part inside the height band is
+//! rasterised (see [`super::sdf`]) and the occupied cells become rectangles, as for `[grid]`.
+//!
+//! ```toml
+//! name = "aws_small_warehouse"
+//! [gazebo]
+//! truth = "gazebo/no_roof_small_warehouse.world"  # relative to this file
+//! prior = "gazebo/small_warehouse_before.world"   # optional, default the truth
+//! model_path = ["gazebo/models"]                  # then GZ_SIM_RESOURCE_PATH, GAZEBO_MODEL_PATH
+//! height_band = [0.05, 2.0]                       # m, default [0.05, 2.0]
+//! resolution = 0.05                               # m, default 0.05
+//! ```
+//!
 //! An ORION pair keeps the reference's frame (agent 0's start marker at (0, 0), cell centres
 //! on multiples of 0.4 m), so the 4 m node lattice lies where graph mode puts it.
 
@@ -59,6 +73,7 @@ struct WorldFile {
     walls: Option<bool>,
     bounds: Option<BoundsFile>,
     grid: Option<GridFile>,
+    gazebo: Option<GazeboFile>,
     #[serde(default)]
     shelves: Vec<RectFile>,
     #[serde(default)]
@@ -76,6 +91,17 @@ struct GridFile {
     format: String,
     truth: String,
     prior: Option<String>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GazeboFile {
+    truth: String,
+    prior: Option<String>,
+    #[serde(default)]
+    model_path: Vec<String>,
+    height_band: Option<[f64; 2]>,
+    resolution: Option<f64>,
 }
 
 #[derive(Deserialize)]
@@ -248,6 +274,104 @@ fn world_name(path: &Path, name: &Option<String>) -> String {
     name.clone().unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default())
 }
 
+/// Which of the hand-drawn world's fields `f` sets (not allowed with `[grid]`/`[gazebo]`).
+fn drawn_fields(f: &WorldFile) -> Option<&'static str> {
+    let given = [
+        ("bounds", f.bounds.is_some()),
+        ("shelves", !f.shelves.is_empty()),
+        ("shelf_rows", !f.shelf_rows.is_empty()),
+        ("obstacles", !f.obstacles.is_empty()),
+        ("start_areas", !f.start_areas.is_empty()),
+        ("prior", f.prior.is_some()),
+        ("walls", f.walls.is_some()),
+    ];
+    given.iter().find(|(_, g)| *g).map(|(k, _)| *k)
+}
+
+/// The grids of a `[gazebo]` world, with what the import found.
+pub struct GazeboImport {
+    pub truth: MapInfo,
+    pub prior: MapInfo,
+    pub truth_scene: super::sdf::SdfScene,
+    pub prior_scene: Option<super::sdf::SdfScene>,
+    pub spec: super::sdf::FootprintSpec,
+}
+
+/// Imports the SDF files of a `[gazebo]` table (paths relative to the world file `path`).
+fn import_gazebo(path: &Path, g: &GazeboFile) -> InputResult<GazeboImport> {
+    use super::sdf;
+    let base = path.parent().unwrap_or(Path::new("."));
+    let band = g.height_band.unwrap_or(sdf::DEFAULT_BAND);
+    if !(band[0].is_finite() && band[1].is_finite() && band[0] < band[1] && band[1] - band[0] <= 100.0) {
+        return Err(InputError::new(
+            path,
+            format!("gazebo.height_band: need finite z_min < z_max at most 100 m apart, got {band:?}"),
+        ));
+    }
+    let resolution = g.resolution.unwrap_or(0.05);
+    if !(resolution.is_finite() && (0.01..=1.0).contains(&resolution)) {
+        return Err(InputError::new(path, format!("gazebo.resolution: must be within 0.01..=1 m, got {resolution}")));
+    }
+    let dirs: Vec<std::path::PathBuf> = g.model_path.iter().map(|d| base.join(d)).collect();
+    for (i, d) in dirs.iter().enumerate() {
+        if !d.is_dir() {
+            return Err(InputError::new(path, format!("gazebo.model_path[{i}]: {} is not a folder", d.display())));
+        }
+    }
+    let search = sdf::model_search_path(&dirs);
+    let truth_scene = sdf::load_sdf_world(&base.join(&g.truth), &search)?;
+    let prior_scene = match &g.prior {
+        Some(p) => Some(sdf::load_sdf_world(&base.join(p), &search)?),
+        None => None,
+    };
+    let mut scenes = vec![&truth_scene];
+    if let Some(p) = &prior_scene {
+        scenes.push(p);
+    }
+    let extent = sdf::footprint_extent(&scenes, band).ok_or_else(|| {
+        InputError::new(
+            path,
+            format!("gazebo.truth: no collision geometry lies inside the height band {band:?} m (nothing to drive around)"),
+        )
+    })?;
+    let frame = sdf::grid_frame(extent, resolution, path)?;
+    let spec = sdf::FootprintSpec { band, resolution };
+    let truth = sdf::footprint_grid(&truth_scene, &spec, &frame);
+    let prior = match &prior_scene {
+        Some(p) => sdf::footprint_grid(p, &spec, &frame),
+        None => truth.clone(),
+    };
+    Ok(GazeboImport { truth, prior, truth_scene, prior_scene, spec })
+}
+
+/// The import behind a `[gazebo]` world file (for `orion-sim map`); `None` for other worlds.
+pub fn gazebo_import(path: &Path) -> InputResult<Option<GazeboImport>> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read world file: {e}")))?;
+    let f: WorldFile = toml::from_str(&text).map_err(|e| toml_error(path, &text, &e))?;
+    match &f.gazebo {
+        Some(g) => import_gazebo(path, g).map(Some),
+        None => Ok(None),
+    }
+}
+
+fn gazebo_world(path: &Path, f: &WorldFile, g: &GazeboFile) -> InputResult<World> {
+    if let Some(k) = drawn_fields(f) {
+        return Err(InputError::new(path, format!("{k}: not allowed with [gazebo] (the SDF files define the world)")));
+    }
+    if f.grid.is_some() {
+        return Err(InputError::new(path, "grid: a world takes [grid] or [gazebo], not both"));
+    }
+    let imp = import_gazebo(path, g)?;
+    let mut w = World::from_grids(&imp.truth, &imp.prior);
+    w.name = world_name(path, &f.name);
+    w.notes = imp.truth_scene.warnings.clone();
+    if let Some(p) = &imp.prior_scene {
+        w.notes.extend(p.warnings.iter().cloned());
+    }
+    Ok(w)
+}
+
 /// A world from occupancy grids (the `[grid]` table).
 fn grid_world(path: &Path, f: &WorldFile, g: &GridFile) -> InputResult<World> {
     let given = [
@@ -309,11 +433,14 @@ fn grid_world(path: &Path, f: &WorldFile, g: &GridFile) -> InputResult<World> {
 
 fn parse_world(path: &Path, text: &str) -> InputResult<World> {
     let f: WorldFile = toml::from_str(text).map_err(|e| toml_error(path, text, &e))?;
+    if let Some(g) = &f.gazebo {
+        return gazebo_world(path, &f, g);
+    }
     if let Some(g) = &f.grid {
         return grid_world(path, &f, g);
     }
     let Some(fb) = &f.bounds else {
-        return Err(InputError::new(path, "bounds: required (or a [grid] table)"));
+        return Err(InputError::new(path, "bounds: required (or a [grid] or [gazebo] table)"));
     };
     check_finite(path, "bounds.min", &fb.min)?;
     check_finite(path, "bounds.max", &fb.max)?;
@@ -418,5 +545,15 @@ fn parse_world(path: &Path, text: &str) -> InputResult<World> {
         .name
         .clone()
         .unwrap_or_else(|| path.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_default());
-    Ok(World { name, bounds, walls: f.walls.unwrap_or(true), shelves, obstacles, prior, start_areas, prior_changes })
+    Ok(World {
+        name,
+        bounds,
+        walls: f.walls.unwrap_or(true),
+        shelves,
+        obstacles,
+        prior,
+        start_areas,
+        prior_changes,
+        notes: Vec::new(),
+    })
 }

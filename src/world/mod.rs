@@ -6,10 +6,11 @@ mod perturb;
 mod pose;
 mod raster;
 mod rect;
+pub mod sdf;
 #[allow(clippy::module_inception)]
 mod world;
 
-pub use file::load_world;
+pub use file::{gazebo_import, load_world, GazeboImport};
 pub(crate) use file::toml_error;
 pub use merge::merge_occupied;
 pub use perturb::{perturb, Perturbation, PerturbationReport};

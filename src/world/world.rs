@@ -52,6 +52,8 @@ pub struct World {
     pub start_areas: Vec<StartArea>,
     /// What the seeded perturbation did when the prior was derived from the truth.
     pub prior_changes: Option<PerturbationReport>,
+    /// What the loader wants the user to know (e.g. an SDF model that is not static).
+    pub notes: Vec<String>,
 }
 
 /// Thickness of boundary walls, in metres.
@@ -137,6 +139,7 @@ impl World {
             prior: merge_occupied(prior, codes::OCCUPIED),
             start_areas: Vec::new(),
             prior_changes: None,
+            notes: Vec::new(),
         }
     }
 }
