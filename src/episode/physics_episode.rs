@@ -200,6 +200,31 @@ pub struct PhysicsEpisode {
     contacts: Vec<ContactRecord>,
 }
 
+/// The node a robot heads for to reach the raw target `t` (placement, so it may read the
+/// truth): the node standing nearest to `t` (where it was fitted) from which the straight leg
+/// to `t` is clear in the ground truth for the graph's clearance, within 2 node spacings.
+fn target_node(
+    g: &crate::graph::CombinedGraph,
+    maps: &crate::mapping::TeamMaps,
+    order: &[NodeKey],
+    t: (f64, f64),
+) -> Option<NodeKey> {
+    let mut cands: Vec<(f64, usize)> = order
+        .iter()
+        .enumerate()
+        .map(|(j, &k)| {
+            let p = g.pos(k);
+            ((p.0 - t.0).hypot(p.1 - t.1), j)
+        })
+        .filter(|c| c.0 <= 2.0 * crate::graph::NODE_RESOLUTION)
+        .collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let truth = maps.privileged_truth();
+    cands.into_iter().map(|(_, j)| order[j]).find(|&k| {
+        segment_clear(maps, truth, g.pos(k), t, Blocks::OccupiedFalseNegative, g.clearance())
+    })
+}
+
 impl PhysicsEpisode {
     pub fn new(mut scenario: LoadedScenario) -> InputResult<Self> {
         scenario.scenario.jitter_starts(&scenario.world, &scenario.models)?;
@@ -238,7 +263,9 @@ impl PhysicsEpisode {
                     format!("robots[{i}].target: a run needs a target for every robot"),
                 ));
             };
-            let Some(k) = approximate_target(&prior_order, &gt, t) else {
+            let Some(k) = target_node(&belief.combined, &belief.maps, &prior_order, t)
+                .or_else(|| approximate_target(&prior_order, &gt, t))
+            else {
                 return Err(InputError::new(&sc.path, format!("robots[{i}].target: no free lattice node near {t:?}")));
             };
             targets.push(k);
@@ -337,8 +364,8 @@ impl PhysicsEpisode {
                     if !self.belief.combined.contains(k) {
                         continue;
                     }
-                    let (x, y) = node_coords(k);
-                    let (c, r) = node_cell(&self.belief.maps, k);
+                    let (x, y) = self.belief.combined.pos(k);
+                    let (c, r) = self.belief.maps.cell_of(x, y);
                     let observed_free = self.belief.maps.current.get(c as usize, r as usize) == codes::FREE;
                     let cand = (!observed_free, (x - p.x).powi(2) + (y - p.y).powi(2), k);
                     if best.is_none_or(|b| (cand.0, cand.1) < (b.0, b.1)) {
@@ -484,8 +511,9 @@ impl PhysicsEpisode {
             let clearance = self.belief.combined.clearance();
             // Candidates: free neighbour nodes reachable in a straight line that passes the
             // other robot at a distance; the one most directly away from it wins.
+            let g = &self.belief.combined;
             let score = |k: NodeKey| {
-                let (x, y) = node_coords(k);
+                let (x, y) = g.pos(k);
                 let (dx, dy) = (x - here.0, y - here.1);
                 (dx * away.0 + dy * away.1) / (dx.hypot(dy).max(1e-9) * away_len)
             };
@@ -497,15 +525,15 @@ impl PhysicsEpisode {
                 .iter()
                 .copied()
                 .filter(|k| !taken.contains(k))
-                .filter(|&k| segment_distance(here, node_coords(k), (px, py)) >= keep)
+                .filter(|&k| segment_distance(here, g.pos(k), (px, py)) >= keep)
                 .filter(|&k| {
                     let m = &self.belief.maps;
-                    segment_clear(m, &m.combined, here, node_coords(k), Blocks::OccupiedFalseNegative, clearance)
+                    segment_clear(m, &m.combined, here, g.pos(k), Blocks::OccupiedFalseNegative, clearance)
                 })
                 .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)));
             if let Some(k) = pick {
                 self.waypoint_nodes[i] = k;
-                self.waypoints[i] = node_coords(k);
+                self.waypoints[i] = self.belief.combined.pos(k);
                 self.decided_at[i] = t;
                 self.hold_until[i] = t + GIVE_WAY_HOLD;
                 self.held[i] = None;
@@ -721,7 +749,7 @@ impl PhysicsEpisode {
         for &i in need {
             let k = key_of_coords(resolved[i].0, resolved[i].1).unwrap_or(self.nodes[i]);
             self.waypoint_nodes[i] = k;
-            self.waypoints[i] = if k == self.belief.targets[i] { self.target_pos[i] } else { node_coords(k) };
+            self.waypoints[i] = if k == self.belief.targets[i] { self.target_pos[i] } else { self.belief.combined.pos(k) };
             self.decided_at[i] = t;
             self.decisions[i] += 1;
         }

@@ -80,19 +80,27 @@ pub struct CombinedGraph {
     order: QuadOrder,
     /// Half-width (m) a body needs along an edge; 0 is the reference's single line (graph mode).
     clearance: f64,
+    /// Where a node stands when it is not on its lattice point (physics mode: fitted nodes).
+    pos: HashMap<NodeKey, (f64, f64)>,
 }
+
+/// How far a fitted node may move from its lattice point on each axis (m): inside its own
+/// 4 m cell, so keys stay unique and the spacing stays about 4 m.
+pub const FIT_REACH: f64 = 0.5 * NODE_RESOLUTION - 0.25;
+/// Extra clearance levels (m, above the body's) a fitted node prefers, best first.
+const FIT_LEVELS: [f64; 3] = [1.0, 0.5, 0.25];
 
 /// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
 fn observable(
     maps: &BeliefMaps,
     grid: &Grid,
-    node: NodeKey,
+    at: (f64, f64),
     candidates: impl Iterator<Item = u32>,
     blocks: Blocks,
     out: &mut FrontierSet,
 ) {
-    let (nx, ny) = node_coords(node);
-    let ncell = node_cell(maps, node);
+    let (nx, ny) = at;
+    let ncell = maps.cell_of(at.0, at.1);
     let w = maps.width();
     for f in candidates {
         let (c, r) = ((f as usize % w) as i64, (f as usize / w) as i64);
@@ -124,6 +132,22 @@ impl CombinedGraph {
     pub fn clearance(&self) -> f64 {
         self.clearance
     }
+    /// Where node `k` stands (m): its lattice point, or where it was fitted (physics mode).
+    #[inline]
+    pub fn pos(&self, k: NodeKey) -> (f64, f64) {
+        match self.pos.get(&k) {
+            Some(&p) => p,
+            None => node_coords(k),
+        }
+    }
+    /// How many nodes stand off their lattice point.
+    pub fn fitted_count(&self) -> usize {
+        self.pos.len()
+    }
+    /// Undirected edges (each pair once).
+    pub fn edge_count(&self) -> usize {
+        self.nodes.iter().map(|(k, n)| n.edges.neighbors.iter().filter(|&&b| b > *k).count()).sum()
+    }
     pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
         self.nodes.get(&k).map(|n| n.edges.neighbors.as_slice())
     }
@@ -137,6 +161,16 @@ impl CombinedGraph {
         self.nodes.insert(node.key, node);
     }
 
+    /// Inserts a node standing at `at` (its lattice point or a fitted position).
+    fn insert_at(&mut self, node: CombinedNode, at: (f64, f64)) {
+        if at != node_coords(node.key) {
+            self.pos.insert(node.key, at);
+        } else {
+            self.pos.remove(&node.key);
+        }
+        self.insert(node);
+    }
+
     /// Removes a node and unlinks it from its neighbours' sets.
     pub fn remove(&mut self, k: NodeKey) {
         if let Some(node) = self.nodes.remove(&k) {
@@ -148,6 +182,7 @@ impl CombinedGraph {
                 }
             }
             self.order.remove(k);
+            self.pos.remove(&k);
         }
     }
 
@@ -173,25 +208,28 @@ impl CombinedGraph {
         g
     }
 
-    /// Whether `k` can hold a node on `grid`: its cell is FREE or FP and, with a clearance,
-    /// every cell whose centre lies within the clearance of the node is inside the map and
-    /// neither OCCUPIED nor FN (a body standing on the node touches nothing).
-    fn node_free(&self, maps: &BeliefMaps, grid: &Grid, k: NodeKey) -> bool {
-        let (c, r) = node_cell(maps, k);
+    /// Whether a node can stand at `p` on `grid`: its cell is inside the map and FREE or FP
+    /// and, with a clearance, every cell whose centre lies within `radius` of `p` is inside the
+    /// map and neither OCCUPIED nor FN (a body standing there touches nothing).
+    fn point_free(&self, maps: &BeliefMaps, grid: &Grid, p: (f64, f64), radius: f64) -> bool {
+        let (c, r) = maps.cell_of(p.0, p.1);
+        if !grid.in_bounds(c, r) {
+            return false;
+        }
         let v = grid.get(c as usize, r as usize);
         if v != codes::FREE && v != codes::FALSE_POSITIVE {
             return false;
         }
-        if self.clearance <= 0.0 {
+        if radius <= 0.0 {
             return true;
         }
-        let (x, y) = node_coords(k);
-        let n = (self.clearance / maps.cell_size).ceil() as i64 + 1;
+        let (x, y) = p;
+        let n = (radius / maps.cell_size).ceil() as i64 + 1;
         for dc in -n..=n {
             for dr in -n..=n {
                 let (cc, rr) = (c + dc, r + dr);
                 let (cx, cy) = maps.coords_of(cc, rr);
-                if (cx - x).powi(2) + (cy - y).powi(2) > self.clearance * self.clearance {
+                if (cx - x).powi(2) + (cy - y).powi(2) > radius * radius {
                     continue;
                 }
                 if !grid.in_bounds(cc, rr) {
@@ -206,13 +244,75 @@ impl CombinedGraph {
         true
     }
 
+    /// Where node `k` can stand on `grid`, or `None`. Its lattice point when that is free
+    /// (graph mode: the only choice). In physics mode (a clearance), when the lattice point is
+    /// blocked the node moves within its cell (up to [`FIT_REACH`] per axis, on the map's
+    /// cell centres) to the point of greatest clearance, counted in levels of
+    /// [`FIT_LEVELS`] above the body's; ties go to the point nearest the lattice point, then
+    /// to the lower (x, y). So aisles that miss the lattice still get nodes on their centre
+    /// lines, and layouts drawn around the lattice keep exactly their nodes.
+    fn place(&self, maps: &BeliefMaps, grid: &Grid, k: NodeKey) -> Option<(f64, f64)> {
+        let home = node_coords(k);
+        if self.point_free(maps, grid, home, self.clearance) {
+            return Some(home);
+        }
+        if self.clearance <= 0.0 {
+            return None;
+        }
+        let cs = maps.cell_size;
+        // Candidate points: cell centres of the belief grid within the reach.
+        let (hc, hr) = maps.cell_of(home.0, home.1);
+        let n = (FIT_REACH / cs).floor() as i64;
+        let mut cands: Vec<(f64, (f64, f64))> = Vec::new();
+        for dr in -n..=n {
+            for dc in -n..=n {
+                let (x, y) = maps.coords_of(hc + dc, hr + dr);
+                if (x - home.0).abs() > FIT_REACH || (y - home.1).abs() > FIT_REACH {
+                    continue;
+                }
+                if self.point_free(maps, grid, (x, y), self.clearance) {
+                    cands.push(((x - home.0).hypot(y - home.1), (x, y)));
+                }
+            }
+        }
+        if cands.is_empty() {
+            return None;
+        }
+        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1 .0.total_cmp(&b.1 .0)).then(a.1 .1.total_cmp(&b.1 .1)));
+        for extra in FIT_LEVELS {
+            if let Some(&(_, p)) = cands.iter().find(|(_, p)| self.point_free(maps, grid, *p, self.clearance + extra)) {
+                return Some(p);
+            }
+        }
+        Some(cands[0].1)
+    }
+
+    /// Whether the straight edge between nodes `a` and `b` (where they stand) is clear on
+    /// `grid` for this graph's clearance.
+    fn edge_clear_at(
+        pos: &HashMap<NodeKey, (f64, f64)>,
+        maps: &BeliefMaps,
+        grid: &Grid,
+        a: NodeKey,
+        b: NodeKey,
+        blocks: Blocks,
+        clearance: f64,
+    ) -> bool {
+        if pos.is_empty() {
+            return edge_clear(maps, grid, a, b, blocks, clearance);
+        }
+        let at = |k: NodeKey| pos.get(&k).copied().unwrap_or_else(|| node_coords(k));
+        super::lattice::segment_clear(maps, grid, at(a), at(b), blocks, clearance)
+    }
+
     fn build(&mut self, maps: &BeliefMaps, grid: &Grid) {
         let w = Window::full(maps);
-        let keys: Vec<NodeKey> =
-            lattice_keys(maps, &w).into_iter().filter(|&k| self.node_free(maps, grid, k)).collect();
+        let placed: Vec<(NodeKey, (f64, f64))> =
+            lattice_keys(maps, &w).into_iter().filter_map(|k| self.place(maps, grid, k).map(|p| (k, p))).collect();
+        let keys: Vec<NodeKey> = placed.iter().map(|p| p.0).collect();
         let g = self;
-        for &k in &keys {
-            g.insert(CombinedNode::new(k, false));
+        for &(k, p) in &placed {
+            g.insert_at(CombinedNode::new(k, false), p);
         }
         for &k in &keys {
             g.link_add_only(maps, grid, k, Blocks::OccupiedFalseNegative);
@@ -222,14 +322,18 @@ impl CombinedGraph {
     /// Add-only edge pass of `k` with `check_node_collision` on `grid` (reset).
     fn link_add_only(&mut self, maps: &BeliefMaps, grid: &Grid, k: NodeKey, blocks: Blocks) {
         let c = self.clearance;
-        let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, grid, a, b, blocks, c);
+        let pos = &self.pos;
+        let clear = |a: NodeKey, b: NodeKey| Self::edge_clear_at(pos, maps, grid, a, b, blocks, c);
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddOnly, |_| true, clear);
     }
 
     /// Add/remove edge pass of `k` on the global combined map (§4.3 step 4).
     fn relink(&mut self, maps: &BeliefMaps, k: NodeKey) {
         let c = self.clearance;
-        let clear = |a: NodeKey, b: NodeKey| edge_clear(maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c);
+        let pos = &self.pos;
+        let clear = |a: NodeKey, b: NodeKey| {
+            Self::edge_clear_at(pos, maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c)
+        };
         edge_pass(&mut self.nodes, |n| &mut n.edges, k, EdgePass::AddRemove, |_| true, clear);
     }
 
@@ -253,20 +357,23 @@ impl CombinedGraph {
         frontiers: &(FrontierSet, FrontierSet),
         global: &(FrontierSet, FrontierSet),
     ) {
-        let keys: Vec<NodeKey> =
-            lattice_keys(maps, window).into_iter().filter(|&k| self.node_free(maps, &maps.combined, k)).collect();
+        let placed: Vec<(NodeKey, (f64, f64))> = lattice_keys(maps, window)
+            .into_iter()
+            .filter_map(|k| self.place(maps, &maps.combined, k).map(|p| (k, p)))
+            .collect();
+        let keys: Vec<NodeKey> = placed.iter().map(|p| p.0).collect();
         let dist = |k: NodeKey| {
             let (x, y) = node_coords(k);
             ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt()
         };
-        for &k in &keys {
+        for &(k, at) in &placed {
             match self.nodes.get_mut(&k) {
                 None => {
                     let mut node = CombinedNode::new(k, true);
                     observable(
                         maps,
                         &maps.combined,
-                        k,
+                        at,
                         frontiers.0.iter().copied(),
                         Blocks::Uncertain,
                         &mut node.prior_frontiers,
@@ -274,23 +381,24 @@ impl CombinedGraph {
                     observable(
                         maps,
                         &maps.current,
-                        k,
+                        at,
                         frontiers.1.iter().copied(),
                         Blocks::OccupiedUnknown,
                         &mut node.cur_frontiers,
                     );
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_utility = settle(&mut node.cur_frontiers);
-                    self.insert(node);
+                    self.insert_at(node, at);
                 }
                 Some(node) => {
                     if !node.certain || dist(k) > 2.0 * SENSOR_RANGE_M {
                         continue;
                     }
+                    let at = self.pos.get(&k).copied().unwrap_or_else(|| node_coords(k));
                     node.prior_frontiers.retain(|f| global.0.contains(f));
                     let new: Vec<u32> =
                         frontiers.0.iter().copied().filter(|f| !node.prior_frontiers.contains(f)).collect();
-                    observable(maps, &maps.combined, k, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
+                    observable(maps, &maps.combined, at, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_frontiers.retain(|f| global.1.contains(f));
                     let new: Vec<u32> =
@@ -298,7 +406,7 @@ impl CombinedGraph {
                     observable(
                         maps,
                         &maps.current,
-                        k,
+                        at,
                         new.into_iter(),
                         Blocks::OccupiedUnknown,
                         &mut node.cur_frontiers,
@@ -325,7 +433,10 @@ impl CombinedGraph {
             return;
         }
         let full = Window::full(maps);
-        let reach = 2.0 * NODE_RESOLUTION * std::f64::consts::SQRT_2 + self.clearance + 2.0 * maps.cell_size;
+        // A fitted node stands up to FIT_REACH off its lattice point on each axis, and so may
+        // each end of its edges.
+        let fit = if self.clearance > 0.0 { 2.0 * FIT_REACH * std::f64::consts::SQRT_2 } else { 0.0 };
+        let reach = 2.0 * NODE_RESOLUTION * std::f64::consts::SQRT_2 + self.clearance + 2.0 * maps.cell_size + fit;
         let w = maps.width();
         let mut dirty: HashSet<NodeKey> = HashSet::default();
         for &f in changed {
@@ -348,14 +459,27 @@ impl CombinedGraph {
         keys.sort_unstable();
         let mut fresh: HashSet<NodeKey> = HashSet::default();
         for &k in &keys {
-            let free = self.node_free(maps, &maps.combined, k);
-            match (self.contains(k), free) {
-                (true, false) => self.remove(k),
-                (false, true) => {
-                    self.insert(CombinedNode::new(k, true));
+            let exists = self.contains(k);
+            // A node that still has room where it stands stays there.
+            if exists && self.point_free(maps, &maps.combined, self.pos(k), self.clearance) {
+                continue;
+            }
+            match (exists, self.place(maps, &maps.combined, k)) {
+                (true, None) => self.remove(k),
+                (true, Some(p)) => {
+                    // Moved: its edges are checked anew.
+                    if p != node_coords(k) {
+                        self.pos.insert(k, p);
+                    } else {
+                        self.pos.remove(&k);
+                    }
                     fresh.insert(k);
                 }
-                _ => {}
+                (false, Some(p)) => {
+                    self.insert_at(CombinedNode::new(k, true), p);
+                    fresh.insert(k);
+                }
+                (false, None) => {}
             }
         }
         let changes = ChangedBlocks::new(maps, changed);
@@ -371,9 +495,11 @@ impl CombinedGraph {
             // An edge whose corridor holds no changed cell tests as it did last time: keep it.
             let linked: Vec<NodeKey> = self.nodes[&k].edges.neighbors.clone();
             let c = self.clearance;
+            let pos = &self.pos;
+            let at = |k: NodeKey| pos.get(&k).copied().unwrap_or_else(|| node_coords(k));
             let clear = |a: NodeKey, b: NodeKey| {
-                if changes.near_segment(maps, node_coords(a), node_coords(b), pad) {
-                    edge_clear(maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c)
+                if fresh.contains(&a) || fresh.contains(&b) || changes.near_segment(maps, at(a), at(b), pad) {
+                    Self::edge_clear_at(pos, maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c)
                 } else {
                     linked.contains(if a == k { &b } else { &a })
                 }
