@@ -85,9 +85,9 @@ fn scenario_with(
             let t = targets[(i..i + targets.len()).map(|k| k % targets.len()).find(|&k| targets[k] != s).unwrap_or(i)];
             RobotSpec {
                 name: format!("robot_{i}"),
-                urdf: base.scenario.robots[0].urdf.clone(),
                 start: Pose2::new(s.0, s.1, 0.0),
                 target: Some(t),
+                ..base.scenario.robots[0].clone()
             }
         })
         .collect();

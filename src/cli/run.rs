@@ -20,6 +20,9 @@ pub struct Args {
     /// Override the scenario's seed.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Override the scenario's sim-time limit (s).
+    #[arg(long)]
+    pub time_limit: Option<f64>,
     /// Record the run: FILE.mcap (one MCAP file, ROS 2 profile) or DIR (a rosbag2 bag folder).
     #[arg(long)]
     pub record: Option<PathBuf>,
@@ -34,6 +37,20 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(s) = args.seed {
         loaded.scenario.seed = s;
     }
+    if let Some(t) = args.time_limit {
+        if !(t.is_finite() && t > 0.0 && t <= crate::scenario::MAX_TIME_LIMIT_S) {
+            return Err(crate::error::InputError::new(
+                "--time-limit",
+                format!(
+                    "must be a positive number of seconds up to {}, got {}",
+                    crate::scenario::MAX_TIME_LIMIT_S,
+                    crate::error::num(t)
+                ),
+            )
+            .into());
+        }
+        loaded.scenario.time_limit = t;
+    }
     let spec = PlannerSpec::new(&loaded.scenario.planner.name, loaded.scenario.planner.weights.as_deref())
         .map_err(|e| crate::error::InputError::new(&args.scenario, format!("planner: {}", e.message)))?;
     let mut planner = spec.build();
@@ -43,6 +60,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     if let Some(p) = &args.json {
         super::validate::check_output(p)?;
+    }
+    // Which defaults (and scenario values) each robot runs with.
+    for (r, m) in loaded.scenario.robots.iter().zip(&loaded.models) {
+        eprintln!("{}", m.provenance_line(&r.name));
     }
     let time_limit = loaded.scenario.time_limit;
     let started = std::time::Instant::now();

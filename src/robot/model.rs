@@ -1,7 +1,8 @@
 //! The static, planar description of one robot type (what the simulator needs from a URDF).
 
+use crate::error::{InputError, InputResult};
 use crate::world::Pose2;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Used when no wheel joint has a `<limit velocity>`: top speed of the wheel rims (m/s).
 pub const DEFAULT_MAX_SPEED: f64 = 1.0;
@@ -82,12 +83,121 @@ pub struct LidarSpec {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotModel {
     pub name: String,
-    /// The URDF this came from (for messages and logs).
+    /// The description this came from (a URDF, or the SDF model of an SDF-only robot).
     pub source: PathBuf,
+    /// The gz-sim / Gazebo SDF model the drive and the LiDAR were read from, when they do not
+    /// come from `source`.
+    pub gazebo_model: Option<PathBuf>,
     pub footprint: Footprint,
     /// Total mass of all links (kg); a missing `<inertial>` counts as 0, and a total of 0
     /// falls back to 1 kg so the body stays dynamic.
     pub mass: f64,
     pub drive: DriveSpec,
     pub lidar: LidarSpec,
+    /// Values the description did not give, one entry per field: `field=value (why)`, e.g.
+    /// `max_wheel_speed=1.0 m/s (no <limit velocity> on the wheel joints)`.
+    pub defaults_used: Vec<String>,
+    /// Values the scenario set over the description's (or the defaults), as `field=value`.
+    pub overrides: Vec<String>,
+}
+
+impl RobotModel {
+    /// One line for the run's log: which defaults and scenario values this robot runs with.
+    pub fn provenance_line(&self, robot: &str) -> String {
+        let defaults = if self.defaults_used.is_empty() { "none".to_string() } else { self.defaults_used.join(", ") };
+        let mut line = format!("{robot} ({}): defaults used: {defaults}", self.name);
+        if !self.overrides.is_empty() {
+            line.push_str(&format!(" · set by the scenario: {}", self.overrides.join(", ")));
+        }
+        line
+    }
+
+    /// Applies a scenario's [`ModelOverrides`]: the value replaces the description's (or the
+    /// default) and the field leaves [`RobotModel::defaults_used`].
+    pub fn apply_overrides(&mut self, o: &ModelOverrides) {
+        let mut set = |field: &str, unit: &str, v: Option<f64>, slot: &mut f64, defaults: &mut Vec<String>| {
+            if let Some(v) = v {
+                *slot = v;
+                defaults.retain(|d| !d.starts_with(&format!("{field}=")));
+                self.overrides.push(format!("{field}={v:?} {unit}"));
+            }
+        };
+        let d = &mut self.defaults_used;
+        set("max_wheel_speed", "m/s", o.max_wheel_speed, &mut self.drive.max_wheel_speed, d);
+        set("max_wheel_accel", "m/s²", o.max_wheel_accel, &mut self.drive.max_wheel_accel, d);
+        set("wheel_separation", "m", o.wheel_separation, &mut self.drive.wheel_separation, d);
+        set("wheel_radius", "m", o.wheel_radius, &mut self.drive.wheel_radius, d);
+        set("mass", "kg", o.mass, &mut self.mass, d);
+    }
+}
+
+/// Where a robot's description comes from (a scenario's `[[robots]]` entry).
+#[derive(Clone, Debug, PartialEq)]
+pub enum RobotDescription {
+    /// A URDF (or xacro) file; the drive and the LiDAR come from its `<gazebo>` tags, or from
+    /// `gazebo_model` (an SDF model: its diff-drive `<plugin>` and its LiDAR `<sensor>`).
+    Urdf { urdf: PathBuf, gazebo_model: Option<PathBuf> },
+    /// An SDF model alone: footprint, wheels and LiDAR all from the model.
+    Sdf { sdf: PathBuf },
+}
+
+impl RobotDescription {
+    /// The main description file (the URDF, or the SDF model).
+    pub fn path(&self) -> &Path {
+        match self {
+            RobotDescription::Urdf { urdf, .. } => urdf,
+            RobotDescription::Sdf { sdf } => sdf,
+        }
+    }
+
+    /// Reads the description into a [`RobotModel`].
+    pub fn load(&self) -> InputResult<RobotModel> {
+        match self {
+            RobotDescription::Urdf { urdf, gazebo_model: None } => super::urdf::load_robot(urdf),
+            RobotDescription::Urdf { urdf, gazebo_model: Some(sdf) } => super::sdf::load_urdf_with_model(urdf, sdf),
+            RobotDescription::Sdf { sdf } => super::sdf::load_sdf_robot(sdf),
+        }
+    }
+}
+
+/// Per-robot values a scenario may set over the description's (`[[robots]]` keys of the same
+/// names): what a description lacks, or what the real robot's datasheet says better.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ModelOverrides {
+    /// Top wheel rim speed = top linear speed (m/s).
+    pub max_wheel_speed: Option<f64>,
+    /// Largest rim acceleration (m/s²).
+    pub max_wheel_accel: Option<f64>,
+    pub wheel_separation: Option<f64>,
+    pub wheel_radius: Option<f64>,
+    /// Total mass (kg).
+    pub mass: Option<f64>,
+}
+
+impl ModelOverrides {
+    pub fn is_empty(&self) -> bool {
+        *self == ModelOverrides::default()
+    }
+
+    /// Every given value a positive finite number; errors name `path` and `field_prefix.key`.
+    pub fn check(&self, path: &Path, field_prefix: &str) -> InputResult<()> {
+        for (k, v) in [
+            ("max_wheel_speed", self.max_wheel_speed),
+            ("max_wheel_accel", self.max_wheel_accel),
+            ("wheel_separation", self.wheel_separation),
+            ("wheel_radius", self.wheel_radius),
+            ("mass", self.mass),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(InputError::new(
+                        path,
+                        format!("{field_prefix}{k}: must be a positive number, got {}", crate::error::num(v)),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
 }

@@ -3,5 +3,5 @@
 mod schema;
 mod spec;
 
-pub use schema::{LoadedScenario, MappingSettings, Scenario, ScenarioEdit, KNOWN_PLANNERS};
+pub use schema::{LoadedScenario, MappingSettings, Scenario, ScenarioEdit, KNOWN_PLANNERS, MAX_TIME_LIMIT_S};
 pub use spec::{LidarOverrides, NoiseOverrides, NoiseProfile, PlannerSpec, RobotSpec};

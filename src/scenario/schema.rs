@@ -31,17 +31,22 @@
 //! max_interval = 1.0                          # s elapsed since a robot's last mapped scan
 //! thin_beams = true                           # far free space from a subset of beams
 //! [[robots]]
-//! urdf = "../robots/amr.urdf"
+//! urdf = "../robots/amr.urdf"                 # a URDF (or xacro) with <gazebo> tags, or
+//! # urdf = "../robots/turtlebot3/turtlebot3_burger.urdf"
+//! # gazebo_model = "../robots/turtlebot3/turtlebot3_burger.model.sdf"  # drive + LiDAR from here
+//! # sdf = "model.sdf"                         # an SDF model alone (instead of urdf)
 //! start = [5.0, 3.0, 1.5708]                  # x, y, yaw
 //! target = [60.0, 55.0]                       # optional
 //! name = "robot_0"                            # optional
+//! max_wheel_speed = 0.22                      # optional overrides of the description (m/s);
+//! # also max_wheel_accel (m/s²), wheel_separation, wheel_radius (m), mass (kg)
 //! ```
 //! Every error names the file and the field, e.g. `scenarios/x.toml: robots[1].urdf: file not found (…)`.
 
 use super::spec::{LidarOverrides, NoiseOverrides, PlannerSpec, RobotSpec};
 use crate::error::{InputError, InputResult};
 use crate::physics::PhysicsConfig;
-use crate::robot::{load_robot, Footprint, RobotModel};
+use crate::robot::{Footprint, ModelOverrides, RobotDescription, RobotModel};
 use crate::sensor::{LidarConfig, LidarNoise};
 use crate::world::{load_world, Pose2, World};
 use serde::Deserialize;
@@ -99,9 +104,16 @@ struct LidarFile {
 #[serde(deny_unknown_fields)]
 struct RobotFile {
     name: Option<String>,
-    urdf: String,
+    urdf: Option<String>,
+    gazebo_model: Option<String>,
+    sdf: Option<String>,
     start: [f64; 3],
     target: Option<[f64; 2]>,
+    max_wheel_speed: Option<f64>,
+    max_wheel_accel: Option<f64>,
+    wheel_separation: Option<f64>,
+    wheel_radius: Option<f64>,
+    mass: Option<f64>,
 }
 
 /// Changes made to a scenario before it is validated (by a validation suite or a sweep):
@@ -461,7 +473,39 @@ impl Scenario {
         }
         let mut robots = Vec::new();
         for (i, r) in f.robots.iter().enumerate() {
-            let urdf = existing(path, &format!("robots[{i}].urdf"), &r.urdf)?;
+            let description = match (&r.urdf, &r.sdf, &r.gazebo_model) {
+                (Some(u), None, g) => RobotDescription::Urdf {
+                    urdf: existing(path, &format!("robots[{i}].urdf"), u)?,
+                    gazebo_model: match g {
+                        Some(g) => Some(existing(path, &format!("robots[{i}].gazebo_model"), g)?),
+                        None => None,
+                    },
+                },
+                (None, Some(s), None) => RobotDescription::Sdf { sdf: existing(path, &format!("robots[{i}].sdf"), s)? },
+                (None, Some(_), Some(_)) => {
+                    return Err(InputError::new(
+                        path,
+                        format!("robots[{i}].gazebo_model: goes with urdf; an sdf robot takes everything from its model"),
+                    ))
+                }
+                (Some(_), Some(_), _) => {
+                    return Err(InputError::new(path, format!("robots[{i}]: give urdf or sdf, not both")))
+                }
+                (None, None, _) => {
+                    return Err(InputError::new(
+                        path,
+                        format!("robots[{i}]: needs a description: urdf = \"…\" (optionally with gazebo_model = \"…\") or sdf = \"…\""),
+                    ))
+                }
+            };
+            let overrides = ModelOverrides {
+                max_wheel_speed: r.max_wheel_speed,
+                max_wheel_accel: r.max_wheel_accel,
+                wheel_separation: r.wheel_separation,
+                wheel_radius: r.wheel_radius,
+                mass: r.mass,
+            };
+            overrides.check(path, &format!("robots[{i}]."))?;
             if !r.start.iter().all(|v| v.is_finite()) {
                 return Err(InputError::new(
                     path,
@@ -491,7 +535,8 @@ impl Scenario {
             }
             robots.push(RobotSpec {
                 name,
-                urdf,
+                description,
+                overrides,
                 start: Pose2::new(r.start[0], r.start[1], r.start[2]),
                 target: r.target.map(|t| (t[0], t[1])),
             });
@@ -544,10 +589,17 @@ impl Scenario {
             World::from_toml(wp, &edit.apply_to_world(wp, &text)?)?
         };
         let mut models: Vec<RobotModel> = Vec::new();
-        for r in &scenario.robots {
-            match models.iter().find(|m| m.source == r.urdf) {
-                Some(m) => models.push(m.clone()),
-                None => models.push(load_robot(&r.urdf)?),
+        for (i, r) in scenario.robots.iter().enumerate() {
+            // Robots with the same description and overrides share one model.
+            let same =
+                scenario.robots[..i].iter().position(|o| o.description == r.description && o.overrides == r.overrides);
+            match same {
+                Some(j) => models.push(models[j].clone()),
+                None => {
+                    let mut m = r.description.load()?;
+                    m.apply_overrides(&r.overrides);
+                    models.push(m);
+                }
             }
         }
         let cells =

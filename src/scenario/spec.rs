@@ -1,5 +1,6 @@
 //! The parts of a scenario, after path resolution and validation.
 
+use crate::robot::{ModelOverrides, RobotDescription};
 use crate::sensor::{LidarNoise, NoHit};
 use crate::world::Pose2;
 use std::path::PathBuf;
@@ -18,8 +19,11 @@ pub struct PlannerSpec {
 pub struct RobotSpec {
     /// Namespace-style name (`robot_0`, … unless given).
     pub name: String,
-    /// The URDF (resolved against the scenario file).
-    pub urdf: PathBuf,
+    /// The description: a URDF (with its gz-sim model, if given) or an SDF model, resolved
+    /// against the scenario file.
+    pub description: RobotDescription,
+    /// Values set over the description's (`max_wheel_speed`, …).
+    pub overrides: ModelOverrides,
     /// base_link pose in `map` at t = 0.
     pub start: Pose2,
     /// Goal position in `map`, if the task has one (exploration runs have none).
