@@ -109,7 +109,7 @@ pub(crate) fn read_drive_plugin(path: &Path, n: roxmltree::Node, prefix: &str) -
                 return Err(InputError::new(path, format!("{label}/max_wheel_acceleration: must not be negative")))
             }
             // 0 means "no limit" in gazebo_ros_diff_drive.
-            Some(a) if a == 0.0 => Some(f64::INFINITY),
+            Some(0.0) => Some(f64::INFINITY),
             other => other,
         },
     };

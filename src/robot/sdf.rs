@@ -358,7 +358,7 @@ pub fn parse_sdf_robot(path: &Path, text: &str) -> InputResult<RobotModel> {
         Some(s) => s,
         None => (lpose.translation.y - rpose.translation.y).abs(),
     };
-    if !(wheel_separation > 0.0) {
+    if wheel_separation.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
         return Err(model.err(format!("{label}/wheel_separation: not given, and the wheel joints are not apart in y")));
     }
     let cylinder_of = |link: &str| -> Option<f64> {

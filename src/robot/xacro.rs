@@ -108,12 +108,6 @@ fn qualified(n: &roxmltree::Node, name: &str, ns: Option<&str>) -> String {
     }
 }
 
-#[derive(Clone, Copy, PartialEq)]
-enum Ctx {
-    Plain,
-    Include,
-}
-
 /// A value of a `${…}` expression.
 #[derive(Clone, Debug, PartialEq)]
 enum Value {
@@ -280,7 +274,7 @@ impl Expander {
                     format!("xacro:{} attribute on <{tag}>: outside the supported xacro subset", a.name()),
                 ));
             }
-            let v = self.subst(a.value(), file, Ctx::Plain)?;
+            let v = self.subst(a.value(), file)?;
             self.out.push(' ');
             self.out.push_str(&qualified(&n, a.name(), a.namespace()));
             self.out.push_str("=\"");
@@ -302,7 +296,7 @@ impl Expander {
     fn children(&mut self, n: roxmltree::Node, file: &Path) -> InputResult<()> {
         for c in n.children() {
             if c.is_text() {
-                let t = self.subst(c.text().unwrap_or(""), file, Ctx::Plain)?;
+                let t = self.subst(c.text().unwrap_or(""), file)?;
                 escape_into(&mut self.out, &t, false);
             } else if c.is_element() {
                 if is_xacro(&c) {
@@ -326,7 +320,7 @@ impl Expander {
             "arg" => {
                 let name = Self::attr(&n, "name", file)?;
                 if let Some(d) = n.attribute("default") {
-                    let d = self.subst(d, file, Ctx::Plain)?;
+                    let d = self.subst(d, file)?;
                     self.arg_defaults.insert(name.to_string(), d);
                 }
                 Ok(())
@@ -378,7 +372,7 @@ impl Expander {
             "include" => self.include(n, file),
             "if" | "unless" => {
                 let raw = Self::attr(&n, "value", file)?;
-                let v = self.subst(raw, file, Ctx::Plain)?;
+                let v = self.subst(raw, file)?;
                 let truth = match v.trim() {
                     "true" | "True" | "1" => true,
                     "false" | "False" | "0" => false,
@@ -450,7 +444,7 @@ impl Expander {
                 format!("xacro:include[{raw}]: includes nest deeper than {MAX_INCLUDE_DEPTH} (an include cycle?)"),
             ));
         }
-        let name = self.subst(raw, file, Ctx::Include)?;
+        let name = self.subst(raw, file)?;
         let dir = file.parent().unwrap_or(Path::new(""));
         let target = match name.strip_prefix("package://") {
             Some(rest) => {
@@ -487,7 +481,7 @@ impl Expander {
     }
 
     /// `$(…)` and `${…}` substitution of attribute or text content.
-    fn subst(&mut self, s: &str, file: &Path, ctx: Ctx) -> InputResult<String> {
+    fn subst(&mut self, s: &str, file: &Path) -> InputResult<String> {
         if !s.contains('$') {
             return Ok(s.to_string());
         }
@@ -517,7 +511,7 @@ impl Expander {
                     })
                     .map(|(k, _)| k)
                     .ok_or_else(|| Self::err(file, format!("xacro: unclosed $( in \"{s}\"")))?;
-                out.push_str(&self.extension(&body[..end], file, ctx)?);
+                out.push_str(&self.extension(&body[..end], file)?);
                 i += 2 + end + 1;
             } else {
                 let c = rest.chars().next().expect("non-empty");
@@ -531,7 +525,7 @@ impl Expander {
         Ok(out)
     }
 
-    fn extension(&mut self, inner: &str, file: &Path, ctx: Ctx) -> InputResult<String> {
+    fn extension(&mut self, inner: &str, file: &Path) -> InputResult<String> {
         let words: Vec<&str> = inner.split_whitespace().collect();
         match words.as_slice() {
             ["arg", name] => self.args.get(*name).or_else(|| self.arg_defaults.get(*name)).cloned().ok_or_else(|| {
@@ -540,10 +534,8 @@ impl Expander {
                     format!("xacro: $(arg {name}): no xacro:arg \"{name}\" with a default, and no value given"),
                 )
             }),
-            ["find", pkg] => {
-                let _ = ctx;
-                Ok(format!("package://{pkg}"))
-            }
+            // A package path: `xacro:include` then looks beside the including file.
+            ["find", pkg] => Ok(format!("package://{pkg}")),
             [kind, ..] => {
                 Err(Self::err(file, format!("xacro: $({kind} …) is outside the supported xacro subset ({SUBSET})")))
             }
@@ -579,7 +571,7 @@ impl Expander {
             ));
         }
         self.eval_stack.push(name.to_string());
-        let r = self.subst(&raw, &pfile, Ctx::Plain);
+        let r = self.subst(&raw, &pfile);
         self.eval_stack.pop();
         Ok(Value::from_text(r?))
     }
