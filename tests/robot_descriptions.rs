@@ -170,6 +170,8 @@ fn xacro_beyond_the_subset_is_an_error_naming_file_and_construct() {
         ("<l v=\"${'text' * 2}\"/>", "cannot apply `*`"),
         ("<l v=\"${1/0}\"/>", "division by zero"),
         ("<l v=\"${1\"/>", "unclosed ${"),
+        ("<l v=\"ü$(arg\"/>", "unclosed $("),
+        ("<l v=\"${ü}\"/>", "no property named \"ü\""),
         ("<xacro:include filename=\"nowhere.xacro\"/>", "xacro:include[nowhere.xacro]: cannot read"),
         ("<xacro:element xacro:name=\"x\"/>", "xacro:element"),
     ] {
@@ -431,7 +433,7 @@ fn sdf_errors_name_the_file_and_the_element() {
         "<frame name=\"mount\"><pose relative_to=\"base_link\">",
         "<frame name=\"mount\"><pose relative_to=\"scanner\">",
     ));
-    assert!(e.contains("cycle"), "{e}");
+    assert!(e.contains("cycle") && e.len() < 300, "{e}");
     let e = err(sdf_model(BOX, "").replace("<left_joint>left</left_joint>", "<left_joint>wheel_l</left_joint>"));
     assert!(e.contains("plugin[gz-sim-diff-drive-system]/left_joint: no joint named \"wheel_l\""), "{e}");
     let e = err(sdf_model(BOX, "")

@@ -149,9 +149,14 @@ impl<'a, 'i> Model<'a, 'i> {
     ) -> InputResult<Isometry3<f64>> {
         let (p, rel) = self.pose_elem(elem, at)?;
         let parent = match rel {
-            Some(r) => self
-                .frame(&r, depth + 1)
-                .map_err(|e| InputError::new(&e.path, format!("{at}/pose relative_to=\"{r}\": {}", e.message)))?,
+            // The innermost reference names the element; outer ones would only repeat it.
+            Some(r) => self.frame(&r, depth + 1).map_err(|e| {
+                if e.message.contains("relative_to=") {
+                    e
+                } else {
+                    InputError::new(&e.path, format!("{at}/pose relative_to=\"{r}\": {}", e.message))
+                }
+            })?,
             None => default()?,
         };
         Ok(parent * p)
