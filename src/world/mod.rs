@@ -1,6 +1,8 @@
-//! Warehouse worlds: shelves as rectangles, ground truth vs prior, perturbation, grid import and rasterisation.
+//! Warehouse worlds: shelves as rectangles, ground truth vs prior, perturbation, grid import,
+//! rasterisation and generated pallet-rack warehouses.
 
 mod file;
+pub mod generate;
 mod merge;
 mod perturb;
 mod pose;
@@ -12,6 +14,7 @@ mod world;
 
 pub use file::{gazebo_import, load_world, GazeboImport};
 pub(crate) use file::toml_error;
+pub use generate::{aisle_centres, cross_aisle_centres, warehouse_layout, warehouse_toml, Layout, WarehouseParams};
 pub use merge::merge_occupied;
 pub use perturb::{perturb, Perturbation, PerturbationReport};
 pub use pose::{wrap_angle, Pose2};
