@@ -41,6 +41,11 @@ enum Command {
     Merge(cli::merge::Args),
     /// Robustness sweep of one scenario over parameter values and seeds: CSV, plots, breakdown.
     Sweep(cli::sweep::Args),
+    /// Generate a world file: `generate warehouse` (pallet racks, aisles, docks, seeded prior).
+    Generate {
+        #[command(subcommand)]
+        what: cli::generate::What,
+    },
 }
 
 fn main() {
@@ -65,6 +70,7 @@ fn main() {
         Command::Validate(args) => cli::validate::run(args),
         Command::Merge(args) => cli::merge::run(args),
         Command::Sweep(args) => cli::sweep::run(args),
+        Command::Generate { what } => cli::generate::run(what),
     };
     if let Err(err) = result {
         let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };

@@ -11,6 +11,7 @@ pub mod bench_physics;
 pub mod bench_train;
 pub mod common;
 pub mod eval;
+pub mod generate;
 pub mod map;
 pub mod mapf;
 pub mod merge;
