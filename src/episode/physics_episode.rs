@@ -253,7 +253,6 @@ impl PhysicsEpisode {
             scenario.models.iter().map(|m| m.footprint.bounding_radius()).fold(0.0, f64::max) + CLEARANCE_MARGIN;
         belief.combined = crate::graph::CombinedGraph::from_prior_with_clearance(&belief.maps, half_width);
         let gt = GtGraph::new(&belief.maps);
-        let prior_order = belief.combined.ordered();
         let mut targets = Vec::with_capacity(n);
         let mut target_pos = Vec::with_capacity(n);
         for (i, r) in sc.robots.iter().enumerate() {
@@ -263,8 +262,13 @@ impl PhysicsEpisode {
                     format!("robots[{i}].target: a run needs a target for every robot"),
                 ));
             };
-            let Some(k) = target_node(&belief.combined, &belief.maps, &prior_order, t)
-                .or_else(|| approximate_target(&prior_order, &gt, t))
+            // A node with a clear final leg; else the target's own cell holds its node where
+            // the target is (when a body fits there and the node keeps an edge); else the
+            // reference's approximation.
+            let order = belief.combined.ordered();
+            let Some(k) = target_node(&belief.combined, &belief.maps, &order, t)
+                .or_else(|| belief.combined.pin(&belief.maps, t))
+                .or_else(|| approximate_target(&belief.combined.ordered(), &gt, t))
             else {
                 return Err(InputError::new(&sc.path, format!("robots[{i}].target: no free lattice node near {t:?}")));
             };

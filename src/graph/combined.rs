@@ -82,6 +82,8 @@ pub struct CombinedGraph {
     clearance: f64,
     /// Where a node stands when it is not on its lattice point (physics mode: fitted nodes).
     pos: HashMap<NodeKey, (f64, f64)>,
+    /// Nodes pinned to a given point (targets).
+    pinned: HashSet<NodeKey>,
 }
 
 /// How far a fitted node may move from its lattice point on each axis (m): inside its own
@@ -144,6 +146,44 @@ impl CombinedGraph {
     pub fn fitted_count(&self) -> usize {
         self.pos.len()
     }
+    /// Stands the node of the lattice cell holding `p` exactly at `p` (physics mode: a
+    /// robot's target), when a body fits there on the combined map, no other point has been
+    /// pinned to that cell, and the node keeps at least one edge there; its edges are checked
+    /// anew. Otherwise the graph is left as it was. Returns the node's key.
+    pub fn pin(&mut self, maps: &BeliefMaps, p: (f64, f64)) -> Option<NodeKey> {
+        if self.clearance <= 0.0 || !(p.0.is_finite() && p.1.is_finite()) {
+            return None;
+        }
+        let k = ((p.0 / NODE_RESOLUTION).round() as i32, (p.1 / NODE_RESOLUTION).round() as i32);
+        if self.pinned.contains(&k) || !self.point_free(maps, &maps.combined, p, self.clearance) {
+            return None;
+        }
+        if !Window::full(maps).contains(node_cell(maps, k)) {
+            return None;
+        }
+        let existed = self.contains(k);
+        let before = self.pos.get(&k).copied();
+        if !existed {
+            self.insert(CombinedNode::new(k, false));
+        }
+        self.pos.insert(k, p);
+        self.relink(maps, k);
+        if self.nodes[&k].edges.neighbors.iter().any(|&b| b != k) {
+            self.pinned.insert(k);
+            return Some(k);
+        }
+        if existed {
+            match before {
+                Some(b) => self.pos.insert(k, b),
+                None => self.pos.remove(&k),
+            };
+            self.relink(maps, k);
+        } else {
+            self.remove(k);
+        }
+        None
+    }
+
     /// Undirected edges (each pair once).
     pub fn edge_count(&self) -> usize {
         self.nodes.iter().map(|(k, n)| n.edges.neighbors.iter().filter(|&&b| b > *k).count()).sum()
@@ -183,6 +223,7 @@ impl CombinedGraph {
             }
             self.order.remove(k);
             self.pos.remove(&k);
+            self.pinned.remove(&k);
         }
     }
 

@@ -22,6 +22,8 @@ pub struct RunPicture {
     pub robots: Vec<(String, Pose2, Option<(f64, f64)>)>,
     pub traces: Vec<Trace>,
     pub events: Vec<Event>,
+    /// The team's graph at the end: nodes where they stand, and edges.
+    pub graph: (Vec<(f64, f64)>, Vec<((f64, f64), (f64, f64))>),
 }
 
 impl RunPicture {
@@ -37,6 +39,18 @@ impl RunPicture {
             robots: ep.scenario.scenario.robots.iter().map(|r| (r.name.clone(), r.start, r.target)).collect(),
             traces,
             events,
+            graph: {
+                let g = &ep.belief.combined;
+                let keys = g.ordered();
+                let nodes = keys.iter().map(|&k| g.pos(k)).collect();
+                let edges = keys
+                    .iter()
+                    .flat_map(|&a| {
+                        g.neighbors(a).unwrap_or(&[]).iter().filter(move |&&b| b > a).map(move |&b| (g.pos(a), g.pos(b)))
+                    })
+                    .collect();
+                (nodes, edges)
+            },
         }
     }
 }
@@ -160,7 +174,7 @@ impl RunPicture {
     {
         let b = &self.bounds;
         let mut chart = ChartBuilder::on(area)
-            .caption("team belief at the end (observed cells)", ("sans-serif", 18))
+            .caption("team belief and graph at the end (observed cells; nodes where they stand)", ("sans-serif", 18))
             .margin(8)
             .x_label_area_size(30)
             .y_label_area_size(40)
@@ -190,6 +204,11 @@ impl RunPicture {
             }
         }
         chart.draw_series(rects).map_err(perr)?;
+        let blue = RGBColor(60, 110, 200);
+        chart
+            .draw_series(self.graph.1.iter().map(|&(a, b)| PathElement::new(vec![a, b], blue.mix(0.35).stroke_width(1))))
+            .map_err(perr)?;
+        chart.draw_series(self.graph.0.iter().map(|&p| Circle::new(p, 2, blue.filled()))).map_err(perr)?;
         for (i, tr) in self.traces.iter().enumerate() {
             let c = palette(i);
             chart
