@@ -753,7 +753,23 @@ impl PhysicsEpisode {
         for &i in need {
             let k = key_of_coords(resolved[i].0, resolved[i].1).unwrap_or(self.nodes[i]);
             self.waypoint_nodes[i] = k;
-            self.waypoints[i] = if k == self.belief.targets[i] { self.target_pos[i] } else { self.belief.combined.pos(k) };
+            // The target's node may stand metres from the target (a fitted node with a clear
+            // final leg): the robot heads for the target itself only from that node, or when
+            // the straight way there is clear on the belief.
+            self.waypoints[i] = if k == self.belief.targets[i] {
+                let p = self.sim.pose(self.handles[i]);
+                let m = &self.belief.maps;
+                let c = self.belief.combined.clearance();
+                let direct = self.nodes[i] == k
+                    || segment_clear(m, &m.combined, (p.x, p.y), self.target_pos[i], Blocks::OccupiedFalseNegative, c);
+                if direct {
+                    self.target_pos[i]
+                } else {
+                    self.belief.combined.pos(k)
+                }
+            } else {
+                self.belief.combined.pos(k)
+            };
             self.decided_at[i] = t;
             self.decisions[i] += 1;
         }

@@ -294,13 +294,16 @@ impl CombinedGraph {
     /// lines, and layouts drawn around the lattice keep exactly their nodes.
     fn place(&self, maps: &BeliefMaps, grid: &Grid, k: NodeKey) -> Option<(f64, f64)> {
         let home = node_coords(k);
-        if self.point_free(maps, grid, home, self.clearance) {
-            return Some(home);
-        }
         if self.clearance <= 0.0 {
-            return None;
+            return self.point_free(maps, grid, home, 0.0).then_some(home);
         }
         let cs = maps.cell_size;
+        // Half a cell more than the body's clearance: an edge's offset lines are walked on
+        // cells, so a node whose clearance is met only to the hair would have no edges.
+        let need = self.clearance + 0.5 * cs;
+        if self.point_free(maps, grid, home, need) {
+            return Some(home);
+        }
         // Candidate points: cell centres of the belief grid within the reach.
         let (hc, hr) = maps.cell_of(home.0, home.1);
         let n = (FIT_REACH / cs).floor() as i64;
@@ -311,7 +314,7 @@ impl CombinedGraph {
                 if (x - home.0).abs() > FIT_REACH || (y - home.1).abs() > FIT_REACH {
                     continue;
                 }
-                if self.point_free(maps, grid, (x, y), self.clearance) {
+                if self.point_free(maps, grid, (x, y), need) {
                     cands.push(((x - home.0).hypot(y - home.1), (x, y)));
                 }
             }
@@ -321,7 +324,7 @@ impl CombinedGraph {
         }
         cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1 .0.total_cmp(&b.1 .0)).then(a.1 .1.total_cmp(&b.1 .1)));
         for extra in FIT_LEVELS {
-            if let Some(&(_, p)) = cands.iter().find(|(_, p)| self.point_free(maps, grid, *p, self.clearance + extra)) {
+            if let Some(&(_, p)) = cands.iter().find(|(_, p)| self.point_free(maps, grid, *p, need + extra)) {
                 return Some(p);
             }
         }
