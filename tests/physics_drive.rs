@@ -22,7 +22,8 @@ fn open_world(shelves: Vec<Rect>) -> World {
         shelves,
         obstacles: vec![],
         start_areas: vec![],
-        prior_changes: None, notes: vec![],
+        prior_changes: None,
+        notes: vec![],
     }
 }
 

@@ -38,7 +38,8 @@ fn closed_loop_reaches_waypoints() {
         obstacles: vec![],
         prior: vec![],
         start_areas: vec![],
-        prior_changes: None, notes: vec![],
+        prior_changes: None,
+        notes: vec![],
     };
     let mut sim = PhysicsSim::new(&world, PhysicsConfig::default());
     let r = sim.add_robot(&m, Pose2::new(0.0, 0.0, 0.0));

@@ -19,7 +19,8 @@ fn world(shelves: Vec<Rect>) -> World {
         shelves,
         obstacles: vec![],
         start_areas: vec![],
-        prior_changes: None, notes: vec![],
+        prior_changes: None,
+        notes: vec![],
     }
 }
 

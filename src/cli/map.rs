@@ -98,7 +98,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
 /// A world file: what was built, and the drawing.
 fn world(args: &Args) -> anyhow::Result<()> {
     if !(args.resolution.is_finite() && (0.005..=1.0).contains(&args.resolution)) {
-        return Err(InputError::new(&args.file, format!("--resolution: must be within 0.005..=1 m, got {}", args.resolution)).into());
+        return Err(InputError::new(
+            &args.file,
+            format!("--resolution: must be within 0.005..=1 m, got {}", args.resolution),
+        )
+        .into());
     }
     let w = load_world(&args.file)?;
     let b = &w.bounds;

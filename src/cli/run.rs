@@ -68,6 +68,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let time_limit = loaded.scenario.time_limit;
     let started = std::time::Instant::now();
     let mut ep = PhysicsEpisode::new(loaded)?;
+    for n in &ep.scenario.world.notes {
+        eprintln!("warning: {n}");
+    }
+    {
+        let g = &ep.belief.combined;
+        eprintln!(
+            "graph: {} nodes ({} fitted off the 4 m lattice), {} edges, clearance {:.2} m",
+            g.len(),
+            g.fitted_count(),
+            g.edge_count(),
+            g.clearance()
+        );
+    }
     let mut monitor = args.plot.as_ref().map(|_| Monitor::new(MonitorSettings::default(), ep.n_robots()));
     let result = match &args.record {
         Some(path) => {

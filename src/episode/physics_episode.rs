@@ -220,9 +220,10 @@ fn target_node(
         .collect();
     cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
     let truth = maps.privileged_truth();
-    cands.into_iter().map(|(_, j)| order[j]).find(|&k| {
-        segment_clear(maps, truth, g.pos(k), t, Blocks::OccupiedFalseNegative, g.clearance())
-    })
+    cands
+        .into_iter()
+        .map(|(_, j)| order[j])
+        .find(|&k| segment_clear(maps, truth, g.pos(k), t, Blocks::OccupiedFalseNegative, g.clearance()))
 }
 
 impl PhysicsEpisode {

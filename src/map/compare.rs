@@ -34,7 +34,8 @@ fn occupied_near(m: &MapInfo, c: i64, r: i64, k: i64) -> bool {
 /// Compares `ours` with `reference` cell by cell, looking each reference cell centre up in
 /// `ours` (so the grids may differ in origin; equal resolutions compare cell for cell).
 pub fn compare(ours: &MapInfo, reference: &MapInfo, tolerance_cells: usize) -> Agreement {
-    let (mut occ_both, mut occ_either, mut free_both, mut free_either, mut cells) = (0usize, 0usize, 0usize, 0usize, 0usize);
+    let (mut occ_both, mut occ_either, mut free_both, mut free_either, mut cells) =
+        (0usize, 0usize, 0usize, 0usize, 0usize);
     let (mut tol_ref_hit, mut tol_ours_hit, mut ref_occ, mut ours_occ) = (0usize, 0usize, 0usize, 0usize);
     let k = tolerance_cells as i64;
     let rs = reference.cell_size;

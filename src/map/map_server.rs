@@ -59,9 +59,10 @@ pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
     let negate_v = y.negate.as_ref().ok_or_else(|| missing("negate"))?;
     let negate = match negate_v {
         serde_yaml_ng::Value::Bool(b) => *b as i64,
-        v => v.as_i64().filter(|n| *n == 0 || *n == 1).ok_or_else(|| {
-            InputError::new(yaml_path, format!("field `negate`: expected 0 or 1, got `{}`", show(v)))
-        })?,
+        v => v
+            .as_i64()
+            .filter(|n| *n == 0 || *n == 1)
+            .ok_or_else(|| InputError::new(yaml_path, format!("field `negate`: expected 0 or 1, got `{}`", show(v))))?,
     };
     let occ = num_of("occupied_thresh", &y.occupied_thresh)?;
     let free = num_of("free_thresh", &y.free_thresh)?;
@@ -112,10 +113,7 @@ fn read_png_grey(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
     let mut reader = dec.read_info().map_err(|e| bad(format!("not a readable PNG: {e}")))?;
     let (w, h) = (reader.info().width as usize, reader.info().height as usize);
     if w.checked_mul(h).is_none_or(|c| c > crate::map::MAX_GRID_CELLS || c == 0) {
-        return Err(bad(format!(
-            "PNG header: {w} × {h} pixels is outside 1..={} cells",
-            crate::map::MAX_GRID_CELLS
-        )));
+        return Err(bad(format!("PNG header: {w} × {h} pixels is outside 1..={} cells", crate::map::MAX_GRID_CELLS)));
     }
     let size = reader.output_buffer_size().ok_or_else(|| bad("PNG too large".into()))?;
     let mut buf = vec![0u8; size];

@@ -214,7 +214,8 @@ impl Trainer {
             .collect();
         fs::write(&mpath, kept.iter().map(|l| format!("{l}\n")).collect::<String>())?;
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
-        let t = Trainer { cfg, out: out.to_path_buf(), params, adam, ema, dataset, state, train_maps, held_out, threads };
+        let t =
+            Trainer { cfg, out: out.to_path_buf(), params, adam, ema, dataset, state, train_maps, held_out, threads };
         if changed {
             t.log(
                 "config",

@@ -46,7 +46,11 @@ impl RunPicture {
                 let edges = keys
                     .iter()
                     .flat_map(|&a| {
-                        g.neighbors(a).unwrap_or(&[]).iter().filter(move |&&b| b > a).map(move |&b| (g.pos(a), g.pos(b)))
+                        g.neighbors(a)
+                            .unwrap_or(&[])
+                            .iter()
+                            .filter(move |&&b| b > a)
+                            .map(move |&b| (g.pos(a), g.pos(b)))
                     })
                     .collect();
                 (nodes, edges)
@@ -206,7 +210,9 @@ impl RunPicture {
         chart.draw_series(rects).map_err(perr)?;
         let blue = RGBColor(60, 110, 200);
         chart
-            .draw_series(self.graph.1.iter().map(|&(a, b)| PathElement::new(vec![a, b], blue.mix(0.35).stroke_width(1))))
+            .draw_series(
+                self.graph.1.iter().map(|&(a, b)| PathElement::new(vec![a, b], blue.mix(0.35).stroke_width(1))),
+            )
             .map_err(perr)?;
         chart.draw_series(self.graph.0.iter().map(|&p| Circle::new(p, 2, blue.filled()))).map_err(perr)?;
         for (i, tr) in self.traces.iter().enumerate() {

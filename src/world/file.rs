@@ -331,7 +331,9 @@ fn import_gazebo(path: &Path, g: &GazeboFile) -> InputResult<GazeboImport> {
     let extent = sdf::footprint_extent(&scenes, band).ok_or_else(|| {
         InputError::new(
             path,
-            format!("gazebo.truth: no collision geometry lies inside the height band {band:?} m (nothing to drive around)"),
+            format!(
+                "gazebo.truth: no collision geometry lies inside the height band {band:?} m (nothing to drive around)"
+            ),
         )
     })?;
     let frame = sdf::grid_frame(extent, resolution, path)?;

@@ -12,8 +12,8 @@ pub mod sdf;
 #[allow(clippy::module_inception)]
 mod world;
 
-pub use file::{gazebo_import, load_world, GazeboImport};
 pub(crate) use file::toml_error;
+pub use file::{gazebo_import, load_world, GazeboImport};
 pub use generate::{aisle_centres, cross_aisle_centres, warehouse_layout, warehouse_toml, Layout, WarehouseParams};
 pub use merge::merge_occupied;
 pub use perturb::{perturb, Perturbation, PerturbationReport};

@@ -103,15 +103,15 @@ pub fn load_sdf_world(path: &Path, search: &[PathBuf]) -> InputResult<SdfScene> 
                 any = true;
                 for n in top.children().filter(|n| n.is_element()) {
                     match n.tag_name().name() {
-                        "model" => model(&mut ctx, path, n, &Isometry3::identity(), None, None, "world", 0)?,
-                        "include" => include(&mut ctx, path, n, &Isometry3::identity(), "", "world", 0)?,
+                        "model" => model(&mut ctx, path, n, &Isometry3::identity(), None, None, "world", false, 0)?,
+                        "include" => include(&mut ctx, path, n, &Isometry3::identity(), "world", false, 0)?,
                         _ => {}
                     }
                 }
             }
             "model" => {
                 any = true;
-                model(&mut ctx, path, top, &Isometry3::identity(), None, None, "world", 0)?;
+                model(&mut ctx, path, top, &Isometry3::identity(), None, None, "world", false, 0)?;
             }
             _ => {}
         }
@@ -180,7 +180,10 @@ fn pose(path: &Path, n: roxmltree::Node, parents: &[&str]) -> InputResult<Option
                 return Err(err_at(
                     path,
                     p,
-                    format!("{attr}=\"{f}\" is not supported: only the parent frame ({}) may be named", parents.join(" or ")),
+                    format!(
+                        "{attr}=\"{f}\" is not supported: only the parent frame ({}) may be named",
+                        parents.join(" or ")
+                    ),
                 ));
             }
         }
@@ -224,6 +227,7 @@ fn model(
     name_override: Option<&str>,
     overrides: Option<(Option<Isometry3<f64>>, Option<bool>)>,
     parent_frame: &str,
+    parent_static: bool,
     depth: usize,
 ) -> InputResult<()> {
     if depth > MAX_NESTING {
@@ -237,7 +241,8 @@ fn model(
         None => pose(path, n, &[parent_frame, "world"])?.unwrap_or_else(Isometry3::identity),
     };
     let frame = parent * local;
-    let st = static_o.or(is_static(path, n)?).unwrap_or(false);
+    // A model nested in (or included by) a static model is static too.
+    let st = parent_static || static_o.or(is_static(path, n)?).unwrap_or(false);
     let mut has_collision = false;
     for c in n.children().filter(|c| c.is_element()) {
         match c.tag_name().name() {
@@ -268,8 +273,8 @@ fn model(
                     }
                 }
             }
-            "model" => model(ctx, path, c, &frame, None, None, own, depth + 1)?,
-            "include" => include(ctx, path, c, &frame, own, own, depth + 1)?,
+            "model" => model(ctx, path, c, &frame, None, None, own, st, depth + 1)?,
+            "include" => include(ctx, path, c, &frame, own, st, depth + 1)?,
             _ => {}
         }
     }
@@ -287,8 +292,8 @@ fn include(
     path: &Path,
     n: roxmltree::Node,
     parent: &Isometry3<f64>,
-    _scope: &str,
     parent_frame: &str,
+    parent_static: bool,
     depth: usize,
 ) -> InputResult<()> {
     if depth > MAX_NESTING {
@@ -310,7 +315,7 @@ fn include(
     let name = child(n, "name").map(text_of);
     let p = pose(path, n, &[parent_frame, "world"])?;
     let st = is_static(path, n)?;
-    model(ctx, &file, m, parent, name.as_deref(), Some((p, st)), parent_frame, depth + 1)
+    model(ctx, &file, m, parent, name.as_deref(), Some((p, st)), parent_frame, parent_static, depth + 1)
 }
 
 /// The model file a `<uri>` names: `model://NAME` in the search path (its `model.config`'s
@@ -484,7 +489,8 @@ fn load_mesh(ctx: &mut Ctx, file: &Path) -> InputResult<std::rc::Rc<Vec<[Point3<
     // file here and applied to the loaded result; the up axis likewise.
     let (scene, unit, y_up) = match ext.as_str() {
         "dae" => {
-            let text = std::fs::read_to_string(file).map_err(|e| InputError::new(file, format!("cannot read mesh: {e}")))?;
+            let text =
+                std::fs::read_to_string(file).map_err(|e| InputError::new(file, format!("cannot read mesh: {e}")))?;
             let doc = parse_xml(file, &text)?;
             let asset = doc.root_element().children().find(|c| c.has_tag_name("asset"));
             let unit_node = asset.and_then(|a| child(a, "unit"));
@@ -499,7 +505,10 @@ fn load_mesh(ctx: &mut Ctx, file: &Path) -> InputResult<std::rc::Rc<Vec<[Point3<
                 "Z_UP" => false,
                 "Y_UP" => true,
                 other => {
-                    return Err(InputError::new(file, format!("<up_axis>{other}</up_axis> is not supported (Y_UP, Z_UP)")))
+                    return Err(InputError::new(
+                        file,
+                        format!("<up_axis>{other}</up_axis> is not supported (Y_UP, Z_UP)"),
+                    ))
                 }
             };
             let bytes = match unit_node {
@@ -755,9 +764,9 @@ pub fn footprint_grid(scene: &SdfScene, spec: &FootprintSpec, frame: &MapInfo) -
             if segs.is_empty() {
                 continue;
             }
-            let (sy0, sy1) = segs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), g| {
-                (l.min(g[1]).min(g[3]), u.max(g[1]).max(g[3]))
-            });
+            let (sy0, sy1) = segs
+                .iter()
+                .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, u), g| (l.min(g[1]).min(g[3]), u.max(g[1]).max(g[3])));
             let (r0, r1) = cell_range(sy0, sy1, oy, h);
             let mut xs: Vec<f64> = Vec::new();
             for r in r0..r1 {
