@@ -511,3 +511,43 @@ fn shipped_building_scenarios_succeed_and_repeat() {
         assert_eq!(a, b, "{s}: the same seed must give the same run");
     }
 }
+
+/// A prior world that is out of date (the ORION Gazebo setup: truth and prior as two worlds):
+/// the crate is not in the prior, and a box is in the prior only.
+#[test]
+fn a_prior_world_differs_from_the_truth_where_its_files_differ() {
+    let dir = tempdir("prior");
+    let toml = synthetic(&dir, None);
+    let truth = std::fs::read_to_string(dir.join("world.sdf")).unwrap();
+    let start = truth.find("<model name=\"crate\">").unwrap();
+    let end = start + truth[start..].find("</model>").unwrap() + "</model>".len();
+    let prior = format!(
+        "{}<model name=\"ghost\"><static>true</static><pose>8 8 0.5 0 0 0</pose><link name=\"l\"><collision name=\"c\">\
+         <geometry><box><size>1 1 1</size></box></geometry></collision></link></model>{}",
+        &truth[..start],
+        &truth[end..]
+    );
+    write(&dir.join("prior.sdf"), &prior);
+    let text = std::fs::read_to_string(&toml)
+        .unwrap()
+        .replace("truth = \"world.sdf\"\n", "truth = \"world.sdf\"\nprior = \"prior.sdf\"\n");
+    write(&toml, &text);
+    let imp = gazebo_import(&toml).unwrap().unwrap();
+    assert!(occ(&imp.truth, 5.0, 1.0) && !occ(&imp.prior, 5.0, 1.0), "the crate is in the truth only");
+    assert!(!occ(&imp.truth, 8.0, 8.0) && occ(&imp.prior, 8.0, 8.0), "the ghost is in the prior only");
+    assert_eq!((imp.truth.grid.width, imp.truth.origin_x), (imp.prior.grid.width, imp.prior.origin_x));
+    let w = load_world(&toml).unwrap();
+    assert_ne!(w.shelves, w.prior);
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_orion-sim"))
+        .args(["map"])
+        .arg(&toml)
+        .arg("--png")
+        .arg(dir.join("d.png"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("only in the truth") && text.contains("\"cart\""), "{text}");
+    assert!(orion_sim::map::read_grey_png(&dir.join("d.png")).is_err(), "an RGB drawing, not a grey map");
+    assert!(std::fs::metadata(dir.join("d.png")).unwrap().len() > 100);
+}

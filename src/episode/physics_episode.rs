@@ -168,6 +168,9 @@ pub struct PhysicsEpisode {
     pub nodes: Vec<NodeKey>,
     pub waypoints: Vec<(f64, f64)>,
     waypoint_nodes: Vec<NodeKey>,
+    /// The waypoints after the current one on a robot's last stretch to its target, when no
+    /// straight line reaches the target from its node (see [`crate::graph::grid_path`]).
+    approach: Vec<std::collections::VecDeque<(f64, f64)>>,
     decided_at: Vec<f64>,
     /// Per robot: the returns of its latest scan within [`SAFETY_RANGE`] (map frame).
     near_returns: Vec<Vec<(f64, f64)>>,
@@ -226,6 +229,31 @@ fn target_node(
         .find(|&k| segment_clear(maps, truth, g.pos(k), t, Blocks::OccupiedFalseNegative, g.clearance()))
 }
 
+/// The node from which a path for the body leads to `t` when no straight leg does
+/// (placement: checked in the ground truth): the nearest such node within 2 node spacings.
+fn approach_node(
+    g: &crate::graph::CombinedGraph,
+    maps: &crate::mapping::TeamMaps,
+    order: &[NodeKey],
+    t: (f64, f64),
+) -> Option<NodeKey> {
+    let mut cands: Vec<(f64, usize)> = order
+        .iter()
+        .enumerate()
+        .map(|(j, &k)| {
+            let p = g.pos(k);
+            ((p.0 - t.0).hypot(p.1 - t.1), j)
+        })
+        .filter(|c| c.0 <= 2.0 * crate::graph::NODE_RESOLUTION)
+        .collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let truth = maps.privileged_truth();
+    cands
+        .into_iter()
+        .map(|(_, j)| order[j])
+        .find(|&k| crate::graph::grid_path(maps, truth, g.pos(k), t, g.clearance()).is_some())
+}
+
 impl PhysicsEpisode {
     pub fn new(mut scenario: LoadedScenario) -> InputResult<Self> {
         scenario.scenario.jitter_starts(&scenario.world, &scenario.models)?;
@@ -268,6 +296,7 @@ impl PhysicsEpisode {
             // reference's approximation.
             let order = belief.combined.ordered();
             let Some(k) = target_node(&belief.combined, &belief.maps, &order, t)
+                .or_else(|| approach_node(&belief.combined, &belief.maps, &order, t))
                 .or_else(|| belief.combined.pin(&belief.maps, t))
                 .or_else(|| approximate_target(&belief.combined.ordered(), &gt, t))
             else {
@@ -300,6 +329,7 @@ impl PhysicsEpisode {
             nodes: vec![(0, 0); n],
             waypoints: starts.iter().map(|p| (p.x, p.y)).collect(),
             waypoint_nodes: vec![(0, 0); n],
+            approach: vec![Default::default(); n],
             decided_at: vec![f64::NEG_INFINITY; n],
             held: vec![None; n],
             near_returns: vec![Vec::new(); n],
@@ -628,6 +658,14 @@ impl PhysicsEpisode {
             if t < self.hold_until[i] {
                 continue;
             }
+            // On the last stretch to the target, the next waypoint needs no decision.
+            if reached && since < timeout {
+                if let Some(next) = self.approach[i].pop_front() {
+                    self.waypoints[i] = next;
+                    self.decided_at[i] = t;
+                    continue;
+                }
+            }
             if (reached && since >= MIN_DECISION_INTERVAL) || since >= timeout {
                 need.push(i);
             }
@@ -757,14 +795,24 @@ impl PhysicsEpisode {
             // The target's node may stand metres from the target (a fitted node with a clear
             // final leg): the robot heads for the target itself only from that node, or when
             // the straight way there is clear on the belief.
+            // From the target's node, a target no straight line reaches is approached along a
+            // path on the belief grid.
+            self.approach[i].clear();
             self.waypoints[i] = if k == self.belief.targets[i] {
                 let p = self.sim.pose(self.handles[i]);
                 let m = &self.belief.maps;
                 let c = self.belief.combined.clearance();
-                let direct = self.nodes[i] == k
-                    || segment_clear(m, &m.combined, (p.x, p.y), self.target_pos[i], Blocks::OccupiedFalseNegative, c);
-                if direct {
-                    self.target_pos[i]
+                let goal = self.target_pos[i];
+                if segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
+                    goal
+                } else if self.nodes[i] == k {
+                    match crate::graph::grid_path(m, &m.combined, (p.x, p.y), goal, c) {
+                        Some(path) => {
+                            self.approach[i] = path.into_iter().collect();
+                            self.approach[i].pop_front().unwrap_or(goal)
+                        }
+                        None => goal,
+                    }
                 } else {
                     self.belief.combined.pos(k)
                 }

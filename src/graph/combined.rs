@@ -253,36 +253,7 @@ impl CombinedGraph {
     /// and, with a clearance, every cell whose centre lies within `radius` of `p` is inside the
     /// map and neither OCCUPIED nor FN (a body standing there touches nothing).
     fn point_free(&self, maps: &BeliefMaps, grid: &Grid, p: (f64, f64), radius: f64) -> bool {
-        let (c, r) = maps.cell_of(p.0, p.1);
-        if !grid.in_bounds(c, r) {
-            return false;
-        }
-        let v = grid.get(c as usize, r as usize);
-        if v != codes::FREE && v != codes::FALSE_POSITIVE {
-            return false;
-        }
-        if radius <= 0.0 {
-            return true;
-        }
-        let (x, y) = p;
-        let n = (radius / maps.cell_size).ceil() as i64 + 1;
-        for dc in -n..=n {
-            for dr in -n..=n {
-                let (cc, rr) = (c + dc, r + dr);
-                let (cx, cy) = maps.coords_of(cc, rr);
-                if (cx - x).powi(2) + (cy - y).powi(2) > radius * radius {
-                    continue;
-                }
-                if !grid.in_bounds(cc, rr) {
-                    return false;
-                }
-                let v = grid.get(cc as usize, rr as usize);
-                if v == codes::OCCUPIED || v == codes::FALSE_NEGATIVE {
-                    return false;
-                }
-            }
-        }
-        true
+        disc_free(maps, grid, p, radius)
     }
 
     /// Where node `k` can stand on `grid`, or `None`. Its lattice point when that is free
@@ -615,6 +586,42 @@ fn settle(set: &mut FrontierSet) -> usize {
     } else {
         set.len()
     }
+}
+
+/// Whether a body of `radius` can stand at `p` on `grid`: its cell is inside the map and FREE
+/// or FP, and every cell whose centre lies within `radius` is inside the map and neither
+/// OCCUPIED nor FN.
+pub fn disc_free(maps: &BeliefMaps, grid: &Grid, p: (f64, f64), radius: f64) -> bool {
+    let (c, r) = maps.cell_of(p.0, p.1);
+    if !grid.in_bounds(c, r) {
+        return false;
+    }
+    let v = grid.get(c as usize, r as usize);
+    if v != codes::FREE && v != codes::FALSE_POSITIVE {
+        return false;
+    }
+    if radius <= 0.0 {
+        return true;
+    }
+    let (x, y) = p;
+    let n = (radius / maps.cell_size).ceil() as i64 + 1;
+    for dc in -n..=n {
+        for dr in -n..=n {
+            let (cc, rr) = (c + dc, r + dr);
+            let (cx, cy) = maps.coords_of(cc, rr);
+            if (cx - x).powi(2) + (cy - y).powi(2) > radius * radius {
+                continue;
+            }
+            if !grid.in_bounds(cc, rr) {
+                return false;
+            }
+            let v = grid.get(cc as usize, rr as usize);
+            if v == codes::OCCUPIED || v == codes::FALSE_NEGATIVE {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 #[cfg(test)]

@@ -2,6 +2,7 @@
 //! the current graph (optimistic and known-free edges), the ground-truth graph, frontiers and
 //! utilities, and the reference's searches.
 
+mod approach;
 mod combined;
 mod current;
 mod edges;
@@ -11,7 +12,8 @@ mod lattice;
 mod quadtree;
 mod search;
 
-pub use combined::{CombinedGraph, CombinedNode};
+pub use approach::grid_path;
+pub use combined::{disc_free, CombinedGraph, CombinedNode};
 pub use current::{CurrentGraph, CurrentNode, NodeStatus};
 pub use edges::{EdgePass, EdgeSet};
 pub use frontiers::{global_frontiers, window_frontiers, FrontierSet};
