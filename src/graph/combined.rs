@@ -158,7 +158,7 @@ impl CombinedGraph {
         if self.pinned.contains(&k) || !self.point_free(maps, &maps.combined, p, self.clearance) {
             return None;
         }
-        if !Window::full(maps).contains(node_cell(maps, k)) {
+        if !on_lattice_of(maps, &Window::full(maps), k) {
             return None;
         }
         let existed = self.contains(k);
@@ -463,8 +463,7 @@ impl CombinedGraph {
             for kx in kx0..=kx1 {
                 for ky in ky0..=ky1 {
                     let (nx, ny) = node_coords((kx, ky));
-                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach && full.contains(node_cell(maps, (kx, ky)))
-                    {
+                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach && on_lattice_of(maps, &full, (kx, ky)) {
                         dirty.insert((kx, ky));
                     }
                 }
@@ -588,6 +587,15 @@ fn settle(set: &mut FrontierSet) -> usize {
     }
 }
 
+/// Whether `k` is one of [`lattice_keys`] of the window `w`: its lattice point lies within the
+/// window's cell-centre extent and its cell inside the window.
+fn on_lattice_of(maps: &BeliefMaps, w: &Window, k: NodeKey) -> bool {
+    let (x, y) = node_coords(k);
+    let cs = maps.cell_size;
+    let (x1, y1) = (w.origin_x + (w.width() as f64 - 1.0) * cs, w.origin_y + (w.height() as f64 - 1.0) * cs);
+    x >= w.origin_x && x <= x1 + 0.1 && y >= w.origin_y && y <= y1 + 0.1 && w.contains(node_cell(maps, k))
+}
+
 /// Whether a body of `radius` can stand at `p` on `grid`: its cell is inside the map and FREE
 /// or FP, and every cell whose centre lies within `radius` is inside the map and neither
 /// OCCUPIED nor FN.
@@ -635,10 +643,21 @@ mod tests {
     fn refresh_everything(g: &mut CombinedGraph, maps: &BeliefMaps) {
         let keys = lattice_keys(maps, &Window::full(maps));
         for &k in &keys {
-            match (g.contains(k), g.node_free(maps, &maps.combined, k)) {
-                (true, false) => g.remove(k),
-                (false, true) => g.insert(CombinedNode::new(k, true)),
-                _ => {}
+            let exists = g.contains(k);
+            if exists && g.point_free(maps, &maps.combined, g.pos(k), g.clearance) {
+                continue;
+            }
+            match (exists, g.place(maps, &maps.combined, k)) {
+                (true, None) => g.remove(k),
+                (true, Some(p)) => {
+                    if p != node_coords(k) {
+                        g.pos.insert(k, p);
+                    } else {
+                        g.pos.remove(&k);
+                    }
+                }
+                (false, Some(p)) => g.insert_at(CombinedNode::new(k, true), p),
+                (false, None) => {}
             }
         }
         for &k in &keys {
