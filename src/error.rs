@@ -3,9 +3,10 @@
 use std::path::{Path, PathBuf};
 
 /// An error caused by bad user input (a file, a field, a flag). The CLI prints it on one line
-/// and exits with code 2.
+/// and exits with code 2: line breaks and other control characters that a message quotes from
+/// the input (or a path holds) are shown escaped (`\n`).
 #[derive(Debug, thiserror::Error)]
-#[error("{}: {message}", path.display())]
+#[error("{}: {}", one_line(&path.display().to_string()), one_line(message))]
 pub struct InputError {
     /// The file (or flag) the problem is in.
     pub path: PathBuf,
@@ -17,6 +18,14 @@ impl InputError {
     pub fn new(path: impl AsRef<Path>, message: impl Into<String>) -> Self {
         InputError { path: path.as_ref().to_path_buf(), message: message.into() }
     }
+}
+
+/// `text` with its control characters escaped, so that it prints on one line.
+fn one_line(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(char::is_control) {
+        return text.into();
+    }
+    text.chars().flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] }).collect()
 }
 
 /// Shorthand for results whose error is bad input.

@@ -116,7 +116,7 @@ fn read_pth(path: &Path, entry: Option<&str>) -> Result<(Tensors, Option<String>
     for name in pth.tensor_infos().keys() {
         let t = pth
             .get(name)
-            .map_err(|e| format!("cannot read tensor `{name}`: {e}"))?
+            .map_err(|e| format!("cannot read tensor `{name}`: {}", candle_msg(&e)))?
             .ok_or_else(|| format!("tensor `{name}` is listed but absent"))?;
         out.insert(name.clone(), t);
     }
@@ -136,13 +136,18 @@ fn select_entry(t: Tensors, entry: Option<&str>) -> (Tensors, Option<String>) {
 }
 
 fn pth_msg(e: &candle_core::Error) -> String {
-    format!("not a readable PyTorch checkpoint (torch.save zip archive): {e}")
+    format!("not a readable PyTorch checkpoint (torch.save zip archive): {}", candle_msg(e))
+}
+
+/// A candle error's message without the backtrace candle appends when `RUST_BACKTRACE` is set.
+fn candle_msg(e: &candle_core::Error) -> String {
+    e.to_string().lines().next().unwrap_or("").trim_end().to_string()
 }
 
 fn read_safetensors(path: &Path) -> Result<Tensors, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read checkpoint: {e}"))?;
     candle_core::safetensors::load_buffer(&bytes, &Device::Cpu)
-        .map_err(|e| format!("not a readable safetensors file: {e}"))
+        .map_err(|e| format!("not a readable safetensors file: {}", candle_msg(&e)))
 }
 
 impl StateDict {
@@ -267,5 +272,5 @@ pub fn linear_specs(name: &str, input: usize, output: usize) -> Vec<TensorSpec> 
 
 /// Wrap a candle error raised while building a network from a checked state_dict.
 pub(crate) fn build_error(path: &Path, e: candle_core::Error) -> InputError {
-    InputError::new(path, format!("cannot build the network from the checkpoint: {e}"))
+    InputError::new(path, format!("cannot build the network from the checkpoint: {}", candle_msg(&e)))
 }

@@ -262,9 +262,11 @@ fn check_inside(path: &Path, field: &str, rect: &Rect, b: &Bounds) -> InputResul
     let (x0, y0, x1, y1) = rect.aabb();
     let tol = 1e-9;
     if x0 < b.min_x - tol || y0 < b.min_y - tol || x1 > b.max_x + tol || y1 > b.max_y + tol {
+        // Millimetres, or the exponent form for absurd values (1e300 is not 301 digits).
+        let f = |v: f64| if v.abs() < 1e7 { format!("{v:.3}") } else { crate::error::num(v) };
         return Err(InputError::new(
             path,
-            format!("{field}: extends outside the bounds (its box is [{x0:.3}, {y0:.3}]–[{x1:.3}, {y1:.3}])"),
+            format!("{field}: extends outside the bounds (its box is [{}, {}]–[{}, {}])", f(x0), f(y0), f(x1), f(y1)),
         ));
     }
     Ok(())
