@@ -1,0 +1,7 @@
+image: ascii.pgm
+mode: trinary
+resolution: 0.1
+origin: [1.0, 2.0, 0.5]
+negate: 1
+occupied_thresh: 0.65
+free_thresh: 0.25
