@@ -269,3 +269,52 @@ fn unwritable_outputs_are_refused_before_the_work() {
     );
     assert!(t0.elapsed().as_secs() < 30, "refused before any episode ran");
 }
+
+fn office_scenario() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/office_rehearsal.toml")
+}
+
+#[test]
+fn record_into_a_folder_of_other_files_is_refused_before_the_run() {
+    // A folder like `scenarios/`: files that are not a recording.
+    let d = tmp("record-foreign");
+    std::fs::write(d.join("warehouse.toml"), "name = \"w\"\n").unwrap();
+    std::fs::create_dir_all(d.join("suites")).unwrap();
+    let before: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    expect_input_error(
+        bin().arg("run").arg(office_scenario()).args(["--time-limit", "0.5", "--record"]).arg(&d),
+        &["record-foreign", "not part of a recording"],
+    );
+    let after: Vec<_> = std::fs::read_dir(&d).unwrap().map(|e| e.unwrap().file_name()).collect();
+    assert_eq!(before.len(), after.len(), "nothing is written into the folder");
+    // A plain file without .mcap is not a bag folder either.
+    let f = d.join("warehouse.toml");
+    expect_input_error(
+        bin().arg("run").arg(office_scenario()).args(["--time-limit", "0.5", "--record"]).arg(&f),
+        &["warehouse.toml", "not a bag folder"],
+    );
+}
+
+#[test]
+fn record_into_an_empty_folder_a_new_path_or_an_earlier_recording_works() {
+    let d = tmp("record-ok");
+    let empty = d.join("empty");
+    let _ = std::fs::remove_dir_all(&empty);
+    std::fs::create_dir_all(&empty).unwrap();
+    let new = d.join("new_bag");
+    let _ = std::fs::remove_dir_all(&new);
+    // The empty folder twice: the second time it holds the first recording.
+    for target in [&empty, &new, &empty] {
+        let out = bin()
+            .arg("run")
+            .arg(office_scenario())
+            .args(["--time-limit", "0.5", "--record"])
+            .arg(target)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(target.join("metadata.yaml").is_file());
+        let name = target.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(target.join(format!("{name}_0.mcap")).is_file());
+    }
+}

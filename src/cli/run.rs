@@ -61,6 +61,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = &args.json {
         super::validate::check_output(p)?;
     }
+    if let Some(p) = &args.record {
+        crate::record::check_record_path(p)?;
+    }
     // Which defaults (and scenario values) each robot runs with.
     for (r, m) in loaded.scenario.robots.iter().zip(&loaded.models) {
         eprintln!("{}", m.provenance_line(&r.name));

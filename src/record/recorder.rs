@@ -178,6 +178,43 @@ fn pose_of(p: Pose2) -> Pose {
     Pose::planar(p.x, p.y, p.yaw)
 }
 
+/// Checks a recording path before anything runs: a `.mcap` path must not be a folder; any
+/// other path is a bag folder, which must be new, empty, or an earlier recording (only
+/// `metadata.yaml` and `.mcap` files in it), so that recording never mixes into a folder of
+/// other files.
+pub fn check_record_path(path: &Path) -> Result<(), InputError> {
+    let is_file = path.extension().is_some_and(|e| e == "mcap");
+    if is_file {
+        if path.is_dir() {
+            return Err(InputError::new(path, "is a folder; a .mcap file path or a bag folder is expected"));
+        }
+        return Ok(());
+    }
+    if path.exists() && !path.is_dir() {
+        return Err(InputError::new(
+            path,
+            "is a file, not a bag folder (a path ending in .mcap records one MCAP file)",
+        ));
+    }
+    let Ok(entries) = std::fs::read_dir(path) else { return Ok(()) };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let name = name.to_string_lossy();
+        let recording =
+            e.file_type().is_ok_and(|t| t.is_file()) && (name == "metadata.yaml" || name.ends_with(".mcap"));
+        if !recording {
+            return Err(InputError::new(
+                path,
+                format!(
+                    "holds `{name}`, which is not part of a recording: record into a new or empty folder, \
+                     an earlier recording, or FILE.mcap"
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Recorder {
     /// Creates the file (or bag directory), writes the header, the `orion-sim` Metadata
     /// record and `/tf_static` (at t = 0), and registers every channel.
@@ -188,6 +225,7 @@ impl Recorder {
         options: &RecorderOptions,
     ) -> Result<Recorder, RecordError> {
         validate_names(robots)?;
+        check_record_path(path)?;
         let is_file = path.extension().is_some_and(|e| e == "mcap");
         let (mcap_path, bag_dir) = if is_file {
             (path.to_path_buf(), None)
