@@ -136,3 +136,63 @@ fn a_huge_map_header_is_refused_before_allocating() {
     let e = map_err("type octile\nheight 4000000000\nwidth 4000000000\nmap\n...\n");
     assert!(e.message.contains("above the limit of 100000000 cells"), "{}", e.message);
 }
+
+/// A 3 × 5 map whose wall (column 2) cuts the west side off the east side.
+const SPLIT_MAP: &str = "type octile\nheight 3\nwidth 5\nmap\n..@..\n..@..\n..@..\n";
+
+#[test]
+fn shared_starts_and_unreachable_goals_name_the_scenario_line() {
+    let m = MovingAiMap::parse(Path::new("split.map"), SPLIT_MAP).unwrap();
+    let g = m.to_graph();
+    // Lines 2 and 3 both start at (x=0, y=0).
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t5\t3\t0\t0\t1\t0\t1\n0\tm\t5\t3\t0\t0\t0\t2\t2\n")
+        .unwrap();
+    let e = s.instance(&m, &g, 2).unwrap_err().to_string();
+    assert!(e.contains("s.scen: line 3: start (x=0, y=0) is also the start of line 2"), "{e}");
+    assert!(s.instance(&m, &g, 1).is_ok());
+    // Line 3's goal (x=4, y=1) lies behind the wall.
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t5\t3\t0\t0\t1\t0\t1\n0\tm\t5\t3\t1\t1\t4\t1\t3\n")
+        .unwrap();
+    let e = s.instance(&m, &g, 2).unwrap_err().to_string();
+    assert!(e.contains("s.scen: line 3: goal (x=4, y=1) cannot be reached from start (x=1, y=1) on split.map"), "{e}");
+    // A shared goal is refused only while goals block.
+    let s = Scenario::parse(Path::new("s.scen"), "version 1\n0\tm\t5\t3\t0\t0\t1\t2\t3\n0\tm\t5\t3\t0\t2\t1\t2\t1\n")
+        .unwrap();
+    assert!(s.instance(&m, &g, 2).is_ok());
+    let e = s.check_goals_apart(2).unwrap_err().to_string();
+    assert!(e.contains("s.scen: line 3: goal (x=1, y=2) is also the goal of line 2"), "{e}");
+}
+
+#[test]
+fn cli_refuses_shared_starts_unreachable_and_shared_goals_with_exit_code_2() {
+    let dir = std::env::temp_dir().join(format!("orion-mapf-cli-bad-instance-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let map = dir.join("split.map");
+    let scen = dir.join("bad.scen");
+    std::fs::write(&map, SPLIT_MAP).unwrap();
+    let mapf = |extra: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_orion-sim"))
+            .args(["mapf", "--map", map.to_str().unwrap(), "--scen", scen.to_str().unwrap(), "-k", "2"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for (text, needles) in [
+        ("version 1\n0\tm\t5\t3\t0\t0\t1\t0\t1\n0\tm\t5\t3\t0\t0\t0\t2\t2\n", ["line 3", "also the start of line 2"]),
+        ("version 1\n0\tm\t5\t3\t4\t0\t0\t0\t4\n0\tm\t5\t3\t0\t1\t1\t1\t1\n", ["line 2", "cannot be reached"]),
+        ("version 1\n0\tm\t5\t3\t0\t0\t1\t2\t3\n0\tm\t5\t3\t0\t2\t1\t2\t1\n", ["line 3", "also the goal of line 2"]),
+    ] {
+        std::fs::write(&scen, text).unwrap();
+        let out = mapf(&[]);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "one line expected: {err}");
+        assert!(err.contains("bad.scen"), "{err}");
+        for n in needles {
+            assert!(err.contains(n), "`{n}` missing in: {err}");
+        }
+    }
+    // Agents that leave the graph at their goals may share one.
+    let out = mapf(&["--no-goal-blocking"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+}

@@ -76,7 +76,7 @@ pub fn run_mapf(args: MapfArgs) -> anyhow::Result<()> {
             let mut attempted = 0;
             for &s in &args.scens {
                 let scen = args.data.join(format!("warehouse-10-20-10-2-1-random-{s}.scen"));
-                let (graph, starts, goals) = super::mapf::load_instance(&map, &scen, k)?;
+                let (graph, starts, goals) = super::mapf::load_instance(&map, &scen, k, true)?;
                 attempted += 1;
                 let opts = SolveOptions {
                     solver,

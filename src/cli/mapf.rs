@@ -44,12 +44,21 @@ pub struct Args {
     pub paths: Option<PathBuf>,
 }
 
-/// Loads a map and the first `k` agents of a scenario as graph vertices.
-pub fn load_instance(map: &PathBuf, scen: &PathBuf, k: usize) -> anyhow::Result<(Graph, Vec<usize>, Vec<usize>)> {
+/// Loads a map and the first `k` agents of a scenario as graph vertices. Bad input (a shared
+/// start, an unreachable goal, with `goal_blocking` a shared goal) is an error naming the line.
+pub fn load_instance(
+    map: &PathBuf,
+    scen: &PathBuf,
+    k: usize,
+    goal_blocking: bool,
+) -> anyhow::Result<(Graph, Vec<usize>, Vec<usize>)> {
     let map = MovingAiMap::load(map)?;
     let scen = Scenario::load(scen)?;
     let graph = map.to_graph();
     let (starts, goals) = scen.instance(&map, &graph, k)?;
+    if goal_blocking {
+        scen.check_goals_apart(k)?;
+    }
     Ok((graph, starts, goals))
 }
 
@@ -67,7 +76,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = &args.paths {
         super::validate::check_output(p)?;
     }
-    let (graph, starts, goals) = load_instance(&args.map, &args.scen, args.k)?;
+    let (graph, starts, goals) = load_instance(&args.map, &args.scen, args.k, !args.no_goal_blocking)?;
     let opts = SolveOptions {
         solver: args.solver,
         w: args.w,

@@ -177,7 +177,8 @@ impl Scenario {
     }
 
     /// Start and goal vertices of the first `k` agents on `graph` (built from `map`). Errors name
-    /// the scenario line when there are fewer than `k` rows or a cell is blocked/outside the map.
+    /// the scenario line when there are fewer than `k` rows, a cell is blocked/outside the map,
+    /// two agents share a start, or a goal cannot be reached from its start on the map.
     pub fn instance(&self, map: &MovingAiMap, graph: &Graph, k: usize) -> InputResult<(Vec<usize>, Vec<usize>)> {
         if k > self.agents.len() {
             return Err(InputError::new(
@@ -200,6 +201,77 @@ impl Scenario {
             starts.push(cell(a.start_row, a.start_col, "start")?);
             goals.push(cell(a.goal_row, a.goal_col, "goal")?);
         }
+        let mut first_at = std::collections::HashMap::new();
+        for (a, &s) in self.agents[..k].iter().zip(&starts) {
+            if let Some(line) = first_at.insert(s, a.line) {
+                return Err(InputError::new(
+                    &self.path,
+                    format!(
+                        "line {}: start (x={}, y={}) is also the start of line {line}: agents must start apart",
+                        a.line, a.start_col, a.start_row
+                    ),
+                ));
+            }
+        }
+        let component = components(graph);
+        for (a, (&s, &g)) in self.agents[..k].iter().zip(starts.iter().zip(&goals)) {
+            if component[s] != component[g] {
+                return Err(InputError::new(
+                    &self.path,
+                    format!(
+                        "line {}: goal (x={}, y={}) cannot be reached from start (x={}, y={}) on {}",
+                        a.line,
+                        a.goal_col,
+                        a.goal_row,
+                        a.start_col,
+                        a.start_row,
+                        map.path.display()
+                    ),
+                ));
+            }
+        }
         Ok((starts, goals))
     }
+
+    /// With goals blocking (agents stay at their goals), two of the first `k` agents may not
+    /// share a goal; the error names both lines.
+    pub fn check_goals_apart(&self, k: usize) -> InputResult<()> {
+        let mut first_at = std::collections::HashMap::new();
+        for a in self.agents.iter().take(k) {
+            if let Some(line) = first_at.insert((a.goal_row, a.goal_col), a.line) {
+                return Err(InputError::new(
+                    &self.path,
+                    format!(
+                        "line {}: goal (x={}, y={}) is also the goal of line {line}: unsolvable while agents \
+                         stay at their goals (--no-goal-blocking lets them leave)",
+                        a.line, a.goal_col, a.goal_row
+                    ),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Connected-component label of every vertex (moves are undirected on MovingAI grids).
+fn components(graph: &Graph) -> Vec<usize> {
+    let n = graph.num_vertices();
+    let mut label = vec![usize::MAX; n];
+    let mut stack = Vec::new();
+    for root in 0..n {
+        if label[root] != usize::MAX {
+            continue;
+        }
+        label[root] = root;
+        stack.push(root);
+        while let Some(u) = stack.pop() {
+            for (v, _) in graph.neighbors(u) {
+                if label[v] == usize::MAX {
+                    label[v] = root;
+                    stack.push(v);
+                }
+            }
+        }
+    }
+    label
 }
