@@ -68,3 +68,17 @@ fn unclosed_xacro_expression_is_quoted_on_one_line() {
     let e = orion_sim::robot::load_robot(&data("regressions/unclosed_expression.urdf")).unwrap_err();
     assert_one_line(&e.to_string(), &["unclosed_expression.urdf", "unclosed ${", r"\n"]);
 }
+
+/// An ASCII PGM pixel of 8446744073709551616 (fits in 64 bits) overflowed the scaling to 0–255
+/// (`ORION_FUZZ_SEED=99`).
+#[test]
+fn ascii_pgm_pixel_above_maxval_is_refused() {
+    let d = tmp("pgm");
+    std::fs::copy(data("regressions/huge_pixel.pgm"), d.join("ascii.pgm")).unwrap();
+    std::fs::copy(data("map_server/ascii.yaml"), d.join("ascii.yaml")).unwrap();
+    let e = orion_sim::map::load_map_server(&d.join("ascii.yaml")).unwrap_err();
+    assert_one_line(
+        &e.to_string(),
+        &["ascii.pgm", "PGM pixel 0 (row 0, column 0): value 8446744073709551616 is above maxval 255"],
+    );
+}

@@ -188,8 +188,16 @@ fn read_pgm(path: &Path) -> InputResult<(usize, usize, Vec<u8>)> {
         bytes[start..start + w * h].iter().map(|&v| scale(v as usize)).collect()
     } else {
         let mut v = Vec::with_capacity(w * h);
-        for _ in 0..w * h {
-            v.push(scale(num("pixel")?));
+        for i in 0..w * h {
+            let p = num("pixel")?;
+            if p > maxval {
+                return Err(bad(&format!(
+                    "PGM pixel {i} (row {}, column {}): value {p} is above maxval {maxval}",
+                    i / w,
+                    i % w
+                )));
+            }
+            v.push(scale(p));
         }
         v
     };
