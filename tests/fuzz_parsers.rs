@@ -11,11 +11,12 @@
 //! missing size check).
 //!
 //! The runs are deterministic: every parser has its own fixed ChaCha seed and no failure
-//! persistence. Cases per parser (about 90 s for the whole file in a debug build on 2 cores):
-//! scenario 150, world 300, SDF world 200, URDF 300, TurtleBot3 URDF + SDF 200, xacro 300,
-//! map_server 400, ORION PNG 150, MovingAI 600, training config 400, suite 80, checkpoints
-//! 400. `ORION_FUZZ_SCALE=N` multiplies the counts and `ORION_FUZZ_SEED=S` draws another
-//! sequence, for longer local runs; `ORION_FUZZ_VERBOSE=1` prints every error message.
+//! persistence. Cases per parser (26,600 in all, about 90 s for the whole file in a debug build
+//! on 2 cores): scenario 1500, world 2500, SDF world 1500, URDF 2500, TurtleBot3 URDF + SDF
+//! 1500, xacro 2500, map_server 3000, ORION PNG 1000, MovingAI 4000, training config 3000,
+//! suite 600, checkpoints 3000. `ORION_FUZZ_SCALE=N` multiplies the counts and
+//! `ORION_FUZZ_SEED=S` draws another sequence, for longer local runs (seed 99 found the PGM
+//! pixel overflow in tests/fuzz_regressions.rs); `ORION_FUZZ_VERBOSE=1` prints every error.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::path::{Path, PathBuf};
