@@ -503,7 +503,7 @@ fn generated_rack_warehouses_of_any_aisle_width_are_driveable() {
 /// the same seed gives the same run.
 #[test]
 fn shipped_building_scenarios_succeed_and_repeat() {
-    for s in ["aws_small_warehouse", "aws_small_warehouse_slam", "rack_warehouse_4robots"] {
+    for s in ["aws_small_warehouse", "aws_small_warehouse_slam", "rack_warehouse_4robots", "office_turtlebot3"] {
         let p = root().join(format!("scenarios/{s}.toml"));
         let a = run_all_arrive(&p);
         check_arrived(&a, s);
