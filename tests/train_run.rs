@@ -14,6 +14,11 @@ fn shared() -> PathBuf {
 
 /// A tiny run: short episodes on training maps, a few gradient steps per round.
 fn tiny_config(dir: &Path, rounds: usize) -> PathBuf {
+    tiny_config_with(dir, rounds, "")
+}
+
+/// [`tiny_config`] with extra `[dagger]` lines.
+fn tiny_config_with(dir: &Path, rounds: usize, dagger_extra: &str) -> PathBuf {
     let cfg = format!(
         r#"seed = 11
 prior_dir = "{p}"
@@ -30,6 +35,7 @@ dataset_cap = 40
 grad_steps = 2
 batch = 3
 lr = 1e-3
+{dagger_extra}
 [eval]
 every = 0
 [checkpoint]
@@ -59,6 +65,37 @@ fn run(cfg_path: &Path, out: &Path, resume: bool, budget: Budget, threads: usize
         Trainer::new(cfg, cfg_path, out, threads).unwrap()
     };
     t.run(budget, &indicatif::ProgressBar::hidden()).unwrap();
+}
+
+/// With a decaying learning rate and a weight average, a stopped and resumed run still ends
+/// exactly where the uninterrupted one does; the shipped policy is the average (not the
+/// trained parameters), and the learning rate logged per round follows the schedule.
+#[test]
+fn resume_is_exact_with_lr_decay_and_weight_average() {
+    let tmp = tempdir("resume-ema");
+    let cfg = tiny_config_with(&tmp, 3, "lr_half_life = 1\nlr_min = 1e-4\nema = 0.5");
+    let (a, b) = (tmp.join("a"), tmp.join("b"));
+    run(&cfg, &a, false, Budget::default(), 2);
+    run(&cfg, &b, false, Budget { rounds: Some(1), wall_s: None }, 1);
+    run(&cfg, &b, true, Budget::default(), 2);
+    assert!(weights(&a) == weights(&b), "resumed run ended with other weights than the uninterrupted one");
+    let ck = read_state_dict(&a.join(CHECKPOINT), Some("policy_model")).unwrap();
+    let ema = read_state_dict(&a.join(CHECKPOINT), Some("policy_ema")).unwrap();
+    assert_eq!(ema.entry.as_deref(), Some("policy_ema"));
+    let name = "pointer.w_query";
+    let trained = ck.tensors[name].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    let averaged = ema.tensors[name].flatten_all().unwrap().to_vec1::<f32>().unwrap();
+    assert_ne!(trained, averaged, "the average should lag the trained parameters");
+    let shipped = weights(&a).into_iter().find(|(k, _)| k == name).unwrap().1;
+    assert_eq!(shipped, averaged, "policy.safetensors must be the weight average");
+    let lrs: Vec<f64> = std::fs::read_to_string(a.join("metrics.jsonl"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["kind"] == "round")
+        .map(|v| v["lr"].as_f64().unwrap())
+        .collect();
+    assert_eq!(lrs, vec![1e-3, 5e-4, 2.5e-4]);
 }
 
 /// Three rounds straight, against one round, a stop, and a resume for the other two (on

@@ -284,7 +284,7 @@ fn grid_worlds_reject_mixed_or_unknown_definitions() {
         .to_string();
     assert!(e.contains("missing.png"), "{e}");
     let e = World::from_toml(&dir.join("g.toml"), "name = \"x\"\n").unwrap_err().to_string();
-    assert!(e.contains("bounds: required (or a [grid] table)"), "{e}");
+    assert!(e.contains("bounds: required (or a [grid] or [gazebo] table)"), "{e}");
 }
 
 #[test]

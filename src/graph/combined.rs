@@ -158,7 +158,7 @@ impl CombinedGraph {
         if self.pinned.contains(&k) || !self.point_free(maps, &maps.combined, p, self.clearance) {
             return None;
         }
-        if !on_lattice_of(maps, &Window::full(maps), k) {
+        if !on_lattice_of(maps, &Window::full(maps), k, self.clearance) {
             return None;
         }
         let existed = self.contains(k);
@@ -249,6 +249,30 @@ impl CombinedGraph {
         g
     }
 
+    /// The lattice keys a node may take in window `w`: the reference's [`lattice_keys`] in graph
+    /// mode; in physics mode also the keys just past the window's edge whose node cell still
+    /// lies inside it (their lattice point may be out of reach of the clearance, but a fitted
+    /// point inside their cell is not), in the same x-major, y-ascending order.
+    fn candidate_keys(&self, maps: &BeliefMaps, w: &Window) -> Vec<NodeKey> {
+        if self.clearance <= 0.0 {
+            return lattice_keys(maps, w);
+        }
+        let cs = maps.cell_size;
+        let (x0, y0) = (w.origin_x, w.origin_y);
+        let (x1, y1) = (x0 + (w.width() as f64 - 1.0) * cs, y0 + (w.height() as f64 - 1.0) * cs);
+        let (kx0, kx1) = ((x0 / NODE_RESOLUTION).floor() as i32 - 1, (x1 / NODE_RESOLUTION).ceil() as i32 + 1);
+        let (ky0, ky1) = ((y0 / NODE_RESOLUTION).floor() as i32 - 1, (y1 / NODE_RESOLUTION).ceil() as i32 + 1);
+        let mut out = Vec::new();
+        for kx in kx0..=kx1 {
+            for ky in ky0..=ky1 {
+                if w.contains(node_cell(maps, (kx, ky))) {
+                    out.push((kx, ky));
+                }
+            }
+        }
+        out
+    }
+
     /// Whether a node can stand at `p` on `grid`: its cell is inside the map and FREE or FP
     /// and, with a clearance, every cell whose centre lies within `radius` of `p` is inside the
     /// map and neither OCCUPIED nor FN (a body standing there touches nothing).
@@ -322,8 +346,11 @@ impl CombinedGraph {
 
     fn build(&mut self, maps: &BeliefMaps, grid: &Grid) {
         let w = Window::full(maps);
-        let placed: Vec<(NodeKey, (f64, f64))> =
-            lattice_keys(maps, &w).into_iter().filter_map(|k| self.place(maps, grid, k).map(|p| (k, p))).collect();
+        let placed: Vec<(NodeKey, (f64, f64))> = self
+            .candidate_keys(maps, &w)
+            .into_iter()
+            .filter_map(|k| self.place(maps, grid, k).map(|p| (k, p)))
+            .collect();
         let keys: Vec<NodeKey> = placed.iter().map(|p| p.0).collect();
         let g = self;
         for &(k, p) in &placed {
@@ -372,7 +399,8 @@ impl CombinedGraph {
         frontiers: &(FrontierSet, FrontierSet),
         global: &(FrontierSet, FrontierSet),
     ) {
-        let placed: Vec<(NodeKey, (f64, f64))> = lattice_keys(maps, window)
+        let placed: Vec<(NodeKey, (f64, f64))> = self
+            .candidate_keys(maps, window)
             .into_iter()
             .filter_map(|k| self.place(maps, &maps.combined, k).map(|p| (k, p)))
             .collect();
@@ -463,7 +491,9 @@ impl CombinedGraph {
             for kx in kx0..=kx1 {
                 for ky in ky0..=ky1 {
                     let (nx, ny) = node_coords((kx, ky));
-                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach && on_lattice_of(maps, &full, (kx, ky)) {
+                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach
+                        && on_lattice_of(maps, &full, (kx, ky), self.clearance)
+                    {
                         dirty.insert((kx, ky));
                     }
                 }
@@ -589,7 +619,10 @@ fn settle(set: &mut FrontierSet) -> usize {
 
 /// Whether `k` is one of [`lattice_keys`] of the window `w`: its lattice point lies within the
 /// window's cell-centre extent and its cell inside the window.
-fn on_lattice_of(maps: &BeliefMaps, w: &Window, k: NodeKey) -> bool {
+fn on_lattice_of(maps: &BeliefMaps, w: &Window, k: NodeKey, clearance: f64) -> bool {
+    if clearance > 0.0 {
+        return w.contains(node_cell(maps, k));
+    }
     let (x, y) = node_coords(k);
     let cs = maps.cell_size;
     let (x1, y1) = (w.origin_x + (w.width() as f64 - 1.0) * cs, w.origin_y + (w.height() as f64 - 1.0) * cs);
@@ -641,7 +674,7 @@ mod tests {
     /// The reference for `refresh_around`: every lattice point re-examined and every node's
     /// edges re-checked, whatever changed.
     fn refresh_everything(g: &mut CombinedGraph, maps: &BeliefMaps) {
-        let keys = lattice_keys(maps, &Window::full(maps));
+        let keys = g.candidate_keys(maps, &Window::full(maps));
         for &k in &keys {
             let exists = g.contains(k);
             if exists && g.point_free(maps, &maps.combined, g.pos(k), g.clearance) {

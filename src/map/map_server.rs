@@ -42,9 +42,13 @@ pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
         return Err(InputError::new(yaml_path, "field `resolution`: must be positive"));
     }
     let origin_v = y.origin.as_ref().ok_or_else(|| missing("origin"))?;
+    // A number, or a word a YAML 1.1 writer may leave for one (`nan`, `inf`), which the range
+    // check below then refuses by name.
+    let number =
+        |v: &serde_yaml_ng::Value| v.as_f64().or_else(|| v.as_str().and_then(|t| t.trim().parse::<f64>().ok()));
     let origin: Vec<f64> = origin_v
         .as_sequence()
-        .map(|s| s.iter().map(|v| v.as_f64()).collect::<Option<Vec<f64>>>())
+        .map(|s| s.iter().map(number).collect::<Option<Vec<f64>>>())
         .unwrap_or(None)
         .filter(|o| o.len() == 3)
         .ok_or_else(|| {
@@ -98,9 +102,12 @@ pub fn load_map_server(yaml_path: &Path) -> InputResult<MapInfo> {
     Ok(MapInfo { grid, origin_x: origin[0], origin_y: origin[1], cell_size: resolution })
 }
 
-/// A YAML value as the file wrote it, for messages.
+/// A YAML value for messages, lists in flow style (`[a, b, c]`).
 fn show(v: &serde_yaml_ng::Value) -> String {
-    serde_yaml_ng::to_string(v).map(|s| s.trim().replace('\n', " ")).unwrap_or_default()
+    match v {
+        serde_yaml_ng::Value::Sequence(items) => format!("[{}]", items.iter().map(show).collect::<Vec<_>>().join(", ")),
+        _ => serde_yaml_ng::to_string(v).map(|s| s.trim().replace('\n', " ")).unwrap_or_default(),
+    }
 }
 
 /// Reads an 8-bit PNG as one grey value per pixel (the mean of the colour channels; alpha
