@@ -204,54 +204,49 @@ pub struct PhysicsEpisode {
 }
 
 /// The node a robot heads for to reach the raw target `t` (placement, so it may read the
-/// truth): the node standing nearest to `t` (where it was fitted) from which the straight leg
-/// to `t` is clear in the ground truth for the graph's clearance, within 2 node spacings.
+/// truth): among the nodes standing within 2 node spacings of `t`, nearest first (ties by
+/// node order), the first whose way to `t` passes `reaches` on the ground truth.
+fn node_reaching(
+    g: &crate::graph::CombinedGraph,
+    maps: &crate::mapping::TeamMaps,
+    order: &[NodeKey],
+    t: (f64, f64),
+    reaches: impl Fn(&crate::map::Grid, (f64, f64)) -> bool,
+) -> Option<NodeKey> {
+    let mut cands: Vec<(f64, usize)> = order
+        .iter()
+        .enumerate()
+        .map(|(j, &k)| {
+            let p = g.pos(k);
+            ((p.0 - t.0).hypot(p.1 - t.1), j)
+        })
+        .filter(|c| c.0 <= 2.0 * crate::graph::NODE_RESOLUTION)
+        .collect();
+    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    let truth = maps.privileged_truth();
+    cands.into_iter().map(|(_, j)| order[j]).find(|&k| reaches(truth, g.pos(k)))
+}
+
+/// The nearest node whose straight leg to `t` is clear for the graph's clearance.
 fn target_node(
     g: &crate::graph::CombinedGraph,
     maps: &crate::mapping::TeamMaps,
     order: &[NodeKey],
     t: (f64, f64),
 ) -> Option<NodeKey> {
-    let mut cands: Vec<(f64, usize)> = order
-        .iter()
-        .enumerate()
-        .map(|(j, &k)| {
-            let p = g.pos(k);
-            ((p.0 - t.0).hypot(p.1 - t.1), j)
-        })
-        .filter(|c| c.0 <= 2.0 * crate::graph::NODE_RESOLUTION)
-        .collect();
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let truth = maps.privileged_truth();
-    cands
-        .into_iter()
-        .map(|(_, j)| order[j])
-        .find(|&k| segment_clear(maps, truth, g.pos(k), t, Blocks::OccupiedFalseNegative, g.clearance()))
+    let c = g.clearance();
+    node_reaching(g, maps, order, t, |truth, p| segment_clear(maps, truth, p, t, Blocks::OccupiedFalseNegative, c))
 }
 
-/// The node from which a path for the body leads to `t` when no straight leg does
-/// (placement: checked in the ground truth): the nearest such node within 2 node spacings.
+/// The nearest node from which a path for the body leads to `t` (when no straight leg does).
 fn approach_node(
     g: &crate::graph::CombinedGraph,
     maps: &crate::mapping::TeamMaps,
     order: &[NodeKey],
     t: (f64, f64),
 ) -> Option<NodeKey> {
-    let mut cands: Vec<(f64, usize)> = order
-        .iter()
-        .enumerate()
-        .map(|(j, &k)| {
-            let p = g.pos(k);
-            ((p.0 - t.0).hypot(p.1 - t.1), j)
-        })
-        .filter(|c| c.0 <= 2.0 * crate::graph::NODE_RESOLUTION)
-        .collect();
-    cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-    let truth = maps.privileged_truth();
-    cands
-        .into_iter()
-        .map(|(_, j)| order[j])
-        .find(|&k| crate::graph::grid_path(maps, truth, g.pos(k), t, g.clearance()).is_some())
+    let c = g.clearance();
+    node_reaching(g, maps, order, t, |truth, p| crate::graph::grid_path(maps, truth, p, t, c).is_some())
 }
 
 impl PhysicsEpisode {

@@ -165,6 +165,26 @@ pub(crate) struct SensorFields {
     pub defaults_used: Vec<String>,
 }
 
+impl SensorFields {
+    /// The LiDAR these values describe, mounted on `frame` at `pose` and `height` (m).
+    pub fn spec(&self, frame: String, pose: crate::world::Pose2, height: f64) -> super::LidarSpec {
+        super::LidarSpec {
+            frame,
+            pose,
+            height,
+            update_rate: self.update_rate,
+            samples: self.samples,
+            min_angle: self.min_angle,
+            max_angle: self.max_angle,
+            range_min: self.range_min,
+            range_max: self.range_max,
+            range_resolution: self.range_resolution,
+            noise_mean: self.noise_mean,
+            noise_stddev: self.noise_stddev,
+        }
+    }
+}
+
 /// Reads a LiDAR `<sensor>`; `here` locates it in messages (`gazebo[reference=x]/sensor`).
 pub(crate) fn read_sensor(path: &Path, sensor: roxmltree::Node, here: &str) -> InputResult<SensorFields> {
     let err = |m: String| InputError::new(path, m);

@@ -220,20 +220,7 @@ impl<'a, 'i> Model<'a, 'i> {
         let f = gazebo::read_sensor(self.path, sensor, &here)?;
         defaults_used.extend(f.defaults_used.iter().cloned());
         let iso = self.placed(sensor, &here, || self.link_pose(link), 0)?;
-        let spec = LidarSpec {
-            frame: lname,
-            pose: Pose2::default(),
-            height: 0.0,
-            update_rate: f.update_rate,
-            samples: f.samples,
-            min_angle: f.min_angle,
-            max_angle: f.max_angle,
-            range_min: f.range_min,
-            range_max: f.range_max,
-            range_resolution: f.range_resolution,
-            noise_mean: f.noise_mean,
-            noise_stddev: f.noise_stddev,
-        };
+        let spec = f.spec(lname, Pose2::default(), 0.0);
         Ok((spec, iso))
     }
 

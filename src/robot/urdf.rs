@@ -363,18 +363,5 @@ fn parse_lidar(
         pose = pose.compose(&Pose2::new(v[0], v[1], v[5]));
         height += v[2];
     }
-    Ok(LidarSpec {
-        frame,
-        pose,
-        height,
-        update_rate: f.update_rate,
-        samples: f.samples,
-        min_angle: f.min_angle,
-        max_angle: f.max_angle,
-        range_min: f.range_min,
-        range_max: f.range_max,
-        range_resolution: f.range_resolution,
-        noise_mean: f.noise_mean,
-        noise_stddev: f.noise_stddev,
-    })
+    Ok(f.spec(frame, pose, height))
 }

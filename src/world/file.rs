@@ -378,16 +378,7 @@ fn gazebo_world(path: &Path, f: &WorldFile, g: &GazeboFile) -> InputResult<World
 
 /// A world from occupancy grids (the `[grid]` table).
 fn grid_world(path: &Path, f: &WorldFile, g: &GridFile) -> InputResult<World> {
-    let given = [
-        ("bounds", f.bounds.is_some()),
-        ("shelves", !f.shelves.is_empty()),
-        ("shelf_rows", !f.shelf_rows.is_empty()),
-        ("obstacles", !f.obstacles.is_empty()),
-        ("start_areas", !f.start_areas.is_empty()),
-        ("prior", f.prior.is_some()),
-        ("walls", f.walls.is_some()),
-    ];
-    if let Some((k, _)) = given.iter().find(|(_, g)| *g) {
+    if let Some(k) = drawn_fields(f) {
         return Err(InputError::new(path, format!("{k}: not allowed with [grid] (the grids define the world)")));
     }
     let rel = |p: &str| path.parent().unwrap_or(Path::new(".")).join(p);
