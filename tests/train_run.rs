@@ -149,6 +149,8 @@ fn bad_training_input_is_one_line_and_exit_2() {
         ("batch = 3", "batch = 0", "dagger.batch"),
         ("every = 1", "every = 1\nbogus = 2", "bogus"),
         ("max_steps = 10", "max_steps = \"ten\"", "max_steps"),
+        ("lr = 1e-3", "lr = 1e-3\nexpert = \"oracle\"", "dagger.expert"),
+        ("max_steps = 10", "max_steps = 10\ninit = \"/nonexistent/w.safetensors\"", "init"),
     ];
     for (i, (from, to, needle)) in cases.iter().enumerate() {
         let p = tmp.join(format!("bad{i}.toml"));
@@ -197,4 +199,47 @@ fn checkpoint_of_another_architecture_is_refused() {
         ],
         "other.safetensors",
     );
+}
+
+/// `init` starts a fresh run from the given weights: with no gradient steps the run's policy
+/// is bit for bit the given file; a resumed run ignores `init` (it is not a data field).
+#[test]
+fn init_starts_a_fresh_run_from_given_weights() {
+    let tmp = tempdir("init");
+    let shipped = Path::new(env!("CARGO_MANIFEST_DIR")).join("weights/orion.safetensors");
+    let good = std::fs::read_to_string(tiny_config_with(&tmp, 1, "expert = \"belief\"")).unwrap();
+    let cfg = tmp.join("init.toml");
+    std::fs::write(
+        &cfg,
+        good.replacen("max_steps = 10", &format!("max_steps = 10\ninit = \"{}\"", shipped.display()), 1).replacen(
+            "grad_steps = 2",
+            "grad_steps = 0",
+            1,
+        ),
+    )
+    .unwrap();
+    let out = tmp.join("run");
+    run(&cfg, &out, false, Budget::default(), 1);
+    let given = {
+        let sd = read_state_dict(&shipped, None).unwrap();
+        let mut v: Vec<(String, Vec<f32>)> =
+            sd.tensors.iter().map(|(k, t)| (k.clone(), t.flatten_all().unwrap().to_vec1::<f32>().unwrap())).collect();
+        v.sort_by(|a, b| a.0.cmp(&b.0));
+        v
+    };
+    assert_eq!(weights(&out), given);
+    // The belief expert's rollouts produced labelled samples.
+    let metrics = std::fs::read_to_string(out.join("metrics.jsonl")).unwrap();
+    assert!(metrics.contains("\"kind\":\"round\""), "{metrics}");
+    // Resuming with another `init` is allowed (only the checkpoint counts).
+    let cfg2 = tmp.join("init2.toml");
+    std::fs::write(
+        &cfg2,
+        std::fs::read_to_string(&cfg).unwrap().replace(&shipped.display().to_string(), cfg.to_str().unwrap()),
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&cfg2).unwrap().replacen("iterations = 1", "iterations = 2", 1);
+    std::fs::write(&cfg2, text).unwrap();
+    run(&cfg2, &out, true, Budget::default(), 1);
+    assert_eq!(weights(&out), given);
 }

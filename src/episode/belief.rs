@@ -59,6 +59,12 @@ impl TeamBelief {
     pub fn new(maps: TeamMaps, start: (f64, f64), range_cells: i64) -> Self {
         let combined = CombinedGraph::from_prior(&maps);
         let current = CurrentGraph::initial(&maps, start);
+        Self::with_graphs(maps, combined, current, range_cells)
+    }
+
+    /// A belief over graphs built by the caller (physics mode: nodes fitted to the
+    /// building, the current graph keeping its outer ring).
+    pub fn with_graphs(maps: TeamMaps, combined: CombinedGraph, current: CurrentGraph, range_cells: i64) -> Self {
         TeamBelief {
             maps,
             combined,

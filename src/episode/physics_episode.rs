@@ -271,11 +271,13 @@ impl PhysicsEpisode {
         let range_cells = (range / res).round().max(1.0) as i64;
         let nearest_key = |x: f64, y: f64| ((x / 4.0).round() as i32, (y / 4.0).round() as i32);
         let start0 = sc.robots[0].start;
-        let mut belief = TeamBelief::new(maps, node_coords(nearest_key(start0.x, start0.y)), range_cells);
         // Nodes and edges must leave room for the widest footprint (plus a margin) all round.
         let half_width =
             scenario.models.iter().map(|m| m.footprint.bounding_radius()).fold(0.0, f64::max) + CLEARANCE_MARGIN;
-        belief.combined = crate::graph::CombinedGraph::from_prior_with_clearance(&belief.maps, half_width);
+        let combined = crate::graph::CombinedGraph::from_prior_with_clearance(&maps, half_width);
+        let current =
+            crate::graph::CurrentGraph::initial_with_ring(&maps, node_coords(nearest_key(start0.x, start0.y)));
+        let mut belief = TeamBelief::with_graphs(maps, combined, current, range_cells);
         let gt = GtGraph::new(&belief.maps);
         let mut targets = Vec::with_capacity(n);
         let mut target_pos = Vec::with_capacity(n);

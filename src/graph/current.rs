@@ -35,8 +35,9 @@ impl CurrentNode {
 pub struct CurrentGraph {
     nodes: HashMap<NodeKey, CurrentNode>,
     order: QuadOrder,
-    /// (x_min, x_max, y_min, y_max) lattice indices of the ring removed at reset.
-    ring: (i32, i32, i32, i32),
+    /// (x_min, x_max, y_min, y_max) lattice indices of the ring removed at reset (none when
+    /// the graph keeps it).
+    ring: Option<(i32, i32, i32, i32)>,
 }
 
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
@@ -130,24 +131,36 @@ impl CurrentGraph {
     }
 
     fn in_ring(&self, k: NodeKey) -> bool {
-        let (x0, x1, y0, y1) = self.ring;
-        k.0 == x0 || k.0 == x1 || k.1 == y0 || k.1 == y1
+        self.ring.is_some_and(|(x0, x1, y0, y1)| k.0 == x0 || k.0 == x1 || k.1 == y0 || k.1 == y1)
     }
 
     /// Reset (`update_all_current_graph`): called on the all-unknown current map, so every
     /// lattice point of the map except the outer ring becomes an UNKNOWN node with optimistic
     /// add-only edges.
     pub fn initial(maps: &BeliefMaps, loc: (f64, f64)) -> Self {
+        Self::reset(maps, loc, true)
+    }
+
+    /// The reset of physics mode: the outer ring stays. The reference drops it because its
+    /// maps are walled all round; a building's docks and targets may lie on the lattice's
+    /// outermost row, and a current graph without their nodes gives no guidepost to them.
+    pub fn initial_with_ring(maps: &BeliefMaps, loc: (f64, f64)) -> Self {
+        Self::reset(maps, loc, false)
+    }
+
+    fn reset(maps: &BeliefMaps, loc: (f64, f64), drop_ring: bool) -> Self {
         let mut g = CurrentGraph::default();
         let keys = connected_keys(maps, &Window::full(maps), loc);
         if keys.is_empty() {
             return g;
         }
-        let x0 = keys.iter().map(|k| k.0).min().unwrap();
-        let x1 = keys.iter().map(|k| k.0).max().unwrap();
-        let y0 = keys.iter().map(|k| k.1).min().unwrap();
-        let y1 = keys.iter().map(|k| k.1).max().unwrap();
-        g.ring = (x0, x1, y0, y1);
+        if drop_ring {
+            let x0 = keys.iter().map(|k| k.0).min().unwrap();
+            let x1 = keys.iter().map(|k| k.0).max().unwrap();
+            let y0 = keys.iter().map(|k| k.1).min().unwrap();
+            let y1 = keys.iter().map(|k| k.1).max().unwrap();
+            g.ring = Some((x0, x1, y0, y1));
+        }
         let keys: Vec<NodeKey> = keys.into_iter().filter(|&k| !g.in_ring(k)).collect();
         for &k in &keys {
             if !g.nodes.contains_key(&k) {
@@ -225,5 +238,43 @@ impl CurrentGraph {
                 self.order.remove(k);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Grid;
+
+    /// Graph mode drops the outer lattice ring at reset (the reference's walled maps);
+    /// physics mode keeps it, so that targets on the lattice's outermost row (a building's
+    /// docks) have nodes in the current graph and a guidepost leads to them.
+    #[test]
+    fn physics_reset_keeps_the_outer_ring_graph_mode_drops_it() {
+        // 40 m × 24 m of 0.4 m cells, open: lattice keys 0..=9 × 0..=5.
+        let maps = BeliefMaps::new(Grid::filled(100, 60, codes::FREE), 0.2, 0.2, 0.4);
+        let graph = CurrentGraph::initial(&maps, (10.0, 10.0));
+        let physics = CurrentGraph::initial_with_ring(&maps, (10.0, 10.0));
+        let keys = |g: &CurrentGraph| {
+            let mut v = g.ordered();
+            v.sort_unstable();
+            v
+        };
+        let (kg, kp) = (keys(&graph), keys(&physics));
+        let (x0, x1) = (kp.iter().map(|k| k.0).min().unwrap(), kp.iter().map(|k| k.0).max().unwrap());
+        let (y0, y1) = (kp.iter().map(|k| k.1).min().unwrap(), kp.iter().map(|k| k.1).max().unwrap());
+        let ring = |k: &NodeKey| k.0 == x0 || k.0 == x1 || k.1 == y0 || k.1 == y1;
+        let inner: Vec<NodeKey> = kp.iter().copied().filter(|k| !ring(k)).collect();
+        assert_eq!(kg, inner, "graph mode keeps exactly the inner keys");
+        let w = (x1 - x0 + 1) as usize;
+        let h = (y1 - y0 + 1) as usize;
+        assert_eq!(kp.len(), w * h);
+        assert_eq!(kp.len() - kg.len(), 2 * w + 2 * h - 4);
+        // A ring node links to its inner neighbours, and updates keep the ring.
+        let corner = (x0, y1);
+        assert!(physics.neighbors_free(corner).is_some_and(|n| n.contains(&(x0 + 1, y1 - 1))));
+        let mut upd = physics.clone();
+        upd.update_window(&maps, (0.0, 0.0), &Window::full(&maps));
+        assert!(upd.get(corner).is_some(), "an update keeps the ring");
     }
 }

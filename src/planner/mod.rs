@@ -10,7 +10,7 @@ mod traits;
 
 pub use greedy::{belief_goal, GreedyPlanner};
 pub use mapf_replan::MapfReplanner;
-pub use optimistic::{OptimisticPlanner, UNVERIFIED_PENALTY};
+pub use optimistic::{optimistic_distances, OptimisticPlanner, UNVERIFIED_PENALTY};
 pub use orion::OrionPlanner;
 pub use registry::{planner_by_name, PlannerSpec, PLANNER_NAMES};
 pub use traits::{Decision, Planner, StageRules, TeamView};

@@ -31,8 +31,10 @@ fn len(a: NodeKey, b: NodeKey) -> f64 {
 #[derive(Clone, Debug, Default)]
 pub struct OptimisticPlanner;
 
-/// Distances to `target` over the union graph, without the nodes in `blocked`.
-fn distances(view: &TeamView, target: NodeKey, blocked: &[NodeKey]) -> HashMap<NodeKey, f64> {
+/// Distances to `target` over the union graph (combined-graph edges at their length, edges
+/// that only the freespace assumption allows at `1 + UNVERIFIED_PENALTY` times it), without
+/// the nodes in `blocked`. Reads the belief only.
+pub fn optimistic_distances(view: &TeamView, target: NodeKey, blocked: &[NodeKey]) -> HashMap<NodeKey, f64> {
     let mut dist: HashMap<NodeKey, f64> = HashMap::default();
     let mut heap = BinaryHeap::new();
     dist.insert(target, 0.0);
@@ -80,7 +82,7 @@ impl Planner for OptimisticPlanner {
         let mut out = Vec::with_capacity(agents.len());
         for &a in agents {
             let (from, to) = (view.positions[a], view.targets[a]);
-            let table = tables.entry(to).or_insert_with(|| distances(view, to, &parked));
+            let table = tables.entry(to).or_insert_with(|| optimistic_distances(view, to, &parked));
             let best = view
                 .combined
                 .neighbors(from)

@@ -9,6 +9,7 @@
 //! agents = [3]                # team sizes, drawn uniformly per episode
 //! held_out = 10               # the last N maps (by image number) are never trained on: curves
 //! max_steps = 128             # episode step limit
+//! # init = "W.safetensors"    # a fresh run starts from these policy weights (default: seeded init)
 //!
 //! [dagger]                    # imitation warm start
 //! iterations = 60             # rollout + training rounds
@@ -28,6 +29,8 @@
 //!                             # average is the run's policy: rollouts, curves, policy.safetensors
 //! clip = 100.0                # global gradient-norm clip
 //! termination_weight = 0.05   # weight of the termination-head loss
+//! expert = "truth"            # labels: "truth" (privileged ground-truth shortest paths) or
+//!                             # "belief" (the optimistic planner's metric on the belief)
 //!
 //! [eval]                      # held-out curve
 //! every = 5                   # rounds between evaluations (0 = never)
@@ -85,6 +88,8 @@ pub struct DaggerConfig {
     pub ema: f64,
     pub clip: f64,
     pub termination_weight: f64,
+    /// Which expert labels the rollouts: `truth` (privileged) or `belief`.
+    pub expert: super::ExpertKind,
 }
 
 impl Default for DaggerConfig {
@@ -106,6 +111,7 @@ impl Default for DaggerConfig {
             ema: 0.0,
             clip: 100.0,
             termination_weight: 0.05,
+            expert: super::ExpertKind::Truth,
         }
     }
 }
@@ -161,6 +167,10 @@ pub struct TrainConfig {
     pub agents: Vec<usize>,
     pub held_out: usize,
     pub max_steps: usize,
+    /// Weights a fresh run starts from (a policy safetensors file) instead of a seeded
+    /// initialisation; resolved against the config's folder. Not a data field: a resumed run
+    /// continues from its checkpoint.
+    pub init: Option<PathBuf>,
     pub dagger: DaggerConfig,
     pub eval: EvalConfig,
     pub checkpoint: CheckpointConfig,
@@ -175,6 +185,7 @@ impl Default for TrainConfig {
             agents: vec![3],
             held_out: 10,
             max_steps: 128,
+            init: None,
             dagger: DaggerConfig::default(),
             eval: EvalConfig::default(),
             checkpoint: CheckpointConfig::default(),
@@ -191,7 +202,7 @@ impl TrainConfig {
             InputError::new(path, format!("invalid training config: {}{msg}", locate(&text, e.span())))
         })?;
         let base = path.parent().unwrap_or(Path::new("."));
-        for p in [&mut c.prior_dir, &mut c.truth_dir] {
+        for p in [&mut c.prior_dir, &mut c.truth_dir].into_iter().chain(c.init.as_mut()) {
             if p.is_relative() {
                 *p = base.join(&*p);
             }
@@ -257,6 +268,11 @@ impl TrainConfig {
         for (f, p) in [("prior_dir", &self.prior_dir), ("truth_dir", &self.truth_dir)] {
             if !p.is_dir() {
                 return bad(f, format!("{} is not a folder", p.display()));
+            }
+        }
+        if let Some(p) = &self.init {
+            if !p.is_file() {
+                return bad("init", format!("{} is not a file", p.display()));
             }
         }
         Ok(())

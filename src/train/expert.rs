@@ -1,69 +1,126 @@
-//! The imitation expert (**privileged**: it reads the ground-truth graph) and the DAgger
-//! rollout planner that mixes it with the learner.
+//! The imitation experts and the DAgger rollout planner that mixes an expert with the learner.
 //!
-//! The expert never feeds an observation: it only labels the learner's observations and,
-//! with probability β, executes its own choice. Planners and observation builders stay on
-//! the belief side of `TeamView`; the expert holds its ground-truth distances itself, taken
-//! from [`crate::episode::GraphEpisode::privileged_gt`] when the episode is built.
+//! Two experts (`[dagger] expert` in the training config):
+//! - `truth` (**privileged**: it reads the ground-truth graph, taken from
+//!   [`crate::episode::GraphEpisode::privileged_gt`] when the episode is built): the next node
+//!   of a ground-truth shortest path.
+//! - `belief`: the `optimistic` planner's rule on the team's belief (combined-graph edges at
+//!   their length, edges only the freespace assumption allows at twice it; moves along
+//!   combined-graph edges). It reads no ground truth, so every label is a function of what the
+//!   learner itself observes.
+//!
+//! An expert never feeds an observation: it only labels the learner's observations and, with
+//! probability β, executes its own choice. Planners and observation builders stay on the
+//! belief side of `TeamView`.
 
 use std::sync::Arc;
 
 use rand::{RngExt, SeedableRng};
+use rustc_hash::FxHashMap as HashMap;
 
 use super::net::Sample;
 use crate::graph::{key_of_coords, node_cell, node_coords, DijkstraResult, GtGraph, NodeKey, UNREACHED};
 use crate::map::codes;
 use crate::nn::PolicyNet;
 use crate::observe::Observation;
-use crate::planner::{Decision, Planner, StageRules, TeamView};
+use crate::planner::{optimistic_distances, Decision, Planner, StageRules, TeamView};
 
 /// Option labels of the expert: 0 while heading for the own target, 1 after arrival (helping
 /// to verify teammates' targets). The reference's scripted moves reset to 0 as well.
 pub const OPTION_NAVIGATE: u8 = 0;
 pub const OPTION_COOPERATE: u8 = 1;
 
-/// Ground-truth distance tables to every agent's target.
+/// Which expert labels the DAgger rollouts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ExpertKind {
+    /// Privileged: ground-truth shortest paths.
+    #[default]
+    Truth,
+    /// The optimistic planner's metric on the belief.
+    Belief,
+}
+
+enum Metric {
+    /// Ground-truth distance tables to every agent's target (privileged).
+    Truth(Vec<DijkstraResult>),
+    /// Optimistic distances on the belief, computed at each decision.
+    Belief,
+}
+
+/// An imitation expert for one episode.
 pub struct Expert {
-    to_target: Vec<DijkstraResult>,
+    metric: Metric,
     targets: Vec<NodeKey>,
 }
 
+fn unverified(view: &TeamView, target: NodeKey) -> bool {
+    let (c, r) = node_cell(view.maps, target);
+    view.maps.current.get(c as usize, r as usize) != codes::FREE
+}
+
 impl Expert {
-    pub fn new(gt: &GtGraph, targets: &[NodeKey]) -> Expert {
-        Expert { to_target: targets.iter().map(|&t| gt.distances_from(t)).collect(), targets: targets.to_vec() }
+    /// The privileged expert: it holds the ground-truth distances to each target.
+    pub fn truth(gt: &GtGraph, targets: &[NodeKey]) -> Expert {
+        Expert {
+            metric: Metric::Truth(targets.iter().map(|&t| gt.distances_from(t)).collect()),
+            targets: targets.to_vec(),
+        }
     }
 
-    /// The node agent `a` should make for and the option label: its own target before arrival;
-    /// after arrival the unverified teammate target nearest by ground truth, or its own
-    /// target again once every target is verified.
-    fn goal(&self, a: usize, view: &TeamView) -> (usize, u8) {
+    /// The belief expert: the optimistic planner's metric; it reads no ground truth.
+    pub fn belief(targets: &[NodeKey]) -> Expert {
+        Expert { metric: Metric::Belief, targets: targets.to_vec() }
+    }
+
+    /// Distances from every node to target `j` under this expert's metric.
+    fn table(&self, j: usize, view: &TeamView) -> Table<'_> {
+        match &self.metric {
+            Metric::Truth(t) => Table::Truth(&t[j]),
+            Metric::Belief => Table::Belief(optimistic_distances(view, self.targets[j], &[])),
+        }
+    }
+
+    /// The target agent `a` should make for, the option label and the distance table to it:
+    /// its own target before arrival; after arrival the unverified teammate target nearest
+    /// under the metric, or its own target again once every target is verified.
+    fn goal(&self, a: usize, view: &TeamView) -> (usize, u8, Table<'_>) {
         if !view.reached[a] {
-            return (a, OPTION_NAVIGATE);
+            return (a, OPTION_NAVIGATE, self.table(a, view));
         }
         let here = view.positions[a];
-        let unverified = |j: usize| {
-            let (c, r) = node_cell(view.maps, self.targets[j]);
-            view.maps.current.get(c as usize, r as usize) != codes::FREE
-        };
-        let best = (0..self.targets.len())
-            .filter(|&j| j != a && unverified(j))
-            .min_by(|&i, &j| self.to_target[i].dist_to(here).total_cmp(&self.to_target[j].dist_to(here)));
+        let mut best: Option<(f64, usize, Table)> = None;
+        for j in (0..self.targets.len()).filter(|&j| j != a && unverified(view, self.targets[j])) {
+            let t = self.table(j, view);
+            let d = t.dist(here);
+            if best.as_ref().is_none_or(|(b, _, _)| d < *b) {
+                best = Some((d, j, t));
+            }
+        }
         match best {
-            Some(j) => (j, OPTION_COOPERATE),
-            None => (a, OPTION_COOPERATE),
+            Some((_, j, t)) => (j, OPTION_COOPERATE, t),
+            None => (a, OPTION_COOPERATE, self.table(a, view)),
         }
     }
 
-    /// The expert's slot of `obs.current_edge`: the listed neighbour that minimises the step
-    /// length plus its ground-truth distance to the goal (so the next node of a ground-truth
-    /// shortest path whenever the belief graph links it). Slots whose node is not free in the
-    /// truth cost ∞; when all do, the neighbour nearest the goal (Euclidean). Ties: first slot.
+    /// The expert's slot of `obs.current_edge` and its option: the listed neighbour that
+    /// minimises the step length plus its distance to the goal under the metric.
+    /// - truth: slots whose node is not free in the truth cost ∞; ties go to the first slot.
+    /// - belief: only combined-graph neighbours other than the own node are moves, as for
+    ///   the optimistic planner; ties go to the longer step (slot order carries no meaning for a
+    ///   permutation-equivariant network, a longer step does).
+    ///
+    /// When no slot has a finite cost, the neighbour nearest the goal (Euclidean).
     pub fn choose(&self, a: usize, obs: &Observation, view: &TeamView) -> (usize, u8) {
-        let (g, option) = self.goal(a, view);
-        let table = &self.to_target[g];
+        let (g, option, table) = self.goal(a, view);
         let here = obs.nodes[obs.current_index];
+        let here_key = view.positions[a];
+        let belief_moves = match table {
+            Table::Belief(_) => Some(view.combined.neighbors(here_key).unwrap_or(&[])),
+            Table::Truth(_) => None,
+        };
         let goal = node_coords(self.targets[g]);
-        let mut best: Option<(f64, usize)> = None;
+        let mut best: Option<(f64, f64, usize)> = None;
         let mut best_euclid: Option<(f64, usize)> = None;
         for (slot, &j) in obs.current_edge.iter().enumerate() {
             if obs.edge_padding_mask[slot] != 0 {
@@ -75,17 +132,44 @@ impl Expert {
             if best_euclid.is_none_or(|(b, _)| e < b) {
                 best_euclid = Some((e, slot));
             }
-            let rest = key_of_coords(p[0], p[1]).map(|k| table.dist_to(k)).unwrap_or(UNREACHED);
+            let Some(k) = key_of_coords(p[0], p[1]) else { continue };
+            if let Some(moves) = belief_moves {
+                if k == here_key || !moves.contains(&k) {
+                    continue;
+                }
+            }
+            let rest = table.dist(k);
             if rest >= UNREACHED {
                 continue;
             }
             let c = step + rest;
-            if best.is_none_or(|(b, _)| c < b - 1e-9) {
-                best = Some((c, slot));
+            let better = match best {
+                None => true,
+                Some((b, bstep, _)) => {
+                    c < b - 1e-9 || (belief_moves.is_some() && (c - b).abs() <= 1e-9 && step > bstep + 1e-9)
+                }
+            };
+            if better {
+                best = Some((c, step, slot));
             }
         }
-        let slot = best.or(best_euclid).map(|(_, s)| s).unwrap_or(0);
+        let slot = best.map(|(_, _, s)| s).or(best_euclid.map(|(_, s)| s)).unwrap_or(0);
         (slot, option)
+    }
+}
+
+/// A distance table under an expert's metric.
+enum Table<'a> {
+    Truth(&'a DijkstraResult),
+    Belief(HashMap<NodeKey, f64>),
+}
+
+impl Table<'_> {
+    fn dist(&self, k: NodeKey) -> f64 {
+        match self {
+            Table::Truth(t) => t.dist_to(k),
+            Table::Belief(m) => m.get(&k).copied().unwrap_or(UNREACHED),
+        }
     }
 }
 

@@ -11,7 +11,7 @@ mod trainer;
 pub use adam::Adam;
 pub use config::{CheckpointConfig, DaggerConfig, EvalConfig, TrainConfig};
 pub use csr_attn::{csr_attention, AttnPattern, CsrAttention};
-pub use expert::{Expert, MixPlanner, MixStats, OPTION_COOPERATE, OPTION_NAVIGATE};
+pub use expert::{Expert, ExpertKind, MixPlanner, MixStats, OPTION_COOPERATE, OPTION_NAVIGATE};
 pub use net::{forward, imitation_loss, log_softmax, policy_specs, rows, Batch, Forward, Params, Sample, SLOTS};
 pub use trainer::{
     load_checkpoint, save_checkpoint, Budget, Record, TrainState, Trainer, CHECKPOINT, METRICS, POLICY, STATE,

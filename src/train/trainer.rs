@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use super::adam::Adam;
 use super::config::TrainConfig;
-use super::expert::{Expert, MixPlanner, MixStats};
+use super::expert::{Expert, ExpertKind, MixPlanner, MixStats};
 use super::net::{forward, imitation_loss, Batch, Params, Sample};
 use crate::cli::common::episode_seed;
 use crate::episode::{EpisodeConfig, EpisodeResult, GraphEpisode};
@@ -142,7 +142,10 @@ impl Trainer {
         }
         fs::create_dir_all(out).map_err(|e| InputError::new(out, format!("cannot create the run folder: {e}")))?;
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
-        let params = Params::init(cfg.seed)?;
+        let params = match &cfg.init {
+            Some(w) => Params::from_state_dict(&crate::nn::read_state_dict(w, None)?, w)?,
+            None => Params::init(cfg.seed)?,
+        };
         let adam = Adam::new(cfg.dagger.lr, &params.vars)?;
         let ema = if cfg.dagger.ema > 0.0 { Some(params.deep_copy()?) } else { None };
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
@@ -181,6 +184,7 @@ impl Trainer {
             c.dagger = Default::default();
             c.eval = Default::default();
             c.checkpoint = Default::default();
+            c.init = None;
             c
         };
         if data_fields(&saved) != data_fields(&cfg) {
@@ -337,7 +341,10 @@ impl Trainer {
                         ..Default::default()
                     };
                     let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
-                    let expert = Expert::new(ep.privileged_gt(), &ep.belief.targets);
+                    let expert = match cfg.dagger.expert {
+                        ExpertKind::Truth => Expert::truth(ep.privileged_gt(), &ep.belief.targets),
+                        ExpertKind::Belief => Expert::belief(&ep.belief.targets),
+                    };
                     let mut planner = MixPlanner::new(net.clone(), expert, beta, cfg.dagger.sample, rng.random());
                     let r = ep.run(&mut planner).with_context(|| format!("rollout on {}", pair.name()))?;
                     Ok((std::mem::take(&mut planner.samples), planner.stats, r))
