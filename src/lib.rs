@@ -8,6 +8,7 @@ pub mod control;
 pub mod episode;
 pub mod error;
 pub mod graph;
+pub mod limits;
 pub mod map;
 pub mod mapf;
 pub mod mapping;

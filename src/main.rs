@@ -1,6 +1,5 @@
 use clap::{Parser, Subcommand};
 use orion_sim::cli;
-use orion_sim::error::InputError;
 
 /// orion-sim: multi-robot warehouse navigation simulator (ORION pipeline, graph and physics mode).
 #[derive(Parser)]
@@ -41,10 +40,20 @@ enum Command {
     Merge(cli::merge::Args),
     /// Robustness sweep of one scenario over parameter values and seeds: CSV, plots, breakdown.
     Sweep(cli::sweep::Args),
+    /// Print every bound on input (the README's limits table).
+    Limits,
+    /// Rebuild a recording cut short by a crash into an MCAP file with its summary and footer.
+    Recover(cli::recover::Args),
     /// Generate a world file: `generate warehouse` (pallet racks, aisles, docks, seeded prior).
     Generate {
         #[command(subcommand)]
         what: cli::generate::What,
+    },
+    /// Helper processes for the tests (a recording to kill, the reader-test recordings, a recorded run).
+    #[command(hide = true)]
+    Testkit {
+        #[command(subcommand)]
+        what: cli::testkit::What,
     },
 }
 
@@ -71,10 +80,26 @@ fn main() {
         Command::Merge(args) => cli::merge::run(args),
         Command::Sweep(args) => cli::sweep::run(args),
         Command::Generate { what } => cli::generate::run(what),
+        Command::Recover(args) => cli::recover::run(args),
+        Command::Testkit { what } => cli::testkit::run(what),
+        Command::Limits => {
+            print!("{}", orion_sim::limits::markdown());
+            Ok(())
+        }
     };
     if let Err(err) = result {
-        let code = if err.chain().any(|e| e.downcast_ref::<InputError>().is_some()) { 2 } else { 1 };
-        eprintln!("error: {err:#}");
+        let code = orion_sim::error::exit_code(&err);
+        let text = format!("{err:#}");
+        // One line: control characters that a message quotes are escaped.
+        let text: String = text
+            .chars()
+            .flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] })
+            .collect();
+        if code == 3 {
+            eprintln!("error: internal error (a bug in orion-sim, please report it): {text}");
+        } else {
+            eprintln!("error: {text}");
+        }
         std::process::exit(code);
     }
 }

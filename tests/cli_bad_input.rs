@@ -7,8 +7,11 @@ fn bin() -> Command {
     Command::new(env!("CARGO_BIN_EXE_orion-sim"))
 }
 
-fn shared() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/data/orion-maps")
+mod nn_common;
+
+/// The ORION map pairs of tests/data.
+fn maps() -> PathBuf {
+    nn_common::orion_maps()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -70,8 +73,8 @@ fn map_without_markers() {
 
 #[test]
 fn more_agents_than_markers() {
-    let prior = shared().join("maps_priori_test_new_3/img_0.png");
-    let truth = shared().join("maps_GT_test_new_3/img_0.png");
+    let prior = maps().join("maps_priori_test_new_3/img_0.png");
+    let truth = maps().join("maps_GT_test_new_3/img_0.png");
     let d = tmp("toomany");
     expect_input_error(
         bin().args(["observe", "--agents", "5", "--out"]).arg(&d).arg("--prior").arg(&prior).arg("--truth").arg(&truth),
@@ -124,8 +127,8 @@ fn good_yaml_is_read() {
 
 #[test]
 fn unknown_planner() {
-    let prior = shared().join("maps_priori_test_new_3");
-    let truth = shared().join("maps_GT_test_new_3");
+    let prior = maps().join("maps_priori_test_new_3");
+    let truth = maps().join("maps_GT_test_new_3");
     expect_input_error(
         bin()
             .args(["eval", "--agents", "3", "--maps", "img_0", "--planner", "teleport", "--prior-dir"])
@@ -180,8 +183,8 @@ fn eval_results_do_not_depend_on_the_thread_count() {
 
 #[test]
 fn observe_writes_the_fixture_format() {
-    let prior = shared().join("maps_priori_test_new_3/img_0.png");
-    let truth = shared().join("maps_GT_test_new_3/img_0.png");
+    let prior = maps().join("maps_priori_test_new_3/img_0.png");
+    let truth = maps().join("maps_GT_test_new_3/img_0.png");
     let d = tmp("observe");
     let st = bin()
         .args(["observe", "--agents", "3", "--step", "0", "--out"])
@@ -193,7 +196,7 @@ fn observe_writes_the_fixture_format() {
         .status()
         .unwrap();
     assert!(st.success());
-    let fixtures = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared/fixtures/orion-reference");
+    let fixtures = nn_common::fixtures();
     for a in 0..3 {
         let name = format!("img_0_3agents_step0_agent{a}.json");
         let ours: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join(&name)).unwrap()).unwrap();
@@ -248,7 +251,16 @@ fn bench_loop_runs_a_scenario_and_reports_the_split() {
 
 #[test]
 fn unwritable_outputs_are_refused_before_the_work() {
-    let maps = shared().join("data/orion-maps");
+    let maps = maps();
+    // The shipped training config names the full map set beside the checkout; this one names
+    // the pairs in tests/data, so that only the output folder is wrong.
+    let tiny = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/training/tiny.toml"))
+        .unwrap()
+        .replace("../../../shared/data/orion-maps/maps_priori", &maps.join("maps_priori").display().to_string())
+        .replace("../../../shared/data/orion-maps/maps_GT", &maps.join("maps_GT").display().to_string());
+    assert!(!tiny.contains("shared/"), "{tiny}");
+    let tiny_path = tmp("unwritable").join("tiny.toml");
+    std::fs::write(&tiny_path, tiny).unwrap();
     let t0 = std::time::Instant::now();
     expect_input_error(
         bin()
@@ -264,7 +276,7 @@ fn unwritable_outputs_are_refused_before_the_work() {
         &["/proc/none/r.json"],
     );
     expect_input_error(
-        bin().args(["train", "scenarios/training/tiny.toml", "--out", "/proc/none/run"]),
+        bin().arg("train").arg(&tiny_path).args(["--out", "/proc/none/run"]),
         &["/proc/none/run", "cannot create the run folder"],
     );
     assert!(t0.elapsed().as_secs() < 30, "refused before any episode ran");

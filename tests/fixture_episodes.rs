@@ -1,5 +1,5 @@
 //! Full test episodes of the reference driven by the seeded random policy
-//! (../shared/fixtures/orion-reference/episode_img_*_3agents.json): per-step positions of every
+//! (tests/data/orion-reference/episode_img_*_3agents.json): per-step positions of every
 //! agent identical, every decision's termination logit within 1e-4 and option equal, final
 //! metrics equal within 1e-6; and the first five steps of the 5-agent test map img_7
 //! (trajectory_img_7_5agents_steps0-5.json).
@@ -13,19 +13,16 @@ use orion_sim::episode::{ConflictRules, EpisodeConfig, GraphEpisode};
 use orion_sim::map::{load_orion_pair, OrionPair};
 use orion_sim::planner::planner_by_name;
 use serde_json::Value;
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared")
-}
+mod nn_common;
 
 fn fixture(name: &str) -> Value {
-    let f = shared().join("fixtures/orion-reference").join(name);
+    let f = nn_common::fixtures().join(name);
     serde_json::from_str(&std::fs::read_to_string(&f).unwrap()).unwrap()
 }
 
 fn pair_of(refj: &Value) -> OrionPair {
-    let maps = shared().join("data/orion-maps");
+    let maps = nn_common::orion_maps();
     load_orion_pair(
         &maps.join(refj["prior_map"].as_str().unwrap()),
         &maps.join(refj["ground_truth_map"].as_str().unwrap()),
@@ -37,7 +34,7 @@ fn pair_of(refj: &Value) -> OrionPair {
 fn replay(m: usize) {
     let refj = fixture(&format!("episode_img_{m}_3agents.json"));
     let pair = pair_of(&refj);
-    let w = shared().join("fixtures/orion-reference/policy_random_seed1155.safetensors");
+    let w = nn_common::policy_safetensors();
     let mut planner = planner_by_name("orion", Some(&w)).unwrap();
     let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), ..EpisodeConfig::default() };
     let mut ep = GraphEpisode::new(&pair, 3, cfg).unwrap();
@@ -129,7 +126,7 @@ fn trajectory_img_7_5agents_is_reproduced() {
     let refj = fixture("trajectory_img_7_5agents_steps0-5.json");
     let pair = pair_of(&refj);
     let n = refj["n_agents"].as_u64().unwrap() as usize;
-    let w = shared().join("fixtures/orion-reference/policy_random_seed1155.safetensors");
+    let w = nn_common::policy_safetensors();
     let mut planner = planner_by_name("orion", Some(&w)).unwrap();
     let cfg = EpisodeConfig { conflicts: ConflictRules::reference(), ..EpisodeConfig::default() };
     let mut ep = GraphEpisode::new(&pair, n, cfg).unwrap();

@@ -1,5 +1,5 @@
 //! Observations of the graph-mode environment against the reference fixtures
-//! (../shared/fixtures/orion-reference): the reset states, and step 3 of img_0 reached by
+//! (tests/data/orion-reference): the reset states, and step 3 of img_0 reached by
 //! driving the episode with the ORION planner and the fixtures' seeded random weights; the
 //! 5-agent reset of test map img_7 (maps_*_test_new_5), whose navigation guidepost of agent 4
 //! depends on the reference's tie order between two equally distant beacons.
@@ -9,19 +9,16 @@ use orion_sim::map::{load_orion_pair, read_grey_png};
 use orion_sim::observe::Observation;
 use serde_json::Value;
 use std::collections::HashMap;
-use std::path::PathBuf;
 
-fn shared() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../shared")
-}
+mod nn_common;
 
 fn fixture(name: &str) -> Value {
-    let p = shared().join("fixtures/orion-reference").join(name);
+    let p = nn_common::fixtures().join(name);
     serde_json::from_str(&std::fs::read_to_string(&p).unwrap()).unwrap()
 }
 
 fn episode_for(case: &Value) -> GraphEpisode {
-    let maps = shared().join("data/orion-maps");
+    let maps = nn_common::orion_maps();
     let prior = maps.join(case["prior_map"].as_str().unwrap());
     let truth = maps.join(case["ground_truth_map"].as_str().unwrap());
     let n = case["n_agents"].as_u64().unwrap() as usize;
@@ -111,14 +108,14 @@ fn check_case(case: &str) {
     let mut ep = episode_for(&a0);
     let steps = a0["step"].as_u64().unwrap() as usize;
     if steps > 0 {
-        let w = shared().join("fixtures/orion-reference/policy_random_seed1155.safetensors");
+        let w = nn_common::policy_safetensors();
         let mut planner = orion_sim::planner::planner_by_name("orion", Some(&w)).unwrap();
         for _ in 0..steps {
             ep.step(planner.as_mut()).unwrap();
         }
     }
     // Maps cell for cell.
-    let dir = shared().join("fixtures/orion-reference");
+    let dir = nn_common::fixtures();
     for (png, grid) in [
         (format!("{case}_current.png"), &ep.belief.maps.current),
         (format!("{case}_combined.png"), &ep.belief.maps.combined),

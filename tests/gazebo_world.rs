@@ -376,8 +376,8 @@ fn the_roof_vanishes_and_both_shipped_world_files_give_the_same_floor() {
 }
 
 /// The imported Small Warehouse against the SLAM map a robot made of the same building
-/// (../shared/data/gazebo/aws-small-warehouse/maps/005, 0.05 m cells), compared over the
-/// SLAM map's known cells after the best shift within ±0.3 m (the SLAM frame is not the world
+/// (worlds/gazebo/aws_small_warehouse_slam, 0.05 m cells), compared over the SLAM map's known
+/// cells after the best shift within ±0.3 m (the SLAM frame is not the world
 /// frame to the centimetre).
 ///
 /// A 2D SLAM map is what one LiDAR plane saw, so the world is cut at the plane's height
@@ -390,8 +390,7 @@ fn the_roof_vanishes_and_both_shipped_world_files_give_the_same_floor() {
 /// one cell, free 0.732.
 #[test]
 fn the_small_warehouse_agrees_with_its_slam_map() {
-    let shared = root().join("../shared/data/gazebo/aws-small-warehouse");
-    let slam = load_map_server(&shared.join("maps/005/map.yaml")).unwrap();
+    let slam = load_map_server(&root().join("worlds/gazebo/aws_small_warehouse_slam/map.yaml")).unwrap();
     let dir = tempdir("slam");
     let m = root().join("worlds/gazebo/aws_small_warehouse");
     let world = |band: &str| {
@@ -420,15 +419,15 @@ fn the_small_warehouse_agrees_with_its_slam_map() {
 
 #[test]
 fn map_server_yaml_with_quoted_paths_and_block_lists_and_png_images() {
-    let shared = root().join("../shared/data/gazebo/aws-small-warehouse/maps/005");
+    let slam = root().join("worlds/gazebo/aws_small_warehouse_slam");
     let dir = tempdir("yaml");
-    std::fs::copy(shared.join("map_rotated.png"), dir.join("the map.png")).unwrap();
+    std::fs::copy(slam.join("map_rotated.png"), dir.join("the map.png")).unwrap();
     write(
         &dir.join("m.yaml"),
         "# saved by a SLAM tool\nimage: \"the map.png\"\nresolution: 0.050000\norigin:\n  - -7.000\n  - -10.5\n  - 0.0\nnegate: 0\noccupied_thresh: 0.65\nfree_thresh: 0.196\nmode: trinary\n",
     );
     let a = load_map_server(&dir.join("m.yaml")).unwrap();
-    let b = load_map_server(&shared.join("map.yaml")).unwrap();
+    let b = load_map_server(&slam.join("map.yaml")).unwrap();
     assert_eq!(a.grid.data, b.grid.data);
     assert_eq!((a.origin_x, a.origin_y, a.cell_size), (-7.0, -10.5, 0.05));
     assert_eq!((a.grid.width, a.grid.height), (286, 423));

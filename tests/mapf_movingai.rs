@@ -1,7 +1,8 @@
 //! MovingAI warehouse benchmark: lower bounds, EECBS and LNS2 against the reference costs.
 //!
-//! Data: `../shared/data/movingai` (or `$ORION_SHARED_DIR/data/movingai`). Full sweeps over
-//! scenarios 1–15 at k = 10, 50, 100 run by default; `MAPF_FULL=1` adds k = 200 for EECBS/LNS2.
+//! Data: `tests/data/movingai` (the map, scenarios 1–15, reference costs). Full sweeps over
+//! scenarios 1–15 at k = 10, 50, 100 run by default; the k = 200 sweep for EECBS/LNS2 is
+//! `#[ignore]`d: `cargo test --release --test mapf_movingai -- --ignored`.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -9,12 +10,7 @@ use std::time::Duration;
 use orion_sim::mapf::*;
 
 fn data_dir() -> PathBuf {
-    let shared = std::env::var_os("ORION_SHARED_DIR")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared")));
-    let d = shared.join("data/movingai");
-    assert!(d.is_dir(), "benchmark data not found at {} (set ORION_SHARED_DIR)", d.display());
-    d
+    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/movingai"))
 }
 
 struct Reference {
@@ -167,12 +163,12 @@ fn other_solvers_valid_at_k50() {
     }
 }
 
+/// EECBS and LNS2 on all 15 scenarios at k = 200 (about 6 s in release on 2 cores, longer in
+/// the debug build), outside the default run. Run it with
+/// `cargo test --release --test mapf_movingai -- --ignored`.
 #[test]
-fn full_sweep_k200_when_requested() {
-    if std::env::var_os("MAPF_FULL").is_none() {
-        eprintln!("set MAPF_FULL=1 to run the k=200 sweep");
-        return;
-    }
+#[ignore = "the k = 200 sweep: cargo test --release --test mapf_movingai -- --ignored"]
+fn full_sweep_k200() {
     let b = Bench::load();
     for s in SCENS {
         for solver in [Solver::Eecbs, Solver::Lns2] {

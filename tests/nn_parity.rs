@@ -56,7 +56,7 @@ fn pth() -> &'static PolicyNet {
 
 fn safetensors() -> &'static PolicyNet {
     static N: OnceLock<PolicyNet> = OnceLock::new();
-    N.get_or_init(|| PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap())
+    N.get_or_init(|| PolicyNet::load(nn_common::policy_safetensors()).unwrap())
 }
 
 fn check(name: &str, out: &PolicyOutput, r: &RefOutput, masked: &[u8]) {

@@ -124,7 +124,7 @@ fn sparse_and_dense_policy_agree() {
         let p = fixtures().join("img_0_3agents_step3_agent1.json");
         serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
     });
-    let net = PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap();
+    let net = PolicyNet::load(nn_common::policy_safetensors()).unwrap();
     assert_eq!(net.mode(), AttentionMode::Sparse);
     let s = net.forward(obs);
     let d = net.with_mode(AttentionMode::Dense).forward(obs);
@@ -196,7 +196,7 @@ fn compressed_navi_graph_is_exact() {
     let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
     assert!(comp.rows() < n / 5, "expected most UNKNOWN nodes to merge: {} rows", comp.rows());
     assert_eq!(comp.counts.iter().sum::<f32>() as usize, n);
-    let sd = read_state_dict(&fixtures().join("policy_random_seed1155.safetensors"), None).unwrap();
+    let sd = read_state_dict(&nn_common::policy_safetensors(), None).unwrap();
     let lin = Linear::load(&sd, "initial_embedding").unwrap();
     let enc = Encoder::load(&sd, "update_graph_encoder", 6).unwrap();
     let dev = Device::Cpu;

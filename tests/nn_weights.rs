@@ -13,8 +13,30 @@ fn pth() -> PathBuf {
     fixtures().join("policy_random_seed1155.pth")
 }
 
+/// Made from the `.pth` at test time (only the `.pth` ships in tests/data).
 fn st() -> PathBuf {
-    fixtures().join("policy_random_seed1155.safetensors")
+    nn_common::policy_safetensors()
+}
+
+/// FNV-1a (64 bit) of a file's bytes.
+fn fnv1a(path: &Path) -> u64 {
+    std::fs::read(path)
+        .unwrap()
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ *b as u64).wrapping_mul(0x100_0000_01b3))
+}
+
+/// The reference's `policy_random_seed1155.safetensors` (11,432,228 bytes, written next to the
+/// `.pth` by the fixture generator; SHA-256 5fb12572…7be58ea1) has this FNV-1a digest. The
+/// file made from the `.pth` here is byte for byte that file: the `.pth` reader and the
+/// safetensors writer reproduce what the reference wrote.
+const REFERENCE_SAFETENSORS_FNV1A: u64 = 0xd5c9_5565_1107_b1d6;
+
+#[test]
+fn safetensors_made_from_the_pth_is_the_reference_file() {
+    let p = st();
+    assert_eq!(std::fs::metadata(&p).unwrap().len(), 11_432_228);
+    assert_eq!(fnv1a(&p), REFERENCE_SAFETENSORS_FNV1A, "{} differs from the reference's .safetensors", p.display());
 }
 
 /// A fresh scratch directory for one test.

@@ -9,7 +9,7 @@ mod nn_common;
 
 use std::path::PathBuf;
 
-fn shared() -> PathBuf {
+fn maps() -> PathBuf {
     nn_common::orion_maps()
 }
 
@@ -19,7 +19,7 @@ fn edge_len(a: NodeKey, b: NodeKey) -> f64 {
 }
 
 fn episode(map: &str, planner: &mut dyn Planner) -> (bool, GraphEpisode) {
-    let d = shared();
+    let d = maps();
     let pair = load_orion_pair(
         &d.join(format!("maps_priori_test_new_3/{map}.png")),
         &d.join(format!("maps_GT_test_new_3/{map}.png")),

@@ -1,36 +1,16 @@
 //! Crash safety: a recording process killed with SIGKILL leaves a file whose completed chunks
-//! still read back. The test re-runs its own binary as the child (`crash_child`, active only
-//! with `ORION_RECORD_CRASH_CHILD` set), kills it once the file holds several chunks, and
-//! reads what is there with the `mcap` stream reader.
+//! still read back. The test starts `orion-sim testkit record-forever` (the small synthetic
+//! load, 16 KiB chunks), kills it once the file holds several chunks, and reads what is there
+//! with the `mcap` stream reader.
 
-use std::path::PathBuf;
-use std::process::{Command, Stdio};
-use std::time::{Duration, Instant};
+mod nn_common;
 
 use orion_sim::record::msg::{Clock, Odometry, Time};
 use orion_sim::record::synthetic::SyntheticLoad;
-use orion_sim::record::{Recorder, RecorderOptions, METADATA_NAME};
+use orion_sim::record::METADATA_NAME;
 
-const CHILD_ENV: &str = "ORION_RECORD_CRASH_CHILD";
+/// The chunk size `testkit record-forever` records with.
 const CHUNK: u64 = 16 * 1024;
-
-/// The child: records the small synthetic load without end until it is killed.
-#[test]
-fn crash_child() {
-    let Some(path) = std::env::var_os(CHILD_ENV) else { return };
-    let mut load = SyntheticLoad::small();
-    load.ticks = u64::MAX;
-    let opts = RecorderOptions { chunk_size: CHUNK, ..Default::default() };
-    let mut rec = Recorder::create(&PathBuf::from(path), &load.robot_streams(), &load.info(), &opts).unwrap();
-    // Throttle a little so that the parent sees the file grow chunk by chunk.
-    load.drive(&mut rec, |k| {
-        if k % 5 == 0 {
-            std::thread::sleep(Duration::from_millis(1));
-        }
-    })
-    .unwrap();
-    unreachable!("the parent kills this process");
-}
 
 #[test]
 fn sigkilled_recording_keeps_its_completed_chunks() {
@@ -38,27 +18,7 @@ fn sigkilled_recording_keeps_its_completed_chunks() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("killed.mcap");
-    let mut child = Command::new(std::env::current_exe().unwrap())
-        .args(["--exact", "crash_child", "--nocapture", "--test-threads=1"])
-        .env(CHILD_ENV, &path)
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(60);
-    loop {
-        let len = std::fs::metadata(&path).map(|m| m.len()).unwrap_or(0);
-        if len > 20 * CHUNK / 4 {
-            break;
-        }
-        if let Some(status) = child.try_wait().unwrap() {
-            panic!("recording child exited early: {status}");
-        }
-        assert!(Instant::now() < deadline, "the child wrote only {len} bytes in 60 s");
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    child.kill().unwrap(); // SIGKILL on Unix: no destructor, no summary, no footer.
-    child.wait().unwrap();
+    nn_common::record_and_kill(&path, 5 * CHUNK);
     let bytes = std::fs::read(&path).unwrap();
     assert_ne!(&bytes[bytes.len() - 8..], b"\x89MCAP0\r\n", "the killed file must lack its footer");
     assert!(!matches!(mcap::Summary::read(&bytes), Ok(Some(_))), "a killed file has no summary section");

@@ -23,7 +23,7 @@ fn observations() -> Vec<(String, Observation)> {
 }
 
 fn fixture_params() -> Params {
-    let path = fixtures().join("policy_random_seed1155.safetensors");
+    let path = nn_common::policy_safetensors();
     Params::from_state_dict(&read_state_dict(&path, None).unwrap(), &path).unwrap()
 }
 
@@ -33,7 +33,7 @@ fn fixture_params() -> Params {
 fn trainable_forward_equals_inference_forward() {
     let obs = observations();
     let params = fixture_params();
-    let net = PolicyNet::load(fixtures().join("policy_random_seed1155.safetensors")).unwrap();
+    let net = PolicyNet::load(nn_common::policy_safetensors()).unwrap();
     let dense = net.clone().with_mode(AttentionMode::Dense);
     let outs: Vec<_> = obs.iter().map(|(_, o)| net.forward(o)).collect();
     let douts: Vec<_> = obs.iter().map(|(_, o)| dense.forward(o)).collect();

@@ -8,7 +8,7 @@ use std::process::Command;
 use orion_sim::nn::{read_state_dict, PolicyNet};
 use orion_sim::train::{Budget, TrainConfig, Trainer, CHECKPOINT, POLICY};
 
-fn shared() -> PathBuf {
+fn maps() -> PathBuf {
     nn_common::orion_maps()
 }
 
@@ -41,8 +41,8 @@ every = 0
 [checkpoint]
 every = 1
 "#,
-        p = shared().join("maps_priori").display(),
-        t = shared().join("maps_GT").display()
+        p = maps().join("maps_priori").display(),
+        t = maps().join("maps_GT").display()
     );
     let path = dir.join("tiny.toml");
     std::fs::write(&path, cfg).unwrap();
@@ -159,7 +159,7 @@ fn bad_training_input_is_one_line_and_exit_2() {
         expect_exit2(&["train", p.to_str().unwrap(), "--out", out.to_str().unwrap()], needle);
     }
     let p = tmp.join("nomaps.toml");
-    std::fs::write(&p, good.replace(&shared().join("maps_GT").display().to_string(), "/nonexistent/maps")).unwrap();
+    std::fs::write(&p, good.replace(&maps().join("maps_GT").display().to_string(), "/nonexistent/maps")).unwrap();
     expect_exit2(&["train", p.to_str().unwrap()], "truth_dir");
     expect_exit2(&["train", tmp.join("missing.toml").to_str().unwrap()], "missing.toml");
     let cfg = tmp.join("tiny.toml");
@@ -180,7 +180,7 @@ fn checkpoint_of_another_architecture_is_refused() {
     candle_core::safetensors::save(&t, &p).unwrap();
     let err = PolicyNet::load(&p).unwrap_err().to_string();
     assert!(err.contains("other.safetensors") && err.contains("PolicyNet"), "{err}");
-    let (pd, td) = (shared().join("maps_priori_test_new_3"), shared().join("maps_GT_test_new_3"));
+    let (pd, td) = (maps().join("maps_priori_test_new_3"), maps().join("maps_GT_test_new_3"));
     expect_exit2(
         &[
             "eval",

@@ -30,6 +30,9 @@ pub struct Args {
     /// contacts, standstills and deadlocks, and the team's final belief.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Exit with code 1 (after writing every output) unless every robot arrived.
+    #[arg(long)]
+    pub require_arrival: bool,
 }
 
 pub fn run(args: Args) -> anyhow::Result<()> {
@@ -157,6 +160,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     if let Some(p) = &args.json {
         std::fs::write(p, serde_json::to_string_pretty(&result)?)
             .with_context(|| format!("writing {}", p.display()))?;
+    }
+    if args.require_arrival && result.makespan.is_none() {
+        let missing: Vec<&str> = result.robots.iter().filter(|r| !r.success).map(|r| r.name.as_str()).collect();
+        return Err(crate::error::ResultFailed(format!(
+            "{}: {} of {} robots did not arrive ({})",
+            result.scenario,
+            missing.len(),
+            result.robots.len(),
+            missing.join(", ")
+        ))
+        .into());
     }
     Ok(())
 }

@@ -140,13 +140,11 @@ pub fn write_outputs(
     if report.passed {
         Ok(())
     } else {
-        Err(anyhow::anyhow!(
+        Err(crate::error::ResultFailed(format!(
             "{} failed: {} failing runs, {} errors, {} failing cases",
-            report.suite,
-            t.failed,
-            t.errors,
-            t.cases_failed
+            report.suite, t.failed, t.errors, t.cases_failed
         ))
+        .into())
     }
 }
 

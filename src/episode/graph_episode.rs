@@ -112,8 +112,11 @@ impl GraphEpisode {
         if n_agents == 0 {
             return Err(InputError::new(&pair.prior_path, "at least one agent is needed"));
         }
-        if n_agents > 64 {
-            return Err(InputError::new(&pair.prior_path, "at most 64 agents are supported"));
+        if n_agents > crate::limits::MAX_GRAPH_AGENTS {
+            return Err(InputError::new(
+                &pair.prior_path,
+                format!("at most {} agents are supported in graph mode", crate::limits::MAX_GRAPH_AGENTS),
+            ));
         }
         if pair.n_markers() < n_agents {
             return Err(InputError::new(

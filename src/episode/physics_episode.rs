@@ -62,6 +62,16 @@ fn segment_distance(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
 /// Returns closer than this (m) feed a robot's safety field.
 const SAFETY_RANGE: f64 = 3.0;
 
+/// Under `allow_unreachable`: seconds between checks whether a robot's target is still
+/// reachable on the team's observations (see [`crate::graph::optimistically_reachable`]) …
+const REACH_CHECK_EVERY: f64 = 1.0;
+/// … and how long a target must stay proved unreachable before the robot gives up.
+const UNREACHABLE_FOR: f64 = 5.0;
+/// Under `allow_unreachable`: a robot that stays within [`STALL_MOVE`] of one spot with the
+/// same waypoint this long gives up too ("stalled").
+const STALL_AFTER: f64 = 30.0;
+const STALL_MOVE: f64 = 0.25;
+
 /// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
 /// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
 fn corridor_free(pose: &Pose2, radius: f64, points: &[(f64, f64)]) -> f64 {
@@ -94,6 +104,10 @@ pub struct RobotResult {
     /// Smallest footprint distance to any shelf, obstacle or robot seen during the run (m).
     pub min_clearance: f64,
     pub decisions: usize,
+    /// Why the robot stopped short of its target, when it gave up (only under the scenario's
+    /// `allow_unreachable`): "proved unreachable" or "stalled".
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub given_up: Option<String>,
 }
 
 /// The start of one contact, where the robot was then.
@@ -201,6 +215,14 @@ pub struct PhysicsEpisode {
     /// (same ranges; the benchmark's baseline).
     pipeline_lidar: bool,
     contacts: Vec<ContactRecord>,
+    /// Per robot: why it gave up (`allow_unreachable` only), since when its target has been
+    /// proved unreachable, and where (with which waypoint) it has stood still since when.
+    given_up: Vec<Option<&'static str>>,
+    unreachable_since: Vec<Option<f64>>,
+    stall: Vec<(f64, (f64, f64), (f64, f64))>,
+    next_reach_check: f64,
+    /// Per robot: the radius of the largest disc inside its footprint (m).
+    inscribed: Vec<f64>,
 }
 
 /// The node a robot heads for to reach the raw target `t` (placement, so it may read the
@@ -314,6 +336,14 @@ impl PhysicsEpisode {
             trackers.push(WaypointTracker::new(TrackerParams::for_drive(&m.drive, sc.waypoint_tolerance)));
             radii.push(m.footprint.bounding_radius());
         }
+        let inscribed: Vec<f64> = scenario
+            .models
+            .iter()
+            .map(|m| match m.footprint {
+                crate::robot::Footprint::Rect { size_x, size_y, .. } => 0.5 * size_x.min(size_y),
+                crate::robot::Footprint::Circle { radius, .. } => radius,
+            })
+            .collect();
         let mapper = ScanMapper::new(&belief.maps, EvidenceParams::default(), inflation);
         let starts: Vec<Pose2> = sc.robots.iter().map(|r| r.start).collect();
         let mut run = PhysicsEpisode {
@@ -336,7 +366,7 @@ impl PhysicsEpisode {
             done: vec![false; n],
             arrival: vec![None; n],
             odometry: vec![0.0; n],
-            last_pose: starts,
+            last_pose: starts.clone(),
             decisions: vec![0; n],
             prev_option: vec![0; n],
             radii,
@@ -347,6 +377,11 @@ impl PhysicsEpisode {
             profile: None,
             pipeline_lidar: false,
             contacts: Vec::new(),
+            given_up: vec![None; n],
+            unreachable_since: vec![None; n],
+            stall: starts.iter().map(|p| (0.0, (p.x, p.y), (p.x, p.y))).collect(),
+            next_reach_check: REACH_CHECK_EVERY,
+            inscribed,
             scenario,
         };
         run.update_nodes();
@@ -732,8 +767,48 @@ impl PhysicsEpisode {
                 self.arrival[i] = Some(now);
             }
         }
+        if self.scenario.scenario.allow_unreachable && now >= self.next_reach_check {
+            self.next_reach_check = now + REACH_CHECK_EVERY;
+            self.check_give_up(now);
+        }
         self.charge(c, |p| &mut p.physics);
         Ok((scans, decided))
+    }
+
+    /// Under `allow_unreachable`, the run ends by itself: a robot gives up when the team's
+    /// observations prove that no way for its footprint reaches its target (for
+    /// [`UNREACHABLE_FOR`] seconds in a row), or when it has stood still with the same waypoint
+    /// for [`STALL_AFTER`] seconds. A robot that gave up is finished without success.
+    fn check_give_up(&mut self, now: f64) {
+        let mut passable: Vec<(f64, Vec<bool>)> = Vec::new();
+        for i in 0..self.n_robots() {
+            if self.done[i] {
+                continue;
+            }
+            let r = self.inscribed[i];
+            if !passable.iter().any(|(q, _)| *q == r) {
+                passable.push((r, crate::graph::optimistic_passable(&self.belief.maps, r)));
+            }
+            let pass = &passable.iter().find(|(q, _)| *q == r).expect("computed above").1;
+            let p = self.sim.pose(self.handles[i]);
+            if crate::graph::optimistically_reachable(&self.belief.maps, pass, (p.x, p.y), self.target_pos[i]) {
+                self.unreachable_since[i] = None;
+            } else {
+                let since = *self.unreachable_since[i].get_or_insert(now);
+                if now - since >= UNREACHABLE_FOR {
+                    self.given_up[i] = Some("proved unreachable");
+                    self.done[i] = true;
+                    continue;
+                }
+            }
+            let (since, at, wp) = self.stall[i];
+            if (p.x - at.0).hypot(p.y - at.1) > STALL_MOVE || wp != self.waypoints[i] {
+                self.stall[i] = (now, (p.x, p.y), self.waypoints[i]);
+            } else if now - since >= STALL_AFTER {
+                self.given_up[i] = Some("stalled");
+                self.done[i] = true;
+            }
+        }
     }
 
     /// Refreshes the belief (combined map, node deletion, graphs) and asks the planner for the
@@ -852,6 +927,7 @@ impl PhysicsEpisode {
                     robot_contacts: c.robot_contacts,
                     min_clearance: self.sim.min_clearance(self.handles[i]),
                     decisions: self.decisions[i],
+                    given_up: self.given_up[i].map(str::to_owned),
                 }
             })
             .collect();

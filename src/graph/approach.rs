@@ -12,7 +12,7 @@ use std::collections::BinaryHeap;
 /// How far beyond the box spanned by the two ends the search may go (m).
 const MARGIN: f64 = 6.0;
 /// Most cells a search may look at.
-const MAX_CELLS: usize = 2_000_000;
+use crate::limits::MAX_APPROACH_CELLS as MAX_CELLS;
 
 #[derive(PartialEq)]
 struct Item(f64, usize);
@@ -132,4 +132,95 @@ pub fn grid_path(
         k = next;
     }
     Some(out)
+}
+
+/// Cells of `maps.current` a body of `radius` may stand on under the freespace assumption:
+/// every cell farther than `radius − half a cell` from an *observed* obstacle (unknown space is
+/// passable). The erosion is conservative, so a `false` cell is one no such body can occupy.
+pub fn optimistic_passable(maps: &BeliefMaps, radius: f64) -> Vec<bool> {
+    let g = &maps.current;
+    let (w, h) = (g.width, g.height);
+    let cs = maps.cell_size;
+    let reach = (radius - cs / 2.0).max(0.0) / cs;
+    let k = reach.floor() as i64;
+    let offsets: Vec<(i64, i64)> = (-k..=k)
+        .flat_map(|dr| (-k..=k).map(move |dc| (dc, dr)))
+        .filter(|&(dc, dr)| ((dc * dc + dr * dr) as f64).sqrt() <= reach)
+        .collect();
+    let mut pass = vec![true; w * h];
+    for (i, &v) in g.data.iter().enumerate() {
+        if v != crate::map::codes::OCCUPIED {
+            continue;
+        }
+        let (c, r) = ((i % w) as i64, (i / w) as i64);
+        for &(dc, dr) in &offsets {
+            let (cc, rr) = (c + dc, r + dr);
+            if cc >= 0 && rr >= 0 && (cc as usize) < w && (rr as usize) < h {
+                pass[rr as usize * w + cc as usize] = false;
+            }
+        }
+    }
+    pass
+}
+
+/// Whether a 4-connected way over `passable` cells (see [`optimistic_passable`]) joins the
+/// cells of `from` and `to` (no body squeezes between two obstacle cells that touch at a
+/// corner). A `false` is a proof, on the team's observations, that no body of
+/// that radius reaches `to`: every way there crosses observed obstacles.
+pub fn optimistically_reachable(maps: &BeliefMaps, passable: &[bool], from: (f64, f64), to: (f64, f64)) -> bool {
+    let (w, h) = (maps.width() as i64, maps.height() as i64);
+    let (a, b) = (maps.cell_of(from.0, from.1), maps.cell_of(to.0, to.1));
+    let inside = |c: (i64, i64)| c.0 >= 0 && c.1 >= 0 && c.0 < w && c.1 < h;
+    if !inside(a) || !inside(b) {
+        return false;
+    }
+    let idx = |c: (i64, i64)| (c.1 * w + c.0) as usize;
+    let goal = idx(b);
+    let mut seen = vec![false; passable.len()];
+    // The robot's own cell counts as passable: it stands there.
+    let mut stack = vec![idx(a)];
+    seen[idx(a)] = true;
+    while let Some(i) = stack.pop() {
+        if i == goal {
+            return true;
+        }
+        let (c, r) = (i as i64 % w, i as i64 / w);
+        for (dc, dr) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            let n = (c + dc, r + dr);
+            if inside(n) {
+                let j = idx(n);
+                if !seen[j] && passable[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            }
+        }
+    }
+    false
+}
+
+#[cfg(test)]
+mod reach_tests {
+    use super::*;
+    use crate::map::codes;
+
+    #[test]
+    fn a_walled_off_target_is_proved_unreachable_unknown_space_is_not() {
+        // 20 × 20 cells of 0.5 m, all unknown; a closed square of observed walls around (15, 15).
+        let mut maps = BeliefMaps::new(Grid::filled(20, 20, codes::FREE), 0.0, 0.0, 0.5);
+        let (from, to) = ((1.0, 1.0), (7.5, 7.5));
+        let pass = optimistic_passable(&maps, 0.3);
+        assert!(optimistically_reachable(&maps, &pass, from, to), "unknown space is passable");
+        for i in 12..=18 {
+            for (c, r) in [(i, 12), (i, 18), (12, i), (18, i)] {
+                maps.observe_cell(r * 20 + c, codes::OCCUPIED);
+            }
+        }
+        let pass = optimistic_passable(&maps, 0.3);
+        assert!(!optimistically_reachable(&maps, &pass, from, to));
+        // A one-cell door: too narrow for a 0.6 m body once walls are eroded, wide enough for a point.
+        maps.observe_cell(15 * 20 + 12, codes::FREE);
+        assert!(optimistically_reachable(&maps, &optimistic_passable(&maps, 0.2), from, to));
+        assert!(!optimistically_reachable(&maps, &optimistic_passable(&maps, 0.8), from, to));
+    }
 }

@@ -12,7 +12,7 @@ mod lattice;
 mod quadtree;
 mod search;
 
-pub use approach::grid_path;
+pub use approach::{grid_path, optimistic_passable, optimistically_reachable};
 pub use combined::{disc_free, CombinedGraph, CombinedNode};
 pub use current::{CurrentGraph, CurrentNode, NodeStatus};
 pub use edges::{EdgePass, EdgeSet};

@@ -1,6 +1,6 @@
 /// Most cells any grid may have (map files, MovingAI maps, rasterised worlds): 10^8 cells is
 /// 100 MB of codes, a 1 km × 1 km site at 10 cm.
-pub const MAX_GRID_CELLS: usize = 100_000_000;
+pub use crate::limits::MAX_GRID_CELLS;
 
 /// The reference's internal cell codes (orion-reference.md §2).
 pub mod codes {

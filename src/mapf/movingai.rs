@@ -53,15 +53,7 @@ impl MovingAiMap {
         if height == 0 || width == 0 {
             return Err(InputError::new(path, "height and width must be positive"));
         }
-        if height.checked_mul(width).is_none_or(|c| c > crate::map::MAX_GRID_CELLS) {
-            return Err(InputError::new(
-                path,
-                format!(
-                    "height × width = {height} × {width} is above the limit of {} cells",
-                    crate::map::MAX_GRID_CELLS
-                ),
-            ));
-        }
+        crate::limits::grid_cells(path, "height × width", height, width)?;
         let mut free = Vec::with_capacity(height * width);
         let mut rows = 0;
         for (ln, line) in lines {

@@ -9,6 +9,7 @@ mod physics_run;
 mod qos;
 mod rate;
 mod recorder;
+pub mod recover;
 pub mod schema;
 pub mod synthetic;
 
@@ -21,7 +22,9 @@ pub use inputs::{
 pub use physics_run::PhysicsRecorder;
 pub use qos::Qos;
 pub use rate::RateLimiter;
-pub use recorder::{check_record_path, RecordSummary, Recorder, RecorderOptions, LIBRARY, MAP_FRAME};
+pub use recorder::{
+    check_record_path, is_ros_name_token, RecordSummary, Recorder, RecorderOptions, LIBRARY, MAP_FRAME,
+};
 
 /// Seconds of sim time to the recorder's nanoseconds (rounded; negative clamps to 0).
 pub fn secs_to_ns(t: f64) -> u64 {

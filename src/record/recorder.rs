@@ -155,6 +155,12 @@ pub struct Recorder {
     shelves: MarkerArray,
 }
 
+/// A ROS name token: a letter, then letters, digits or underscores.
+pub fn is_ros_name_token(n: &str) -> bool {
+    n.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
+        && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+}
+
 /// Robot names become topic namespaces and frame prefixes: each must be a ROS name token
 /// (a letter, then letters, digits or underscores) and unique, or two robots would share
 /// channels.
@@ -162,9 +168,7 @@ fn validate_names(robots: &[RobotStreams]) -> Result<(), RecordError> {
     let mut seen = std::collections::HashSet::new();
     for r in robots {
         let n = &r.name;
-        let valid = n.chars().next().is_some_and(|c| c.is_ascii_alphabetic())
-            && n.chars().all(|c| c.is_ascii_alphanumeric() || c == '_');
-        if !valid {
+        if !is_ros_name_token(n) {
             return Err(RecordError::RobotName { name: n.clone(), why: "not a ROS name token" });
         }
         if !seen.insert(n.as_str()) {

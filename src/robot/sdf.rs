@@ -31,10 +31,10 @@ use crate::world::Pose2;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use std::path::Path;
 
-/// Longest chain of `relative_to` references (a cycle ends here).
-const MAX_FRAME_DEPTH: usize = 64;
 /// Largest tilt of the scan plane that still counts as a level 2D LiDAR (degrees).
-pub const MAX_LIDAR_TILT_DEG: f64 = 10.0;
+pub use crate::limits::MAX_LIDAR_TILT_DEG;
+/// Longest chain of `relative_to` references (a cycle ends here).
+use crate::limits::MAX_SDF_FRAME_DEPTH as MAX_FRAME_DEPTH;
 
 fn read(path: &Path, what: &str) -> InputResult<String> {
     std::fs::read_to_string(path).map_err(|e| InputError::new(path, format!("cannot read {what}: {e}")))

@@ -37,7 +37,7 @@ pub fn load_robot(path: &Path) -> InputResult<RobotModel> {
 }
 
 /// Deepest element nesting a URDF may have (real ones nest a handful of levels).
-pub const MAX_XML_DEPTH: usize = 256;
+pub use crate::limits::MAX_XML_DEPTH;
 
 /// Parses XML text and bounds its nesting (the URDF reader and the xacro expander recurse per
 /// element).
@@ -226,6 +226,22 @@ impl UrdfParts {
                 )
             })?,
         };
+        // urdf-rs reads an absent <limit> (or velocity attribute) as 0; an explicit one must be
+        // a positive finite number, so the text is checked.
+        for j in [left, right] {
+            if let Some(v) = self.explicit_velocity_limit(&j.name) {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(InputError::new(
+                        &self.path,
+                        format!(
+                            "joint \"{}\"/limit/velocity: a wheel's velocity limit must be a positive number (rad/s), got {}",
+                            j.name,
+                            crate::error::num(v)
+                        ),
+                    ));
+                }
+            }
+        }
         let limit_of =
             |j: &urdf_rs::Joint| (j.limit.velocity.is_finite() && j.limit.velocity > 0.0).then_some(j.limit.velocity);
         let max_wheel_speed = match (plugin.and_then(|p| p.max_wheel_speed), limit_of(left), limit_of(right)) {
@@ -252,6 +268,15 @@ impl UrdfParts {
         };
         let max_wheel_torque = plugin.and_then(|p| p.max_wheel_torque);
         Ok(DriveSpec { wheel_separation, wheel_radius, max_wheel_speed, max_wheel_accel, max_wheel_torque })
+    }
+
+    /// The `velocity` attribute of joint `name`'s `<limit>` as written (NaN when it does not
+    /// parse), or `None` when the text has none.
+    fn explicit_velocity_limit(&self, name: &str) -> Option<f64> {
+        let doc = roxmltree::Document::parse(&self.text).ok()?;
+        let joint = doc.descendants().find(|n| n.has_tag_name("joint") && n.attribute("name") == Some(name))?;
+        let v = joint.children().find(|n| n.has_tag_name("limit"))?.attribute("velocity")?;
+        Some(v.trim().parse::<f64>().unwrap_or(f64::NAN))
     }
 
     /// Where the joints a plugin names are looked up, for a message (when the plugin is in

@@ -26,14 +26,14 @@ use std::path::{Path, PathBuf};
 pub const XACRO_NAMESPACES: &[&str] = &["http://ros.org/wiki/xacro", "http://www.ros.org/wiki/xacro"];
 const XML_NAMESPACE: &str = "http://www.w3.org/XML/1998/namespace";
 
-/// Deepest include nesting (a cycle ends here).
-pub const MAX_INCLUDE_DEPTH: usize = 32;
 /// Longest chain of properties evaluated through each other (a cycle ends here).
-pub const MAX_EVAL_DEPTH: usize = 100;
+pub use crate::limits::MAX_XACRO_EVAL_DEPTH as MAX_EVAL_DEPTH;
+/// Deepest include nesting (a cycle ends here).
+pub use crate::limits::MAX_XACRO_INCLUDE_DEPTH as MAX_INCLUDE_DEPTH;
 /// Largest expanded document (bytes).
-pub const MAX_OUTPUT: usize = 64 << 20;
+pub use crate::limits::MAX_XACRO_OUTPUT as MAX_OUTPUT;
 /// Largest single substituted value (bytes).
-pub const MAX_VALUE: usize = 1 << 20;
+pub use crate::limits::MAX_XACRO_VALUE as MAX_VALUE;
 
 const SUBSET: &str =
     "the supported xacro subset is args, properties, ${} arithmetic, include, if/unless and insert_block";

@@ -295,15 +295,11 @@ pub struct LoadedScenario {
 }
 
 /// Upper limits of scenario values: beyond them a run would hang or exhaust memory.
-pub const MAX_TIME_LIMIT_S: f64 = 1e6;
-pub const MAX_PHYSICS_HZ: f64 = 10_000.0;
-pub const MIN_LIDAR_HZ: f64 = 0.1;
-pub const MAX_LIDAR_SAMPLES: usize = 100_000;
-pub const MIN_MAP_RESOLUTION: f64 = 0.02;
-pub const MAX_MAP_RESOLUTION: f64 = 10.0;
-pub const MAX_MAP_CELLS: f64 = crate::map::MAX_GRID_CELLS as f64;
-pub const MAX_WAYPOINT_TOLERANCE: f64 = 5.0;
-pub const MAX_ABS_YAW: f64 = 100.0;
+pub use crate::limits::{
+    MAX_ABS_YAW, MAX_LIDAR_SAMPLES, MAX_MAP_RESOLUTION, MAX_PHYSICS_HZ, MAX_TIME_LIMIT_S, MAX_WAYPOINT_TOLERANCE,
+    MIN_LIDAR_HZ, MIN_MAP_RESOLUTION,
+};
+pub const MAX_MAP_CELLS: f64 = crate::limits::MAX_GRID_CELLS as f64;
 
 fn at_most(path: &Path, field: &str, v: f64, max: f64) -> InputResult<f64> {
     if v <= max {
@@ -317,7 +313,7 @@ fn positive(path: &Path, field: &str, v: f64) -> InputResult<f64> {
     if v.is_finite() && v > 0.0 {
         Ok(v)
     } else {
-        Err(InputError::new(path, format!("{field}: must be a positive number, got {v}")))
+        Err(InputError::new(path, format!("{field}: must be a positive number, got {}", crate::error::num(v))))
     }
 }
 
@@ -401,7 +397,10 @@ impl Scenario {
         let rates = f.rates.as_ref();
         let physics_hz = positive(path, "rates.physics_hz", rates.and_then(|r| r.physics_hz).unwrap_or(50.0))?;
         if physics_hz < 50.0 {
-            return Err(InputError::new(path, format!("rates.physics_hz: must be at least 50, got {physics_hz}")));
+            return Err(InputError::new(
+                path,
+                format!("rates.physics_hz: must be at least 50, got {}", crate::error::num(physics_hz)),
+            ));
         }
         at_most(path, "rates.physics_hz", physics_hz, MAX_PHYSICS_HZ)?;
         let lidar_hz = match rates.and_then(|r| r.lidar_hz) {
@@ -410,7 +409,7 @@ impl Scenario {
                 if v < MIN_LIDAR_HZ {
                     return Err(InputError::new(
                         path,
-                        format!("rates.lidar_hz: must be at least {MIN_LIDAR_HZ}, got {v}"),
+                        format!("rates.lidar_hz: must be at least {MIN_LIDAR_HZ}, got {}", crate::error::num(v)),
                     ));
                 }
                 Some(v)
@@ -443,14 +442,20 @@ impl Scenario {
         for (k, v) in [("lidar.angle_min", lidar.angle_min), ("lidar.angle_max", lidar.angle_max)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v.abs() <= std::f64::consts::TAU) {
-                    return Err(InputError::new(path, format!("{k}: must be a finite angle within ±2π rad, got {v}")));
+                    return Err(InputError::new(
+                        path,
+                        format!("{k}: must be a finite angle within ±2π rad, got {}", crate::error::num(v)),
+                    ));
                 }
             }
         }
         for (k, v) in [("lidar.range_min", lidar.range_min), ("lidar.range_max", lidar.range_max)] {
             if let Some(v) = v {
                 if !(v.is_finite() && v >= 0.0) {
-                    return Err(InputError::new(path, format!("{k}: must be a finite number >= 0, got {v}")));
+                    return Err(InputError::new(
+                        path,
+                        format!("{k}: must be a finite number >= 0, got {}", crate::error::num(v)),
+                    ));
                 }
             }
         }
@@ -465,7 +470,7 @@ impl Scenario {
             ("mapping.max_interval", mapping.max_interval),
         ] {
             if v.is_nan() || v < 0.0 {
-                return Err(InputError::new(path, format!("{k}: must be a number >= 0, got {v}")));
+                return Err(InputError::new(path, format!("{k}: must be a number >= 0, got {}", crate::error::num(v))));
             }
         }
         if f.robots.is_empty() {
@@ -530,6 +535,15 @@ impl Scenario {
                 }
             }
             let name = r.name.clone().unwrap_or_else(|| format!("robot_{i}"));
+            if !crate::record::is_ros_name_token(&name) {
+                return Err(InputError::new(
+                    path,
+                    format!(
+                        "robots[{i}].name: {name:?} is not a ROS name token (a letter, then letters, digits or \
+                         underscores): it names the robot's topics and frames"
+                    ),
+                ));
+            }
             if robots.iter().any(|o: &RobotSpec| o.name == name) {
                 return Err(InputError::new(path, format!("robots[{i}].name: \"{name}\" is used twice")));
             }

@@ -109,7 +109,7 @@ impl LidarNoise {
         }
         // Beyond these a sensor model is no longer a sensor (and draws overflow nothing useful).
         for (k, v, max) in [
-            ("gaussian_sigma", self.gaussian_sigma, 100.0),
+            ("gaussian_sigma", self.gaussian_sigma, crate::limits::MAX_GAUSSIAN_SIGMA),
             ("bias", self.bias.abs(), 100.0),
             ("proportional", self.proportional, 10.0),
             ("angular_sigma", self.angular_sigma, std::f64::consts::PI),

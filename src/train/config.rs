@@ -213,8 +213,9 @@ impl TrainConfig {
 
     pub fn validate(&self, path: &Path) -> InputResult<()> {
         let bad = |field: &str, why: String| Err(InputError::new(path, format!("field `{field}`: {why}")));
-        if self.agents.is_empty() || self.agents.iter().any(|&a| a == 0 || a > 10) {
-            return bad("agents", format!("team sizes must be 1..=10, got {:?}", self.agents));
+        let most = crate::limits::MAX_TRAIN_AGENTS;
+        if self.agents.is_empty() || self.agents.iter().any(|&a| a == 0 || a > most) {
+            return bad("agents", format!("team sizes must be 1..={most}, got {:?}", self.agents));
         }
         if self.max_steps == 0 || self.max_steps > 10_000 {
             return bad("max_steps", format!("must be 1..=10000, got {}", self.max_steps));

@@ -37,7 +37,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Most runs one suite may expand to (a typo in a range should not start a million runs).
-pub const MAX_RUNS: usize = 100_000;
+pub use crate::limits::MAX_SUITE_RUNS as MAX_RUNS;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]

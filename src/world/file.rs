@@ -157,10 +157,10 @@ struct PriorFile {
     obstacles: Vec<RectFile>,
 }
 
-/// Most shelves (and obstacles) one world may hold.
-pub const MAX_SHELVES: usize = 100_000;
 /// Most shelves a derived prior may add.
-pub const MAX_PRIOR_ADDED: usize = 1_000;
+pub use crate::limits::MAX_PRIOR_ADDED;
+/// Most shelves (and obstacles) one world may hold.
+pub use crate::limits::MAX_SHELVES;
 
 /// Turns a TOML parse error into one line naming the file, the line and the offending text.
 pub(crate) fn toml_error(path: &Path, text: &str, err: &toml::de::Error) -> InputError {

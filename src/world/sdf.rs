@@ -30,9 +30,9 @@ use crate::error::{InputError, InputResult};
 use crate::map::{codes, Grid, MapInfo};
 
 /// Deepest `<include>`/`<model>` nesting accepted (a cycle of includes ends here).
-pub const MAX_NESTING: usize = 32;
+pub use crate::limits::MAX_SDF_NESTING as MAX_NESTING;
 /// Most triangles one world may hold after tessellation and mesh loading.
-pub const MAX_TRIANGLES: usize = 20_000_000;
+pub use crate::limits::MAX_TRIANGLES;
 /// Segments of a tessellated circle.
 const SEGMENTS: usize = 32;
 

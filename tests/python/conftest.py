@@ -2,9 +2,11 @@
 
 The recordings come from `ORION_RECORD_DEMO_DIR` when set (the Rust test
 `tests/record_python.rs` writes them there and then runs this suite); otherwise the
-`record_demo` example is built with cargo and run here. Either way the directory holds
-demo.mcap, demo_bag/ (a rosbag2 bag directory), demo.json (the generator's parameters) and
-killed.mcap (a recording whose process was killed with SIGKILL).
+`orion-sim` binary (`ORION_SIM_BIN`, or built here with cargo) writes them with its hidden
+`testkit` subcommands. Either way the directory holds demo.mcap, demo_bag/ (a rosbag2 bag
+directory), demo.json (the generator's parameters), killed.mcap (a recording whose process
+was killed with SIGKILL), and physics.mcap + physics.json (a recorded physics run and the
+simulated values).
 
 The expected values are recomputed from the closed forms documented in
 src/record/synthetic.rs, not read back from the recorder.
@@ -24,11 +26,11 @@ import pytest
 REPO = Path(__file__).resolve().parents[2]
 
 
-def _demo_binary() -> str:
-    if exe := os.environ.get("ORION_RECORD_DEMO_BIN"):
+def _orion_sim() -> str:
+    if exe := os.environ.get("ORION_SIM_BIN"):
         return exe
     out = subprocess.run(
-        ["cargo", "build", "--quiet", "--example", "record_demo", "--message-format=json"],
+        ["cargo", "build", "--quiet", "--bin", "orion-sim", "--message-format=json"],
         cwd=REPO,
         check=True,
         stdout=subprocess.PIPE,
@@ -36,10 +38,10 @@ def _demo_binary() -> str:
     ).stdout
     for line in out.splitlines():
         msg = json.loads(line)
-        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == "record_demo":
+        if msg.get("reason") == "compiler-artifact" and msg["target"]["name"] == "orion-sim":
             if msg.get("executable"):
                 return msg["executable"]
-    raise RuntimeError("cargo did not report the record_demo executable")
+    raise RuntimeError("cargo did not report the orion-sim executable")
 
 
 def kill_while_recording(cmd: list, path: Path, min_bytes: int = 80_000) -> None:
@@ -62,10 +64,16 @@ def kill_while_recording(cmd: list, path: Path, min_bytes: int = 80_000) -> None
 def demo_dir(tmp_path_factory) -> Path:
     if d := os.environ.get("ORION_RECORD_DEMO_DIR"):
         return Path(d)
-    exe = _demo_binary()
+    exe = _orion_sim()
     d = tmp_path_factory.mktemp("record_demo")
-    subprocess.run([exe, "write", str(d)], check=True, stdout=subprocess.DEVNULL)
-    kill_while_recording([exe, "forever", str(d / "killed.mcap")], d / "killed.mcap")
+    subprocess.run([exe, "testkit", "demo-set", str(d)], check=True, stdout=subprocess.DEVNULL)
+    kill_while_recording([exe, "testkit", "record-forever", str(d / "killed.mcap")], d / "killed.mcap")
+    scenario = REPO / "scenarios" / "office_rehearsal.toml"
+    subprocess.run(
+        [exe, "testkit", "physics-run", str(d), "--scenario", str(scenario), "--seconds", "20"],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     return d
 
 

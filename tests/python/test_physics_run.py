@@ -1,24 +1,35 @@
 """A recorded physics run (scenarios/office_rehearsal.toml, 20 s) read with the `mcap` reader
 plus `mcap-ros2-support` and with rosbags' AnyReader, checked against what the simulation
-produced (tests/record_python.rs writes physics.mcap and the simulated values in physics.json).
+produced: physics.mcap and the simulated values in physics.json, written by
+`orion-sim testkit physics-run` (tests/record_python.rs runs it into ORION_RECORD_DEMO_DIR;
+without that variable conftest.py runs it). Missing files are a failure, not a skip.
 """
 
 import json
 import math
-import os
 from pathlib import Path
 
 import pytest
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-DEMO = os.environ.get("ORION_RECORD_DEMO_DIR")
-pytestmark = pytest.mark.skipif(DEMO is None, reason="run through tests/record_python.rs (writes the physics run)")
+
+@pytest.fixture(scope="module")
+def physics_mcap(demo_dir) -> Path:
+    missing = [n for n in ("physics.mcap", "physics.json") if not (demo_dir / n).is_file()]
+    if missing:
+        pytest.fail(
+            f"{demo_dir} lacks {' and '.join(missing)}: the recorded physics run is written by "
+            "`orion-sim testkit physics-run DIR --scenario scenarios/office_rehearsal.toml` "
+            "(run this suite through `cargo test --test record_python`, or leave ORION_RECORD_DEMO_DIR unset)",
+            pytrace=False,
+        )
+    return demo_dir / "physics.mcap"
 
 
 @pytest.fixture(scope="module")
-def run():
-    d = Path(DEMO)
+def run(physics_mcap):
+    d = physics_mcap.parent
     side = json.loads((d / "physics.json").read_text())
     msgs = {}
     with open(d / "physics.mcap", "rb") as f:
@@ -98,11 +109,11 @@ def test_tf_clock_and_shelves(run):
     assert len(markers) == side["shelves"]
 
 
-def test_rosbags_anyreader_opens_the_run(run):
+def test_rosbags_anyreader_opens_the_run(run, physics_mcap):
     from rosbags.highlevel import AnyReader
 
     side, _ = run
-    with AnyReader([Path(DEMO) / "physics.mcap"]) as reader:
+    with AnyReader([physics_mcap]) as reader:
         conns = [c for c in reader.connections if c.topic == "/robot_0/scan"]
         assert conns and conns[0].msgtype == "sensor_msgs/msg/LaserScan"
         stamps = []
