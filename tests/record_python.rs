@@ -14,21 +14,9 @@ use std::process::Command;
 
 use orion_sim::record::synthetic::write_demo_set;
 
-fn python_ready() -> Result<(), String> {
-    let probe = Command::new("python3")
-        .args(["-c", "import pytest, numpy, mcap, mcap_ros2, rosbags"])
-        .output()
-        .map_err(|e| format!("cannot run python3: {e}"))?;
-    if probe.status.success() {
-        Ok(())
-    } else {
-        Err(String::from_utf8_lossy(&probe.stderr).trim().to_string())
-    }
-}
-
 #[test]
 fn python_readers_open_the_recordings() {
-    if let Err(why) = python_ready() {
+    if let Err(why) = nn_common::python_ready("pytest, numpy, mcap, mcap_ros2, rosbags") {
         panic!("Python reader tests need `pip install -r .ci/requirements.txt` ({why})");
     }
     let dir = std::env::temp_dir().join(format!("orion_record_py_{}", std::process::id()));

@@ -101,21 +101,9 @@ fn check_recovered(recovered: &Path, want: &[Msg]) {
     assert_eq!(info.metadata["seed"], "42");
 }
 
-fn python_ready() -> Result<(), String> {
-    let probe = Command::new("python3")
-        .args(["-c", "import mcap, mcap_ros2, rosbags"])
-        .output()
-        .map_err(|e| format!("cannot run python3: {e}"))?;
-    if probe.status.success() {
-        Ok(())
-    } else {
-        Err(String::from_utf8_lossy(&probe.stderr).trim().to_string())
-    }
-}
-
 /// Runs tests/python/check_recovered.py; returns its JSON line.
 fn python_check(recovered: &Path, cut: &Path) -> serde_json::Value {
-    if let Err(why) = python_ready() {
+    if let Err(why) = nn_common::python_ready("mcap, mcap_ros2, rosbags") {
         panic!("the Python reader check needs python3 with `pip install -r .ci/requirements.txt` ({why})");
     }
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/check_recovered.py");

@@ -80,3 +80,17 @@ pub fn record_and_kill(path: &Path, min_bytes: u64) {
     child.kill().unwrap(); // SIGKILL on Unix
     child.wait().unwrap();
 }
+
+/// Whether `python3` runs and imports `modules` (comma separated); the error says what failed.
+/// Tests that need the Python readers fail with it: they never skip.
+pub fn python_ready(modules: &str) -> Result<(), String> {
+    let probe = std::process::Command::new("python3")
+        .args(["-c", &format!("import {modules}")])
+        .output()
+        .map_err(|e| format!("cannot run python3: {e}"))?;
+    if probe.status.success() {
+        Ok(())
+    } else {
+        Err(String::from_utf8_lossy(&probe.stderr).trim().to_string())
+    }
+}
