@@ -63,6 +63,8 @@ pub const MAX_TRAIN_AGENTS: usize = 10;
 pub const MAX_SUITE_RUNS: usize = 100_000;
 /// Cells of a belief-grid approach path search.
 pub const MAX_APPROACH_CELLS: usize = 2_000_000;
+/// Uncompressed size a chunk of a recording to recover may claim.
+pub const MAX_MCAP_CHUNK_BYTES: u64 = 1 << 30;
 
 /// One row of the limits table.
 pub struct Limit {
@@ -111,6 +113,7 @@ pub fn table() -> Vec<Limit> {
         l("agents", format!("1 ≤ n ≤ {MAX_GRAPH_AGENTS}"), "eval, observe (graph mode)"),
         l("agents", format!("1 ≤ n ≤ {MAX_TRAIN_AGENTS}"), "training config"),
         l("suite runs", format!("≤ {MAX_SUITE_RUNS}"), "validate suites (cases × seeds × variations)"),
+        l("MCAP chunk", format!("≤ {} MiB uncompressed", MAX_MCAP_CHUNK_BYTES >> 20), "recover (a larger chunk counts as damaged)"),
         l(
             "numbers",
             "finite (NaN and ±inf refused) wherever a number is read".to_string(),

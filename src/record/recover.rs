@@ -28,7 +28,7 @@ use crate::error::{InputError, InputResult};
 
 /// Chunks that claim more uncompressed bytes than this are treated as damaged rather than
 /// decompressed (a bound on memory for hostile input; the recorder's chunks are 512 KiB).
-pub const MAX_CHUNK_BYTES: u64 = 1 << 30;
+pub use crate::limits::MAX_MCAP_CHUNK_BYTES as MAX_CHUNK_BYTES;
 
 /// The bytes of an opcode and a record length.
 const FRAME: u64 = 9;
