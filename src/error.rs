@@ -21,7 +21,7 @@ impl InputError {
 }
 
 /// `text` with its control characters escaped, so that it prints on one line.
-fn one_line(text: &str) -> std::borrow::Cow<'_, str> {
+pub fn one_line(text: &str) -> std::borrow::Cow<'_, str> {
     if !text.chars().any(char::is_control) {
         return text.into();
     }

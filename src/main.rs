@@ -89,12 +89,8 @@ fn main() {
     };
     if let Err(err) = result {
         let code = orion_sim::error::exit_code(&err);
-        let text = format!("{err:#}");
         // One line: control characters that a message quotes are escaped.
-        let text: String = text
-            .chars()
-            .flat_map(|c| if c.is_control() { c.escape_default().collect::<Vec<_>>() } else { vec![c] })
-            .collect();
+        let text = orion_sim::error::one_line(&format!("{err:#}")).into_owned();
         if code == 3 {
             eprintln!("error: internal error (a bug in orion-sim, please report it): {text}");
         } else {

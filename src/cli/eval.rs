@@ -92,44 +92,7 @@ struct LogLine<'a> {
 #[derive(Deserialize)]
 struct LoggedLine {
     index: usize,
-    episode: LoggedEpisode,
-}
-
-/// [`EpisodeResult`]'s fields, read back (the struct itself only serialises).
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct LoggedEpisode {
-    map: String,
-    agents: usize,
-    planner: String,
-    max_dist: f64,
-    mean_dist: f64,
-    min_dist: f64,
-    steps: usize,
-    success: bool,
-    explored_rate: f64,
-    dist: Vec<f64>,
-    trajectory: Vec<Vec<[f64; 2]>>,
-    conflicts_resolved: usize,
-}
-
-impl From<LoggedEpisode> for EpisodeResult {
-    fn from(e: LoggedEpisode) -> Self {
-        EpisodeResult {
-            map: e.map,
-            agents: e.agents,
-            planner: e.planner,
-            max_dist: e.max_dist,
-            mean_dist: e.mean_dist,
-            min_dist: e.min_dist,
-            steps: e.steps,
-            success: e.success,
-            explored_rate: e.explored_rate,
-            dist: e.dist,
-            trajectory: e.trajectory,
-            conflicts_resolved: e.conflicts_resolved,
-        }
-    }
+    episode: EpisodeResult,
 }
 
 /// The open episodes log; lines are appended whole and flushed one by one.
@@ -180,7 +143,7 @@ impl EpisodesLog {
                         ));
                     }
                     if kept[line.index].is_none() {
-                        kept[line.index] = Some(e.into());
+                        kept[line.index] = Some(e);
                     }
                 }
                 let file = std::fs::OpenOptions::new().write(true).open(path).map_err(write_err)?;

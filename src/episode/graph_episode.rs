@@ -53,8 +53,10 @@ pub struct StepRecord {
     pub option: Vec<u8>,
 }
 
-/// Metrics of a finished episode (orion-reference.md §10).
-#[derive(Clone, Debug, Serialize)]
+/// Metrics of a finished episode (orion-reference.md §10). Read back from `eval`'s episodes
+/// log, so unknown fields are refused.
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct EpisodeResult {
     pub map: String,
     pub agents: usize,
