@@ -1,8 +1,9 @@
-//! `orion-sim train CONFIG.toml [--out DIR | --resume DIR]`: the DAgger imitation stage on CPU,
-//! with checkpoints, a metrics log and exact resume.
+//! `orion-sim train CONFIG.toml [--out DIR | --resume DIR]`: the DAgger imitation stage or the
+//! option-critic (SAC) stage on CPU (`stage` in the config), with checkpoints, a metrics log
+//! and exact resume.
 
 use crate::error::InputError;
-use crate::train::{Budget, TrainConfig, Trainer, POLICY};
+use crate::train::{Budget, SacTrainer, Stage, TrainConfig, Trainer, POLICY};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -37,6 +38,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         return Err(InputError::new("--threads", "must be at least 1").into());
     }
     let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let budget = Budget { rounds: args.rounds, wall_s: args.minutes.map(|m| m * 60.0) };
+    if cfg.stage == Stage::Sac {
+        return run_sac(cfg, &args, threads, budget);
+    }
     let mut trainer = match &args.resume {
         Some(dir) => Trainer::resume(cfg, &args.config, dir, threads)?,
         None => {
@@ -48,13 +53,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     };
     let total = trainer.cfg.dagger.iterations as u64;
-    let bar = indicatif::ProgressBar::new(total);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:30} round {pos}/{len} [{elapsed_precise}] {msg}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = progress(total);
     bar.set_position(trainer.state.round as u64);
-    let budget = Budget { rounds: args.rounds, wall_s: args.minutes.map(|m| m * 60.0) };
     trainer.run(budget, &bar)?;
     bar.finish();
     let s = &trainer.state;
@@ -65,6 +65,46 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         total,
         s.episodes,
         s.grad_steps,
+        s.wall_s / 60.0,
+        s.chunks,
+        trainer.out.join(POLICY).display()
+    );
+    Ok(())
+}
+
+fn progress(total: u64) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(total);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:30} round {pos}/{len} [{elapsed_precise}] {msg}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
+fn run_sac(cfg: TrainConfig, args: &Args, threads: usize, budget: Budget) -> anyhow::Result<()> {
+    let mut trainer = match &args.resume {
+        Some(dir) => SacTrainer::resume(cfg, &args.config, dir, threads)?,
+        None => {
+            let out = args
+                .out
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("runs").join(args.config.file_stem().unwrap_or_default()));
+            SacTrainer::new(cfg, &args.config, &out, threads)?
+        }
+    };
+    let total = trainer.total_rounds() as u64;
+    let bar = progress(total);
+    bar.set_position(trainer.state.round as u64);
+    trainer.run(budget, &bar)?;
+    bar.finish();
+    let s = &trainer.state;
+    println!(
+        "{}: round {}/{} · {} episodes · {} updates · {:.1} min over {} chunk(s) · policy in {}",
+        trainer.out.display(),
+        s.round,
+        total,
+        s.episodes,
+        s.updates,
         s.wall_s / 60.0,
         s.chunks,
         trainer.out.join(POLICY).display()

@@ -100,6 +100,9 @@ pub struct GraphEpisode {
     pub finished_at: Option<usize>,
     pub trajectory: Vec<Vec<[f64; 2]>>,
     pub records: Vec<StepRecord>,
+    /// (target, agent) for every target first verified during the last step, by the agent
+    /// whose sensing verified it (the training rewards' discovery term).
+    pub found_last_step: Vec<(usize, usize)>,
     conflicts_resolved: usize,
     rng: rand_chacha::ChaCha8Rng,
 }
@@ -195,6 +198,7 @@ impl GraphEpisode {
             finished_at: None,
             trajectory: Vec::new(),
             records: Vec::new(),
+            found_last_step: Vec::new(),
             conflicts_resolved: 0,
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(config.seed),
             positions,
@@ -245,7 +249,13 @@ impl GraphEpisode {
         }
         self.positions[a] = next;
         self.cells[a] = nc;
+        let before = self.belief.finding.clone();
         self.belief.update_finding();
+        for (j, (&b, &f)) in before.iter().zip(&self.belief.finding).enumerate() {
+            if f && !b {
+                self.found_last_step.push((j, a));
+            }
+        }
     }
 
     /// Own target within sensor range and visible both ways on the current map.
@@ -369,6 +379,7 @@ impl GraphEpisode {
         }
         exec.extend(arrived);
         let positions_before = self.position_coords();
+        self.found_last_step.clear();
         let mut arrive_list = Vec::new();
         let mut executed = Vec::new();
         for &a in &exec {

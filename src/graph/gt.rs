@@ -29,6 +29,16 @@ impl GtGraph {
         self.graph.is_empty()
     }
 
+    /// Keys in node order.
+    pub fn ordered(&self) -> Vec<NodeKey> {
+        self.graph.ordered()
+    }
+
+    /// The 5×5 neighbour set of `k` (contains `k`).
+    pub fn neighbors(&self, k: NodeKey) -> Option<&[NodeKey]> {
+        self.graph.neighbors(k)
+    }
+
     /// The reference's scripted path: its "A*" on the truth, with the Dijkstra tree as
     /// fallback (which gives [] when the goal is unreachable).
     pub fn path(&self, from: NodeKey, to: NodeKey) -> Vec<NodeKey> {

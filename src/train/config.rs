@@ -9,6 +9,7 @@
 //! agents = [3]                # team sizes, drawn uniformly per episode
 //! held_out = 10               # the last N maps (by image number) are never trained on: curves
 //! max_steps = 128             # episode step limit
+//! stage = "dagger"            # "dagger" (imitation) or "sac" (option-critic fine-tuning)
 //! # init = "W.safetensors"    # a fresh run starts from these policy weights (default: seeded init)
 //!
 //! [dagger]                    # imitation warm start
@@ -31,6 +32,24 @@
 //! termination_weight = 0.05   # weight of the termination-head loss
 //! expert = "truth"            # labels: "truth" (privileged ground-truth shortest paths) or
 //!                             # "belief" (the optimistic planner's metric on the belief)
+//!
+//! [sac]                       # option-critic fine-tuning (stage = "sac"), §11.5's values
+//! episodes = 60000            # episodes in all
+//! episodes_per_round = 8      # rollouts per round, run in parallel; their transitions join
+//!                             # the replay in order, then each episode's updates run
+//! replay_size = 10000         # transitions kept (oldest dropped first)
+//! min_replay = 5000           # no update before the replay holds this many
+//! batch = 64                  # transitions per update, drawn without replacement
+//! updates_per_episode = 4
+//! lr = 1e-5                   # Adam: policy and both critics
+//! alpha_lr = 1e-4             # Adam: log α
+//! log_alpha_init = -2.0
+//! gamma = 0.99
+//! entropy_scale = 0.05        # target entropy = entropy_scale · ln 25
+//! policy_clip = 100.0         # gradient-norm clips
+//! critic_clip = 20000.0
+//! target_every = 128          # updates between hard copies into the target critics
+//! termination_weight = 0.05   # weight of the termination loss in the policy loss
 //!
 //! [eval]                      # held-out curve
 //! every = 5                   # rounds between evaluations (0 = never)
@@ -133,6 +152,117 @@ impl DaggerConfig {
     }
 }
 
+/// Which stage a run trains.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Stage {
+    #[default]
+    Dagger,
+    Sac,
+}
+
+/// The option-critic stage (orion-reference.md §11.5); defaults are the reference's.
+#[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct SacConfig {
+    pub episodes: usize,
+    pub episodes_per_round: usize,
+    pub replay_size: usize,
+    pub min_replay: usize,
+    pub batch: usize,
+    pub updates_per_episode: usize,
+    pub lr: f64,
+    pub alpha_lr: f64,
+    pub log_alpha_init: f64,
+    pub gamma: f64,
+    pub entropy_scale: f64,
+    pub policy_clip: f64,
+    pub critic_clip: f64,
+    pub target_every: usize,
+    pub termination_weight: f64,
+}
+
+impl Default for SacConfig {
+    fn default() -> Self {
+        SacConfig {
+            episodes: 60_000,
+            episodes_per_round: 8,
+            replay_size: 10_000,
+            min_replay: 5_000,
+            batch: 64,
+            updates_per_episode: 4,
+            lr: 1e-5,
+            alpha_lr: 1e-4,
+            log_alpha_init: -2.0,
+            gamma: 0.99,
+            entropy_scale: 0.05,
+            policy_clip: 100.0,
+            critic_clip: 20_000.0,
+            target_every: 128,
+            termination_weight: 0.05,
+        }
+    }
+}
+
+impl SacConfig {
+    /// The temperature's entropy target: entropy_scale · ln 25.
+    pub fn target_entropy(&self) -> f64 {
+        self.entropy_scale * (super::SLOTS as f64).ln()
+    }
+
+    /// Rounds of the whole run.
+    pub fn rounds(&self) -> usize {
+        self.episodes.div_ceil(self.episodes_per_round.max(1))
+    }
+
+    fn validate(&self, bad: &dyn Fn(&str, String) -> InputResult<()>) -> InputResult<()> {
+        if self.episodes > 100_000_000 {
+            return bad("sac.episodes", format!("{} is absurd", self.episodes));
+        }
+        if self.episodes_per_round == 0 || self.episodes_per_round > 10_000 {
+            return bad("sac.episodes_per_round", format!("must be 1..=10000, got {}", self.episodes_per_round));
+        }
+        if self.batch == 0 || self.batch > 4096 {
+            return bad("sac.batch", format!("must be 1..=4096, got {}", self.batch));
+        }
+        if self.replay_size < self.batch || self.replay_size > 2_000_000 {
+            return bad("sac.replay_size", format!("must be batch..=2000000, got {}", self.replay_size));
+        }
+        if self.min_replay < self.batch || self.min_replay > self.replay_size {
+            return bad("sac.min_replay", format!("must be batch..=replay_size, got {}", self.min_replay));
+        }
+        if self.updates_per_episode > 10_000 {
+            return bad("sac.updates_per_episode", format!("{} is absurd", self.updates_per_episode));
+        }
+        for (f, v) in [("sac.lr", self.lr), ("sac.alpha_lr", self.alpha_lr)] {
+            if !(v.is_finite() && v > 0.0 && v < 1.0) {
+                return bad(f, format!("must be in (0, 1), got {v}"));
+            }
+        }
+        if !(self.log_alpha_init.is_finite() && self.log_alpha_init.abs() <= 20.0) {
+            return bad("sac.log_alpha_init", format!("must be within [-20, 20], got {}", self.log_alpha_init));
+        }
+        if !(self.gamma.is_finite() && (0.0..1.0).contains(&self.gamma)) {
+            return bad("sac.gamma", format!("must be within [0, 1), got {}", self.gamma));
+        }
+        if !(self.entropy_scale.is_finite() && (0.0..=1.0).contains(&self.entropy_scale)) {
+            return bad("sac.entropy_scale", format!("must be within [0, 1], got {}", self.entropy_scale));
+        }
+        for (f, v) in [("sac.policy_clip", self.policy_clip), ("sac.critic_clip", self.critic_clip)] {
+            if !(v.is_finite() && v > 0.0) {
+                return bad(f, format!("must be a positive number, got {v}"));
+            }
+        }
+        if self.target_every == 0 || self.target_every > 10_000_000 {
+            return bad("sac.target_every", format!("must be 1..=10000000, got {}", self.target_every));
+        }
+        if !(self.termination_weight.is_finite() && self.termination_weight >= 0.0) {
+            return bad("sac.termination_weight", format!("must be ≥ 0, got {}", self.termination_weight));
+        }
+        Ok(())
+    }
+}
+
 #[derive(Clone, Debug, Deserialize, serde::Serialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
@@ -171,7 +301,10 @@ pub struct TrainConfig {
     /// initialisation; resolved against the config's folder. Not a data field: a resumed run
     /// continues from its checkpoint.
     pub init: Option<PathBuf>,
+    /// The stage this run trains (a data field: fixed for a run).
+    pub stage: Stage,
     pub dagger: DaggerConfig,
+    pub sac: SacConfig,
     pub eval: EvalConfig,
     pub checkpoint: CheckpointConfig,
 }
@@ -186,7 +319,9 @@ impl Default for TrainConfig {
             held_out: 10,
             max_steps: 128,
             init: None,
+            stage: Stage::Dagger,
             dagger: DaggerConfig::default(),
+            sac: SacConfig::default(),
             eval: EvalConfig::default(),
             checkpoint: CheckpointConfig::default(),
         }
@@ -263,6 +398,7 @@ impl TrainConfig {
         if !(d.termination_weight.is_finite() && d.termination_weight >= 0.0) {
             return bad("dagger.termination_weight", format!("must be ≥ 0, got {}", d.termination_weight));
         }
+        self.sac.validate(&bad)?;
         if self.eval.agents == 0 || self.eval.agents > 10 {
             return bad("eval.agents", format!("must be 1..=10, got {}", self.eval.agents));
         }

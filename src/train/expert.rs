@@ -211,7 +211,7 @@ impl MixPlanner {
     }
 }
 
-fn sample_slot(logp: &[f32], u: f64) -> usize {
+pub(super) fn sample_slot(logp: &[f32], u: f64) -> usize {
     let mut acc = 0f64;
     for (i, &l) in logp.iter().enumerate() {
         acc += (l as f64).exp();

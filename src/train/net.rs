@@ -49,10 +49,14 @@ impl Params {
     /// first Adam steps push all 10·tanh scores into saturation together, a uniform policy
     /// with zero gradient from which training never recovers (seen at lr 1e-5 to 1e-3).
     pub fn init(seed: u64) -> Result<Params> {
+        Params::init_specs(seed, &policy_specs())
+    }
+
+    /// Fresh parameters of any layout (the critic's too), with [`Params::init`]'s rules.
+    pub fn init_specs(seed: u64, specs: &[TensorSpec]) -> Result<Params> {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut vars = BTreeMap::new();
-        let specs = policy_specs();
-        for spec in &specs {
+        for spec in specs {
             let n: usize = spec.shape.iter().product();
             let name = &spec.name;
             let data: Vec<f32> = if name.contains("normalizer.weight") {
@@ -92,11 +96,19 @@ impl Params {
 
     /// Parameters from a state_dict (checked against the full layout first).
     pub fn from_state_dict(sd: &StateDict, path: &Path) -> InputResult<Params> {
-        sd.check(&policy_specs(), &[]).map_err(|m| {
-            InputError::new(path, format!("not a PolicyNet(9,128) state_dict with the option_selector head: {m}"))
-        })?;
+        Params::from_state_dict_specs(
+            sd,
+            path,
+            &policy_specs(),
+            "PolicyNet(9,128) state_dict with the option_selector head",
+        )
+    }
+
+    /// Parameters of the layout `specs` (`what` names it in errors).
+    pub fn from_state_dict_specs(sd: &StateDict, path: &Path, specs: &[TensorSpec], what: &str) -> InputResult<Params> {
+        sd.check(specs, &[]).map_err(|m| InputError::new(path, format!("not a {what}: {m}")))?;
         let mut vars = BTreeMap::new();
-        for spec in policy_specs() {
+        for spec in specs.iter().cloned() {
             let t = sd
                 .f32(&spec.name)
                 .and_then(|t| t.copy())
@@ -123,7 +135,7 @@ impl Params {
             .map_err(|e| candle_core::Error::Msg(e.to_string()))
     }
 
-    fn get(&self, name: &str) -> Result<&Tensor> {
+    pub(crate) fn get(&self, name: &str) -> Result<&Tensor> {
         self.vars
             .get(name)
             .map(|v| v.as_tensor())
@@ -296,12 +308,12 @@ pub struct Forward {
     pub term_logit: Tensor,
 }
 
-fn linear(p: &Params, name: &str, x: &Tensor) -> Result<Tensor> {
+pub(crate) fn linear(p: &Params, name: &str, x: &Tensor) -> Result<Tensor> {
     let w = p.get(&format!("{name}.weight"))?;
     x.matmul(&w.t()?)?.broadcast_add(p.get(&format!("{name}.bias"))?)
 }
 
-fn layer_norm(p: &Params, name: &str, x: &Tensor) -> Result<Tensor> {
+pub(crate) fn layer_norm(p: &Params, name: &str, x: &Tensor) -> Result<Tensor> {
     let mean = x.mean_keepdim(D::Minus1)?;
     let xc = x.broadcast_sub(&mean)?;
     let var = xc.sqr()?.mean_keepdim(D::Minus1)?;
@@ -315,7 +327,7 @@ fn fused(w: &Tensor) -> Result<Tensor> {
     w.permute((1, 0, 2))?.contiguous()?.reshape((d, h * hd))
 }
 
-fn mha(p: &Params, prefix: &str, q_in: &Tensor, kv_in: &Tensor, pat: &Arc<AttnPattern>) -> Result<Tensor> {
+pub(crate) fn mha(p: &Params, prefix: &str, q_in: &Tensor, kv_in: &Tensor, pat: &Arc<AttnPattern>) -> Result<Tensor> {
     let g = |s: &str| p.get(&format!("{prefix}.multiHeadAttention.{s}"));
     let q = q_in.matmul(&fused(g("w_query")?)?)?;
     let k = kv_in.matmul(&fused(g("w_key")?)?)?;
@@ -324,19 +336,25 @@ fn mha(p: &Params, prefix: &str, q_in: &Tensor, kv_in: &Tensor, pat: &Arc<AttnPa
     o.matmul(&g("w_out")?.reshape((EMBED, EMBED))?)
 }
 
-fn feed_forward(p: &Params, prefix: &str, x: &Tensor) -> Result<Tensor> {
+pub(crate) fn feed_forward(p: &Params, prefix: &str, x: &Tensor) -> Result<Tensor> {
     let h = linear(p, &format!("{prefix}.feedForward.0"), x)?.relu()?;
     linear(p, &format!("{prefix}.feedForward.2"), &h)
 }
 
-fn encoder_layer(p: &Params, prefix: &str, x: &Tensor, pat: &Arc<AttnPattern>) -> Result<Tensor> {
+pub(crate) fn encoder_layer(p: &Params, prefix: &str, x: &Tensor, pat: &Arc<AttnPattern>) -> Result<Tensor> {
     let n1 = layer_norm(p, &format!("{prefix}.normalization1.normalizer"), x)?;
     let h = (x + mha(p, prefix, &n1, &n1, pat)?)?;
     let n2 = layer_norm(p, &format!("{prefix}.normalization2.normalizer"), &h)?;
     &h + feed_forward(p, prefix, &n2)?
 }
 
-fn decoder_layer(p: &Params, prefix: &str, tgt: &Tensor, mem: &Tensor, pat: &Arc<AttnPattern>) -> Result<Tensor> {
+pub(crate) fn decoder_layer(
+    p: &Params,
+    prefix: &str,
+    tgt: &Tensor,
+    mem: &Tensor,
+    pat: &Arc<AttnPattern>,
+) -> Result<Tensor> {
     let norm1 = format!("{prefix}.normalization1.normalizer");
     let q = layer_norm(p, &norm1, tgt)?;
     let m = layer_norm(p, &norm1, mem)?;
@@ -356,6 +374,25 @@ pub fn log_softmax(x: &Tensor) -> Result<Tensor> {
 /// The PolicyNet forward on a batch; the decoder is fed `batch.option` (teacher forcing in
 /// training, the network's own option for equivalence checks).
 pub fn forward(p: &Params, batch: &Batch) -> Result<Forward> {
+    forward_with(p, batch, false)
+}
+
+/// The PolicyNet forward on a batch with the network's own option, as at inference: the
+/// option flips where the termination logit is > 0 (the choice itself carries no gradient).
+/// Returns the forward and the options it used.
+pub fn forward_own_option(p: &Params, batch: &Batch) -> Result<(Forward, Vec<u8>)> {
+    let f = forward_with(p, batch, true)?;
+    let opts = own_options(&f.term_logit, batch)?;
+    Ok((f, opts))
+}
+
+fn own_options(term_logit: &Tensor, batch: &Batch) -> Result<Vec<u8>> {
+    let l = term_logit.flatten_all()?.to_vec1::<f32>()?;
+    let prev = batch.prev.to_vec1::<u32>()?;
+    Ok(l.iter().zip(&prev).map(|(&l, &p)| if l > 0.0 { 1 - p as u8 } else { p as u8 }).collect())
+}
+
+fn forward_with(p: &Params, batch: &Batch, own_option: bool) -> Result<Forward> {
     let e = linear(p, "initial_embedding", &batch.x)?;
     let en = linear(p, "initial_embedding", &batch.xn)?;
     let mut s = e;
@@ -372,7 +409,13 @@ pub fn forward(p: &Params, batch: &Batch) -> Result<Forward> {
     let t_h = linear(p, "termination_head.0", &t_in)?.relu()?;
     let term_logit = linear(p, "termination_head.2", &t_h)?;
 
-    let h = (&cur + p.get("option_embedding2.weight")?.index_select(&batch.option, 0)?)?;
+    let option = if own_option {
+        let o: Vec<u32> = own_options(&term_logit, batch)?.into_iter().map(u32::from).collect();
+        Tensor::from_vec(o, batch.size, &Device::Cpu)?
+    } else {
+        batch.option.clone()
+    };
+    let h = (&cur + p.get("option_embedding2.weight")?.index_select(&option, 0)?)?;
     let d = decoder_layer(p, "decoder.layers.0", &h, &g, &batch.dec)?;
     let sq = linear(p, "current_embedding", &Tensor::cat(&[&d, &h], 1)?)?;
     let qq = sq.matmul(p.get("pointer.w_query")?)?;

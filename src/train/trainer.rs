@@ -92,7 +92,7 @@ fn image_number(p: &Path) -> Option<u64> {
     p.file_stem()?.to_str()?.strip_prefix("img_")?.parse().ok()
 }
 
-fn training_maps(
+pub(super) fn training_maps(
     cfg: &TrainConfig,
     cfg_path: &Path,
 ) -> anyhow::Result<(Vec<(PathBuf, PathBuf)>, Vec<(PathBuf, PathBuf)>)> {
@@ -127,7 +127,7 @@ pub const STATE: &str = "state.json";
 pub const CONFIG: &str = "config.json";
 pub const METRICS: &str = "metrics.jsonl";
 
-fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+pub(super) fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
     let tmp = path.with_extension("tmp");
     fs::write(&tmp, bytes).with_context(|| format!("writing {}", tmp.display()))?;
     fs::rename(&tmp, path).with_context(|| format!("renaming to {}", path.display()))?;
@@ -184,6 +184,7 @@ impl Trainer {
             c.dagger = Default::default();
             c.eval = Default::default();
             c.checkpoint = Default::default();
+            c.sac = Default::default();
             c.init = None;
             c
         };
@@ -192,7 +193,7 @@ impl Trainer {
                 cfg_path,
                 format!(
                     "differs from the config of the run in {} in a data field (seed, prior_dir, truth_dir, \
-                     agents, held_out, max_steps); only [dagger], [eval] and [checkpoint] may change",
+                     agents, held_out, max_steps, stage); only [dagger], [sac], [eval] and [checkpoint] may change",
                     out.display()
                 ),
             )
@@ -209,14 +210,7 @@ impl Trainer {
         };
         let dataset = read_dataset(&out.join(DATASET))?;
         // Drop metric lines of rounds after the checkpoint (they will be recomputed).
-        let mpath = out.join(METRICS);
-        let kept: Vec<String> = fs::read_to_string(&mpath)
-            .unwrap_or_default()
-            .lines()
-            .filter(|l| serde_json::from_str::<Record>(l).map(|r| r.round <= state.round).unwrap_or(false))
-            .map(str::to_owned)
-            .collect();
-        fs::write(&mpath, kept.iter().map(|l| format!("{l}\n")).collect::<String>())?;
+        truncate_metrics(out, state.round)?;
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
         let t =
             Trainer { cfg, out: out.to_path_buf(), params, adam, ema, dataset, state, train_maps, held_out, threads };
@@ -237,14 +231,7 @@ impl Trainer {
     }
 
     fn log(&self, kind: &str, values: serde_json::Value) -> anyhow::Result<()> {
-        let values = match values {
-            serde_json::Value::Object(m) => m,
-            _ => Default::default(),
-        };
-        let r = Record { kind: kind.into(), round: self.state.round, episodes: self.state.episodes, values };
-        let mut f = fs::OpenOptions::new().append(true).create(true).open(self.out.join(METRICS))?;
-        writeln!(f, "{}", serde_json::to_string(&r)?)?;
-        Ok(())
+        append_record(&self.out, kind, self.state.round, self.state.episodes, values)
     }
 
     /// Runs rounds until the configured count or the budget; writes a checkpoint at the end.
@@ -444,25 +431,7 @@ impl Trainer {
         pool: &rayon::ThreadPool,
         net: Option<Arc<crate::nn::PolicyNet>>,
     ) -> anyhow::Result<Vec<EpisodeResult>> {
-        let agents = self.cfg.eval.agents;
-        let seed = self.cfg.seed;
-        let max_steps = self.cfg.max_steps;
-        pool.install(|| {
-            self.held_out
-                .par_iter()
-                .map(|(prior, truth)| {
-                    let pair = load_orion_pair(prior, truth, agents)?;
-                    let ecfg =
-                        EpisodeConfig { max_steps, seed: episode_seed(seed, &pair.name()), ..Default::default() };
-                    let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
-                    let mut planner: Box<dyn Planner> = match &net {
-                        Some(n) => Box::new(OrionPlanner::new(n.clone())),
-                        None => Box::new(GreedyPlanner),
-                    };
-                    ep.run(planner.as_mut())
-                })
-                .collect()
-        })
+        evaluate_held_out(pool, &self.held_out, &self.cfg, net)
     }
 
     /// Writes the checkpoint, the bare policy, the dataset and (last, as the commit point)
@@ -478,7 +447,65 @@ impl Trainer {
     }
 }
 
-fn summary_json(eps: &[EpisodeResult]) -> serde_json::Value {
+/// Greedy (`net` = None) or a policy on the held-out maps (`[eval] agents`, seeded per map).
+pub(super) fn evaluate_held_out(
+    pool: &rayon::ThreadPool,
+    held_out: &[(PathBuf, PathBuf)],
+    cfg: &TrainConfig,
+    net: Option<Arc<crate::nn::PolicyNet>>,
+) -> anyhow::Result<Vec<EpisodeResult>> {
+    let agents = cfg.eval.agents;
+    let seed = cfg.seed;
+    let max_steps = cfg.max_steps;
+    pool.install(|| {
+        held_out
+            .par_iter()
+            .map(|(prior, truth)| {
+                let pair = load_orion_pair(prior, truth, agents)?;
+                let ecfg = EpisodeConfig { max_steps, seed: episode_seed(seed, &pair.name()), ..Default::default() };
+                let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
+                let mut planner: Box<dyn Planner> = match &net {
+                    Some(n) => Box::new(OrionPlanner::new(n.clone())),
+                    None => Box::new(GreedyPlanner),
+                };
+                ep.run(planner.as_mut())
+            })
+            .collect()
+    })
+}
+
+/// Appends one record to a run's `metrics.jsonl`.
+pub(super) fn append_record(
+    out: &Path,
+    kind: &str,
+    round: usize,
+    episodes: u64,
+    values: serde_json::Value,
+) -> anyhow::Result<()> {
+    let values = match values {
+        serde_json::Value::Object(m) => m,
+        _ => Default::default(),
+    };
+    let r = Record { kind: kind.into(), round, episodes, values };
+    let mut f = fs::OpenOptions::new().append(true).create(true).open(out.join(METRICS))?;
+    writeln!(f, "{}", serde_json::to_string(&r)?)?;
+    Ok(())
+}
+
+/// Keeps only the metric lines of rounds up to `round` (a resumed run recomputes the rest).
+pub(super) fn truncate_metrics(out: &Path, round: usize) -> anyhow::Result<()> {
+    let mpath = out.join(METRICS);
+    let kept: Vec<String> = fs::read_to_string(&mpath)
+        .unwrap_or_default()
+        .lines()
+        .filter(|l| serde_json::from_str::<Record>(l).map(|r| r.round <= round).unwrap_or(false))
+        .map(str::to_owned)
+        .collect();
+    fs::write(&mpath, kept.iter().map(|l| format!("{l}\n")).collect::<String>())?;
+    Ok(())
+}
+
+pub(super) fn summary_json(eps: &[EpisodeResult]) -> serde_json::Value {
     let ok: Vec<&EpisodeResult> = eps.iter().filter(|e| e.success).collect();
     let mean = |f: &dyn Fn(&EpisodeResult) -> f64| {
         if ok.is_empty() {
