@@ -45,6 +45,10 @@ pub struct Args {
     /// Ablation "w/o dual-stage" (orion only): finish on arrival, no scripted moves.
     #[arg(long)]
     pub single_stage: bool,
+    /// Network ablations (orion only; comma separated): without-option, without-current,
+    /// without-combined. Weights trained with `[ablation]` need the same here.
+    #[arg(long, default_value = "none")]
+    pub ablation: String,
     /// Use the reference's conflict rules (swaps allowed, finished agents do not block).
     #[arg(long)]
     pub reference_conflicts: bool,
@@ -76,9 +80,15 @@ struct LogHeader {
     planner: String,
     weights: Option<String>,
     single_stage: bool,
+    #[serde(default = "no_ablation")]
+    ablation: String,
     reference_conflicts: bool,
     max_steps: usize,
     seed: u64,
+}
+
+fn no_ablation() -> String {
+    "none".into()
 }
 
 /// One episode of the log, as written.
@@ -217,6 +227,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
         spec.single_stage = true;
     }
+    spec.ablation = crate::planner::Ablation::parse(&args.ablation).map_err(|m| InputError::new("--ablation", m))?;
+    if !spec.ablation.is_none() && spec.name != "orion" {
+        return Err(InputError::new("--ablation", "applies to --planner orion only").into());
+    }
     let conflicts = if args.reference_conflicts { ConflictRules::reference() } else { ConflictRules::default() };
     let header = LogHeader {
         kind: "eval-episodes".into(),
@@ -228,6 +242,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         planner: args.planner.clone(),
         weights: args.weights.as_ref().map(|w| w.display().to_string()),
         single_stage: args.single_stage,
+        ablation: spec.ablation.label(),
         reference_conflicts: args.reference_conflicts,
         max_steps: args.max_steps,
         seed: args.seed,
@@ -281,7 +296,10 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     let wall = started.elapsed().as_secs_f64();
-    let label = if args.single_stage { format!("{}-single-stage", args.planner) } else { args.planner.clone() };
+    let mut label = if args.single_stage { format!("{}-single-stage", args.planner) } else { args.planner.clone() };
+    if !spec.ablation.is_none() {
+        label = format!("{label}-{}", spec.ablation.label());
+    }
     let summary = Summary::of(&label, args.agents, &episodes);
     println!("{}", Summary::table_header());
     println!("{}", summary.table_row());

@@ -1,6 +1,7 @@
 //! The planner interface shared by the ORION network, the classical baselines and physics
 //! mode; the greedy baseline, the ORION planner and the name registry.
 
+mod ablation;
 mod greedy;
 mod mapf_replan;
 mod optimistic;
@@ -8,6 +9,7 @@ mod orion;
 mod registry;
 mod traits;
 
+pub use ablation::{AblatedPlanner, Ablation, ABLATION_NAMES};
 pub use greedy::{belief_goal, GreedyPlanner};
 pub use mapf_replan::MapfReplanner;
 pub use optimistic::{optimistic_distances, OptimisticPlanner, UNVERIFIED_PENALTY};

@@ -20,6 +20,8 @@ pub struct PlannerSpec {
     net: Option<Arc<PolicyNet>>,
     /// `orion` without the dual stage (the paper's "w/o dual-stage" ablation).
     pub single_stage: bool,
+    /// `orion` with the network ablations its weights were trained with.
+    pub ablation: super::ablation::Ablation,
 }
 
 impl PlannerSpec {
@@ -27,14 +29,19 @@ impl PlannerSpec {
     pub fn new(name: &str, weights: Option<&Path>) -> InputResult<Self> {
         match name {
             "greedy" | "optimistic" | "eecbs" | "lns2" | "pibt" => {
-                Ok(PlannerSpec { name: name.into(), net: None, single_stage: false })
+                Ok(PlannerSpec { name: name.into(), net: None, single_stage: false, ablation: Default::default() })
             }
             "orion" => {
                 let net = match weights {
                     Some(w) => PolicyNet::load(w)?,
                     None => PolicyNet::shipped()?,
                 };
-                Ok(PlannerSpec { name: name.into(), net: Some(Arc::new(net)), single_stage: false })
+                Ok(PlannerSpec {
+                    name: name.into(),
+                    net: Some(Arc::new(net)),
+                    single_stage: false,
+                    ablation: Default::default(),
+                })
             }
             other => Err(InputError::new(
                 "--planner",
@@ -52,10 +59,15 @@ impl PlannerSpec {
         match self.name.as_str() {
             "orion" => {
                 let net = self.net.clone().expect("orion spec holds weights");
-                if self.single_stage {
+                let p: Box<dyn Planner> = if self.single_stage {
                     Box::new(OrionPlanner::single_stage(net))
                 } else {
                     Box::new(OrionPlanner::new(net))
+                };
+                if self.ablation.is_none() {
+                    p
+                } else {
+                    Box::new(super::ablation::AblatedPlanner::new(p, self.ablation))
                 }
             }
             "eecbs" => Box::new(MapfReplanner::new("eecbs", Solver::Eecbs)),

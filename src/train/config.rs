@@ -10,6 +10,11 @@
 //! held_out = 10               # the last N maps (by image number) are never trained on: curves
 //! max_steps = 128             # episode step limit
 //! stage = "dagger"            # "dagger" (imitation) or "sac" (option-critic fine-tuning)
+//!
+//! [ablation]                  # the paper's network ablations (src/planner/ablation.rs);
+//! without_option = false      # evaluate the result with `eval --ablation …` alike
+//! without_current = false
+//! without_combined = false
 //! # init = "W.safetensors"    # a fresh run starts from these policy weights (default: seeded init)
 //!
 //! [dagger]                    # imitation warm start
@@ -50,6 +55,8 @@
 //! critic_clip = 20000.0
 //! target_every = 128          # updates between hard copies into the target critics
 //! termination_weight = 0.05   # weight of the termination loss in the policy loss
+//! critic_warmup = 0           # updates that train only the critics and α (0: the reference;
+//!                             # fine-tuning a trained policy wants critics that know it first)
 //!
 //! [eval]                      # held-out curve
 //! every = 5                   # rounds between evaluations (0 = never)
@@ -180,6 +187,7 @@ pub struct SacConfig {
     pub critic_clip: f64,
     pub target_every: usize,
     pub termination_weight: f64,
+    pub critic_warmup: u64,
 }
 
 impl Default for SacConfig {
@@ -200,6 +208,7 @@ impl Default for SacConfig {
             critic_clip: 20_000.0,
             target_every: 128,
             termination_weight: 0.05,
+            critic_warmup: 0,
         }
     }
 }
@@ -303,6 +312,8 @@ pub struct TrainConfig {
     pub init: Option<PathBuf>,
     /// The stage this run trains (a data field: fixed for a run).
     pub stage: Stage,
+    /// Network ablations (a data field).
+    pub ablation: crate::planner::Ablation,
     pub dagger: DaggerConfig,
     pub sac: SacConfig,
     pub eval: EvalConfig,
@@ -320,6 +331,7 @@ impl Default for TrainConfig {
             max_steps: 128,
             init: None,
             stage: Stage::Dagger,
+            ablation: Default::default(),
             dagger: DaggerConfig::default(),
             sac: SacConfig::default(),
             eval: EvalConfig::default(),
@@ -399,6 +411,9 @@ impl TrainConfig {
             return bad("dagger.termination_weight", format!("must be ≥ 0, got {}", d.termination_weight));
         }
         self.sac.validate(&bad)?;
+        if let Err(m) = self.ablation.check() {
+            return bad("ablation", m);
+        }
         if self.eval.agents == 0 || self.eval.agents > 10 {
             return bad("eval.agents", format!("must be 1..=10, got {}", self.eval.agents));
         }

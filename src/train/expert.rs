@@ -192,6 +192,8 @@ pub struct MixPlanner {
     beta: f64,
     sample: bool,
     rng: rand_chacha::ChaCha8Rng,
+    /// The network ablation: the learner reads, and the samples keep, transformed inputs.
+    pub ablation: crate::planner::Ablation,
     pub samples: Vec<Sample>,
     pub stats: MixStats,
 }
@@ -205,6 +207,7 @@ impl MixPlanner {
             beta,
             sample,
             rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed),
+            ablation: Default::default(),
             samples: Vec::new(),
             stats: MixStats::default(),
         }
@@ -235,8 +238,18 @@ impl Planner for MixPlanner {
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
         let mut out = Vec::with_capacity(agents.len());
         for &a in agents {
-            let obs = view.observations[a].as_ref().ok_or_else(|| anyhow::anyhow!("no observation for agent {a}"))?;
-            let (e_slot, e_opt) = self.expert.choose(a, obs, view);
+            let raw = view.observations[a].as_ref().ok_or_else(|| anyhow::anyhow!("no observation for agent {a}"))?;
+            let (e_slot, mut e_opt) = self.expert.choose(a, raw, view);
+            let ablated;
+            let obs = if self.ablation.is_none() {
+                raw
+            } else {
+                ablated = self.ablation.applied(raw);
+                &ablated
+            };
+            if self.ablation.without_option {
+                e_opt = 0;
+            }
             let use_expert = self.beta >= 1.0 || self.rng.random::<f64>() < self.beta;
             let u: f64 = self.rng.random();
             let (slot, option) = if use_expert && self.beta >= 1.0 {
@@ -263,6 +276,7 @@ impl Planner for MixPlanner {
             self.samples.push(Sample { obs: obs.clone(), action: e_slot, option: e_opt });
             let p = obs.nodes[obs.current_edge[slot]];
             let next = key_of_coords(p[0], p[1]).ok_or_else(|| anyhow::anyhow!("slot {slot} is not a lattice node"))?;
+            let option = if self.ablation.without_option { 0 } else { option };
             out.push(Decision { next, option, logp: None, termination_logit: None });
         }
         Ok(out)

@@ -160,6 +160,16 @@ impl Params {
         Ok(())
     }
 
+    /// Sets both option embeddings to 0 (the w/o-option ablation keeps them there).
+    pub fn zero_options(&self) -> Result<()> {
+        for k in ["option_embedding1.weight", "option_embedding2.weight"] {
+            if let Some(v) = self.vars.get(k) {
+                v.set(&v.as_tensor().zeros_like()?)?;
+            }
+        }
+        Ok(())
+    }
+
     pub fn parameter_count(&self) -> usize {
         self.vars.values().map(|v| v.elem_count()).sum()
     }

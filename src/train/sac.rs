@@ -58,7 +58,7 @@ use crate::graph::key_of_coords;
 use crate::map::load_orion_pair;
 use crate::nn::{PolicyNet, QNet, StateDict};
 use crate::observe::Observation;
-use crate::planner::{Decision, Planner, StageRules, TeamView};
+use crate::planner::{Ablation, Decision, Planner, StageRules, TeamView};
 use crate::sensor::stream_rng;
 
 /// Files of a SAC run folder (besides the DAgger ones it shares).
@@ -99,6 +99,7 @@ pub struct RolloutOut {
 /// Samples the policy's moves; keeps what it chose per agent.
 struct SamplingPlanner {
     net: Arc<PolicyNet>,
+    without_option: bool,
     obs: Vec<Option<Observation>>,
     chosen: Vec<Option<(usize, u8)>>,
     rng: rand_chacha::ChaCha8Rng,
@@ -120,10 +121,11 @@ impl Planner for SamplingPlanner {
             let obs = self.obs[a].as_ref().ok_or_else(|| anyhow::anyhow!("no observation for agent {a}"))?;
             let o = self.net.try_forward(obs)?;
             let slot = sample_slot(&o.logp, self.rng.random());
-            self.chosen[a] = Some((slot, o.option));
+            let option = if self.without_option { 0 } else { o.option };
+            self.chosen[a] = Some((slot, option));
             let p = obs.nodes[obs.current_edge[slot]];
             let next = key_of_coords(p[0], p[1]).ok_or_else(|| anyhow::anyhow!("slot {slot} is not a lattice node"))?;
-            out.push(Decision { next, option: o.option, logp: None, termination_logit: None });
+            out.push(Decision { next, option, logp: None, termination_logit: None });
         }
         Ok(out)
     }
@@ -142,11 +144,22 @@ fn add_terms(a: &mut RewardTerms, b: &RewardTerms) {
 
 /// Runs one episode with `net` sampling the moves and returns its transitions.
 pub fn rollout(ep: &mut GraphEpisode, net: Arc<PolicyNet>, seed: u64) -> anyhow::Result<RolloutOut> {
+    rollout_ablated(ep, net, seed, Ablation::default())
+}
+
+/// [`rollout`] with the network's inputs (and the stored observations) under an ablation.
+pub fn rollout_ablated(
+    ep: &mut GraphEpisode,
+    net: Arc<PolicyNet>,
+    seed: u64,
+    ablation: Ablation,
+) -> anyhow::Result<RolloutOut> {
     let n = ep.n_agents();
     let cg = CriticGraph::new(ep);
     let mut rt = RewardTracker::new(ep);
     let mut planner = SamplingPlanner {
         net,
+        without_option: ablation.without_option,
         obs: vec![None; n],
         chosen: vec![None; n],
         rng: rand_chacha::ChaCha8Rng::seed_from_u64(seed),
@@ -160,7 +173,9 @@ pub fn rollout(ep: &mut GraphEpisode, net: Arc<PolicyNet>, seed: u64) -> anyhow:
         for &a in &acting {
             let built = ep.observe(a);
             let c = cg.state(ep, a, &built);
-            states[a] = Some((built.obs, c));
+            let mut obs = built.obs;
+            ablation.apply(&mut obs);
+            states[a] = Some((obs, c));
         }
         let tokens_now = cg.tokens(&ep.positions);
         let pre = rt.before(ep);
@@ -221,7 +236,9 @@ pub fn rollout(ep: &mut GraphEpisode, net: Arc<PolicyNet>, seed: u64) -> anyhow:
             let mut c = cg.state(ep, a, &built);
             c.agent_indices = tokens.clone();
             c.next_indices = tokens.clone();
-            t.next = Some(Arc::new(SacState { obs: built.obs, critic: c }));
+            let mut obs = built.obs;
+            ablation.apply(&mut obs);
+            t.next = Some(Arc::new(SacState { obs, critic: c }));
             out.push(t);
         }
     }
@@ -241,6 +258,8 @@ pub struct Learner {
     pub opt_q2: Adam,
     pub opt_alpha: Adam,
     pub updates: u64,
+    /// The w/o-option ablation: option embeddings held at 0, no termination loss.
+    pub without_option: bool,
 }
 
 /// Losses and statistics of one update.
@@ -296,6 +315,7 @@ impl Learner {
             t2,
             log_alpha,
             updates: 0,
+            without_option: false,
         })
     }
 
@@ -380,9 +400,10 @@ impl Learner {
         let obs: Vec<&Observation> = batch.iter().map(|t| &t.s.obs).collect();
 
         let (q_params, policy) = (&[&self.q1, &self.q2], &self.policy);
-        let tw = cfg.termination_weight;
+        let tw = if self.without_option { 0.0 } else { cfg.termination_weight };
+        let train_policy = self.updates >= cfg.critic_warmup;
         type CriticOut = (Vec<candle_core::backprop::GradStore>, Vec<f64>);
-        type PolicyOut = (candle_core::backprop::GradStore, f64, f64, f64, Tensor);
+        type PolicyOut = Option<(candle_core::backprop::GradStore, f64, f64, f64, Tensor)>;
         let (crit, pol_out): (anyhow::Result<CriticOut>, anyhow::Result<PolicyOut>) = pool.install(|| {
             rayon::join(
                 || {
@@ -400,6 +421,9 @@ impl Learner {
                     Ok((grads, losses))
                 },
                 || {
+                    if !train_policy {
+                        return Ok(None);
+                    }
                     let pb = Batch::new(&obs, &prev, None)?;
                     let (f, _) = forward_own_option(policy, &pb)?;
                     let pi = f.logp.exp()?;
@@ -411,12 +435,11 @@ impl Learner {
                     // Σ π log π per sample (masked slots contribute exactly 0).
                     let plogp = (pi * f.logp.maximum(-1e30f64)?)?.sum(D::Minus1)?.detach();
                     let ent = -scalar(&plogp.mean_all()?)?;
-                    Ok((g, scalar(&lp)?, scalar(&lt)?, ent, plogp))
+                    Ok(Some((g, scalar(&lp)?, scalar(&lt)?, ent, plogp)))
                 },
             )
         });
         let (qgrads, qlosses) = crit?;
-        let (pgrads, lpi, lterm, entropy, plogp) = pol_out?;
         let mut qg = qgrads.into_iter();
         if let Some(g) = qg.next() {
             self.opt_q1.step(&self.q1.vars, &g, Some(cfg.critic_clip))?;
@@ -424,13 +447,20 @@ impl Learner {
         if let Some(g) = qg.next() {
             self.opt_q2.step(&self.q2.vars, &g, Some(cfg.critic_clip))?;
         }
-        self.opt_policy.step(&self.policy.vars, &pgrads, Some(cfg.policy_clip))?;
-        // Temperature.
-        let la = self.log_alpha.get("log_alpha")?;
-        let drive = (plogp + cfg.target_entropy())?.mean_all()?.detach();
-        let la_loss = (la.sum_all()? * drive)?.neg()?;
-        let ga = la_loss.backward()?;
-        self.opt_alpha.step(&self.log_alpha.vars, &ga, None)?;
+        let (mut lpi, mut lterm, mut entropy) = (f64::NAN, f64::NAN, f64::NAN);
+        if let Some((pgrads, a, b, c, plogp)) = pol_out? {
+            (lpi, lterm, entropy) = (a, b, c);
+            self.opt_policy.step(&self.policy.vars, &pgrads, Some(cfg.policy_clip))?;
+            if self.without_option {
+                self.policy.zero_options()?;
+            }
+            // Temperature.
+            let la = self.log_alpha.get("log_alpha")?;
+            let drive = (plogp + cfg.target_entropy())?.mean_all()?.detach();
+            let la_loss = (la.sum_all()? * drive)?.neg()?;
+            let ga = la_loss.backward()?;
+            self.opt_alpha.step(&self.log_alpha.vars, &ga, None)?;
+        }
         self.updates += 1;
         if self.updates % cfg.target_every as u64 == 0 {
             self.t1 = self.q1.deep_copy()?;
@@ -485,7 +515,11 @@ impl SacTrainer {
             Some(w) => Params::from_state_dict(&crate::nn::read_state_dict(w, None)?, w)?,
             None => Params::init(cfg.seed)?,
         };
-        let learner = Learner::new(policy, cfg.seed, &cfg.sac)?;
+        let mut learner = Learner::new(policy, cfg.seed, &cfg.sac)?;
+        learner.without_option = cfg.ablation.without_option;
+        if learner.without_option {
+            learner.policy.zero_options()?;
+        }
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
         fs::write(out.join(METRICS), "")?;
         Ok(SacTrainer {
@@ -531,7 +565,8 @@ impl SacTrainer {
         }
         let changed = saved.sac != cfg.sac || saved.eval != cfg.eval || saved.checkpoint != cfg.checkpoint;
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
-        let learner = load_learner(&out.join(SAC_CHECKPOINT), &cfg.sac)?;
+        let mut learner = load_learner(&out.join(SAC_CHECKPOINT), &cfg.sac)?;
+        learner.without_option = cfg.ablation.without_option;
         let replay = read_replay(&out.join(REPLAY))?;
         truncate_metrics(out, state.round)?;
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
@@ -576,7 +611,7 @@ impl SacTrainer {
             let outs = self.rollouts(&pool)?;
             let t_roll = t0.elapsed().as_secs_f64();
             let t1 = Instant::now();
-            let (mut stats, mut k) = (UpdateStats::default(), 0usize);
+            let (mut stats, mut k, mut kp) = (UpdateStats::default(), 0usize, 0usize);
             let mut terms = RewardTerms::default();
             let (mut succ, mut ret) = (0usize, 0f64);
             let n_eps = outs.len();
@@ -595,10 +630,13 @@ impl SacTrainer {
                         let s = self.update_once(&pool)?;
                         stats.q1 += s.q1;
                         stats.q2 += s.q2;
-                        stats.policy += s.policy;
-                        stats.termination += s.termination;
+                        if s.policy.is_finite() {
+                            stats.policy += s.policy;
+                            stats.termination += s.termination;
+                            stats.entropy += s.entropy;
+                            kp += 1;
+                        }
                         stats.alpha = s.alpha;
-                        stats.entropy += s.entropy;
                         stats.target += s.target;
                         k += 1;
                     }
@@ -608,6 +646,7 @@ impl SacTrainer {
             self.state.round += 1;
             done_here += 1;
             let kf = k.max(1) as f64;
+            let kpf = kp.max(1) as f64;
             let ne = n_eps.max(1) as f64;
             let alpha = self.learner.alpha()?;
             self.log(
@@ -619,9 +658,9 @@ impl SacTrainer {
                         "discovery": terms.discovery / ne, "rapid": terms.rapid / ne, "return": terms.return_bonus / ne,
                         "team": terms.team / ne, "finish": terms.finish / ne,
                     },
-                    "updates": k, "loss_q1": stats.q1 / kf, "loss_q2": stats.q2 / kf,
-                    "loss_policy": stats.policy / kf, "loss_termination": stats.termination / kf,
-                    "entropy": stats.entropy / kf, "target_mean": stats.target / kf, "alpha": alpha,
+                    "updates": k, "policy_updates": kp, "loss_q1": stats.q1 / kf, "loss_q2": stats.q2 / kf,
+                    "loss_policy": stats.policy / kpf, "loss_termination": stats.termination / kpf,
+                    "entropy": stats.entropy / kpf, "target_mean": stats.target / kf, "alpha": alpha,
                     "replay": self.replay.len(), "rollout_s": t_roll, "train_s": t_train,
                 }),
             )?;
@@ -632,7 +671,7 @@ impl SacTrainer {
                 ret / ne,
                 100.0 * succ as f64 / ne,
                 (stats.q1 + stats.q2) / (2.0 * kf),
-                stats.policy / kf,
+                stats.policy / kpf,
                 alpha,
                 self.replay.len()
             ));
@@ -686,7 +725,8 @@ impl SacTrainer {
                         ..Default::default()
                     };
                     let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
-                    rollout(&mut ep, net.clone(), rng.random()).with_context(|| format!("rollout on {}", pair.name()))
+                    rollout_ablated(&mut ep, net.clone(), rng.random(), cfg.ablation)
+                        .with_context(|| format!("rollout on {}", pair.name()))
                 })
                 .collect()
         });
@@ -786,7 +826,20 @@ pub fn load_learner(path: &Path, cfg: &super::config::SacConfig) -> anyhow::Resu
     let opt_q2 = take_adam(&all, path, "q_net2_optimizer", &q2, cfg.lr)?;
     let opt_alpha = take_adam(&all, path, "log_alpha_optimizer", &log_alpha, cfg.alpha_lr)?;
     let updates = opt_q1.step;
-    Ok(Learner { policy, q1, q2, t1, t2, log_alpha, opt_policy, opt_q1, opt_q2, opt_alpha, updates })
+    Ok(Learner {
+        policy,
+        q1,
+        q2,
+        t1,
+        t2,
+        log_alpha,
+        opt_policy,
+        opt_q1,
+        opt_q2,
+        opt_alpha,
+        updates,
+        without_option: false,
+    })
 }
 
 /// One line of the replay file: a state (written once however many transitions share it) or

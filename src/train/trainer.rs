@@ -29,7 +29,7 @@ use crate::cli::common::episode_seed;
 use crate::episode::{EpisodeConfig, EpisodeResult, GraphEpisode};
 use crate::error::InputError;
 use crate::map::load_orion_pair;
-use crate::planner::{GreedyPlanner, OrionPlanner, Planner};
+use crate::planner::{AblatedPlanner, GreedyPlanner, OrionPlanner, Planner};
 use crate::sensor::stream_rng;
 
 /// Gradient shards per step, computed in parallel and summed in a fixed order.
@@ -146,6 +146,9 @@ impl Trainer {
             Some(w) => Params::from_state_dict(&crate::nn::read_state_dict(w, None)?, w)?,
             None => Params::init(cfg.seed)?,
         };
+        if cfg.ablation.without_option {
+            params.zero_options()?;
+        }
         let adam = Adam::new(cfg.dagger.lr, &params.vars)?;
         let ema = if cfg.dagger.ema > 0.0 { Some(params.deep_copy()?) } else { None };
         fs::write(out.join(CONFIG), serde_json::to_string_pretty(&cfg)?)?;
@@ -333,6 +336,7 @@ impl Trainer {
                         ExpertKind::Belief => Expert::belief(&ep.belief.targets),
                     };
                     let mut planner = MixPlanner::new(net.clone(), expert, beta, cfg.dagger.sample, rng.random());
+                    planner.ablation = cfg.ablation;
                     let r = ep.run(&mut planner).with_context(|| format!("rollout on {}", pair.name()))?;
                     Ok((std::mem::take(&mut planner.samples), planner.stats, r))
                 })
@@ -374,7 +378,7 @@ impl Trainer {
             // each shard's mean loss is weighted by its share of the batch.
             let shards: Vec<&[&Sample]> = samples.chunks(b.div_ceil(GRAD_SHARDS)).collect();
             let params = &self.params;
-            let tw = d.termination_weight;
+            let tw = if self.cfg.ablation.without_option { 0.0 } else { d.termination_weight };
             let parts: Vec<candle_core::Result<ShardOut>> = pool.install(|| {
                 shards
                     .par_iter()
@@ -413,6 +417,9 @@ impl Trainer {
                 grads.correct += p.correct;
             }
             self.adam.step(&self.params.vars, &grads.grads, Some(d.clip))?;
+            if self.cfg.ablation.without_option {
+                self.params.zero_options()?;
+            }
             if let Some(ema) = &self.ema {
                 ema.blend(&self.params, d.ema)?;
             }
@@ -465,7 +472,8 @@ pub(super) fn evaluate_held_out(
                 let ecfg = EpisodeConfig { max_steps, seed: episode_seed(seed, &pair.name()), ..Default::default() };
                 let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
                 let mut planner: Box<dyn Planner> = match &net {
-                    Some(n) => Box::new(OrionPlanner::new(n.clone())),
+                    Some(n) if cfg.ablation.is_none() => Box::new(OrionPlanner::new(n.clone())),
+                    Some(n) => Box::new(AblatedPlanner::new(Box::new(OrionPlanner::new(n.clone())), cfg.ablation)),
                     None => Box::new(GreedyPlanner),
                 };
                 ep.run(planner.as_mut())
