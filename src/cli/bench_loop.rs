@@ -141,7 +141,10 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "RTF = simulated s / CPU s of the bench thread (wall in RTF_wall); per-phase columns: wall ms per simulated s"
     );
     println!(
-        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>13} {:>7}",
+        "decide_ms = absorb (changed cells, node deletion) + graphs (graph updates) + obs (observations) + plan (planner / network) + the bookkeeping around them"
+    );
+    println!(
+        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>13} {:>7}",
         "robots",
         "lidar",
         "sim_s",
@@ -151,6 +154,10 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "lidar_ms",
         "map_ms",
         "decide_ms",
+        "absorb_ms",
+        "graphs_ms",
+        "obs_ms",
+        "plan_ms",
         "phys_ms",
         "rounds",
         "arrived",
@@ -164,7 +171,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
             println!(
-                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>13} {:>7}",
+                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>13} {:>7}",
                 n,
                 if pipeline { "pipeline" } else { "binned" },
                 m.sim,
@@ -174,6 +181,10 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
                 per(m.profile.lidar),
                 per(m.profile.mapping),
                 per(m.profile.decide),
+                per(m.profile.absorb),
+                per(m.profile.graphs),
+                per(m.profile.observe),
+                per(m.profile.planner),
                 per(m.profile.physics),
                 m.rounds,
                 format!("{}/{}", m.arrived, n),

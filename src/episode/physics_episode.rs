@@ -150,8 +150,19 @@ pub struct StepProfile {
     pub lidar: f64,
     /// Turning scans into map evidence (and the safety field's points).
     pub mapping: f64,
-    /// Belief refresh (combined map, graphs) and planner calls.
+    /// Belief refresh (combined map, graphs) and planner calls: the sum of the four parts
+    /// below plus the decision bookkeeping around them (waypoint checks, conflict resolution).
     pub decide: f64,
+    /// Part of `decide`: changed cells into the combined map, node deletion (or the lean
+    /// `refresh_structure`).
+    pub absorb: f64,
+    /// Part of `decide`: every agent's graph update (line of sight, observability, clearance,
+    /// frontiers, current graph).
+    pub graphs: f64,
+    /// Part of `decide`: building the observations of the deciding agents.
+    pub observe: f64,
+    /// Part of `decide`: the planner call (the network forward for ORION).
+    pub planner: f64,
     /// Trackers, yielding and the rapier step with contact and clearance bookkeeping.
     pub physics: f64,
 }
@@ -815,15 +826,21 @@ impl PhysicsEpisode {
     /// robots in `need`; resolves plan-level conflicts against the others' committed waypoints.
     fn decide(&mut self, planner: &mut dyn Planner, need: &[usize], t: f64) -> anyhow::Result<()> {
         self.rounds += 1;
+        let c = self.clock();
         self.update_nodes();
         if planner.needs_observations() {
             let cells: Vec<(i64, i64)> = self.nodes.iter().map(|&k| node_cell(&self.belief.maps, k)).collect();
             self.belief.absorb_observations(&cells);
+            self.charge(c, |p| &mut p.absorb);
+            let c = self.clock();
             self.belief.update_graphs(&self.nodes);
             self.update_nodes();
+            self.charge(c, |p| &mut p.graphs);
         } else {
             self.belief.refresh_structure();
+            self.charge(c, |p| &mut p.absorb);
         }
+        let c = self.clock();
         self.belief.update_finding();
         let n = self.n_robots();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
@@ -833,6 +850,7 @@ impl PhysicsEpisode {
         } else {
             vec![None; n]
         };
+        self.charge(c, |p| &mut p.observe);
         let reached: Vec<bool> = self.done.clone();
         let view = TeamView {
             maps: &self.belief.maps,
@@ -844,7 +862,9 @@ impl PhysicsEpisode {
             done: &self.done,
             observations: &observations,
         };
+        let c = self.clock();
         let decisions = planner.decide(&view, need)?;
+        self.charge(c, |p| &mut p.planner);
         // Requests: new decisions for `need`, committed waypoints for the others (first in order).
         let mut requests: Vec<Request> = (0..n).map(|i| node_coords(self.waypoint_nodes[i])).collect();
         let mut dists = vec![0.0; n];

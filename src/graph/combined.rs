@@ -92,27 +92,46 @@ pub const FIT_REACH: f64 = 0.5 * NODE_RESOLUTION - 0.25;
 /// Extra clearance levels (m, above the body's) a fitted node prefers, best first.
 const FIT_LEVELS: [f64; 3] = [1.0, 0.5, 0.25];
 
+/// A frontier cell with its cell and world coordinates, worked out once per window update
+/// instead of once per (node, frontier) pair.
+#[derive(Clone, Copy)]
+struct Frontier {
+    index: u32,
+    cell: (i64, i64),
+    at: (f64, f64),
+}
+
+/// The frontiers of `set`, in the set's iteration order (so that they are tested, and
+/// inserted into the nodes' sets, in the same order as when iterating the set itself).
+fn frontier_list(maps: &BeliefMaps, set: &FrontierSet) -> Vec<Frontier> {
+    let w = maps.width();
+    set.iter()
+        .map(|&f| {
+            let cell = ((f as usize % w) as i64, (f as usize / w) as i64);
+            Frontier { index: f, cell, at: maps.coords_of(cell.0, cell.1) }
+        })
+        .collect()
+}
+
 /// Counts the frontiers of `candidates` within range of `node` that are visible both ways.
-fn observable(
+fn observable<'a>(
     maps: &BeliefMaps,
     grid: &Grid,
     at: (f64, f64),
-    candidates: impl Iterator<Item = u32>,
+    candidates: impl Iterator<Item = &'a Frontier>,
     blocks: Blocks,
     out: &mut FrontierSet,
 ) {
     let (nx, ny) = at;
     let ncell = maps.cell_of(at.0, at.1);
-    let w = maps.width();
     for f in candidates {
-        let (c, r) = ((f as usize % w) as i64, (f as usize / w) as i64);
-        let (fx, fy) = maps.coords_of(c, r);
+        let (fx, fy) = f.at;
         let (dx, dy) = (fx - nx, fy - ny);
         if (dx * dx + dy * dy).sqrt() >= UTILITY_RANGE {
             continue;
         }
-        if los_clear(grid, ncell, (c, r), blocks) && los_clear(grid, (c, r), ncell, blocks) {
-            out.insert(f);
+        if los_clear(grid, ncell, f.cell, blocks) && los_clear(grid, f.cell, ncell, blocks) {
+            out.insert(f.index);
         }
     }
 }
@@ -299,21 +318,10 @@ impl CombinedGraph {
         if self.point_free(maps, grid, home, need) {
             return Some(home);
         }
-        // Candidate points: cell centres of the belief grid within the reach.
-        let (hc, hr) = maps.cell_of(home.0, home.1);
-        let n = (FIT_REACH / cs).floor() as i64;
-        let mut cands: Vec<(f64, (f64, f64))> = Vec::new();
-        for dr in -n..=n {
-            for dc in -n..=n {
-                let (x, y) = maps.coords_of(hc + dc, hr + dr);
-                if (x - home.0).abs() > FIT_REACH || (y - home.1).abs() > FIT_REACH {
-                    continue;
-                }
-                if self.point_free(maps, grid, (x, y), need) {
-                    cands.push(((x - home.0).hypot(y - home.1), (x, y)));
-                }
-            }
-        }
+        let mut cands: Vec<(f64, (f64, f64))> = fit_candidates(maps, home)
+            .filter(|&p| self.point_free(maps, grid, p, need))
+            .map(|(x, y)| ((x - home.0).hypot(y - home.1), (x, y)))
+            .collect();
         if cands.is_empty() {
             return None;
         }
@@ -324,6 +332,21 @@ impl CombinedGraph {
             }
         }
         Some(cands[0].1)
+    }
+
+    /// `place(maps, grid, k).is_some()`, without choosing the point: true at the first free
+    /// candidate.
+    fn placeable(&self, maps: &BeliefMaps, grid: &Grid, k: NodeKey) -> bool {
+        let home = node_coords(k);
+        if self.clearance <= 0.0 {
+            return self.point_free(maps, grid, home, 0.0);
+        }
+        let cs = maps.cell_size;
+        let need = self.clearance + 0.5 * cs;
+        if self.point_free(maps, grid, home, need) {
+            return true;
+        }
+        fit_candidates(maps, home).any(|p| self.point_free(maps, grid, p, need))
     }
 
     /// Whether the straight edge between nodes `a` and `b` (where they stand) is clear on
@@ -399,16 +422,27 @@ impl CombinedGraph {
         frontiers: &(FrontierSet, FrontierSet),
         global: &(FrontierSet, FrontierSet),
     ) {
+        // An existing node keeps where it stands: for it only whether it could stand in its
+        // cell at all matters (`placeable`, which stops at the first free point); new nodes
+        // get their fitted point.
         let placed: Vec<(NodeKey, (f64, f64))> = self
             .candidate_keys(maps, window)
             .into_iter()
-            .filter_map(|k| self.place(maps, &maps.combined, k).map(|p| (k, p)))
+            .filter_map(|k| {
+                if self.nodes.contains_key(&k) {
+                    self.placeable(maps, &maps.combined, k).then(|| (k, node_coords(k)))
+                } else {
+                    self.place(maps, &maps.combined, k).map(|p| (k, p))
+                }
+            })
             .collect();
         let keys: Vec<NodeKey> = placed.iter().map(|p| p.0).collect();
         let dist = |k: NodeKey| {
             let (x, y) = node_coords(k);
             ((x - loc.0).powi(2) + (y - loc.1).powi(2)).sqrt()
         };
+        let prior_list = frontier_list(maps, &frontiers.0);
+        let cur_list = frontier_list(maps, &frontiers.1);
         for &(k, at) in &placed {
             match self.nodes.get_mut(&k) {
                 None => {
@@ -417,7 +451,7 @@ impl CombinedGraph {
                         maps,
                         &maps.combined,
                         at,
-                        frontiers.0.iter().copied(),
+                        prior_list.iter(),
                         Blocks::Uncertain,
                         &mut node.prior_frontiers,
                     );
@@ -425,7 +459,7 @@ impl CombinedGraph {
                         maps,
                         &maps.current,
                         at,
-                        frontiers.1.iter().copied(),
+                        cur_list.iter(),
                         Blocks::OccupiedUnknown,
                         &mut node.cur_frontiers,
                     );
@@ -439,13 +473,13 @@ impl CombinedGraph {
                     }
                     let at = self.pos.get(&k).copied().unwrap_or_else(|| node_coords(k));
                     node.prior_frontiers.retain(|f| global.0.contains(f));
-                    let new: Vec<u32> =
-                        frontiers.0.iter().copied().filter(|f| !node.prior_frontiers.contains(f)).collect();
+                    let new: Vec<&Frontier> =
+                        prior_list.iter().filter(|f| !node.prior_frontiers.contains(&f.index)).collect();
                     observable(maps, &maps.combined, at, new.into_iter(), Blocks::Uncertain, &mut node.prior_frontiers);
                     node.prior_utility = settle(&mut node.prior_frontiers);
                     node.cur_frontiers.retain(|f| global.1.contains(f));
-                    let new: Vec<u32> =
-                        frontiers.1.iter().copied().filter(|f| !node.cur_frontiers.contains(f)).collect();
+                    let new: Vec<&Frontier> =
+                        cur_list.iter().filter(|f| !node.cur_frontiers.contains(&f.index)).collect();
                     observable(
                         maps,
                         &maps.current,
@@ -632,6 +666,16 @@ fn on_lattice_of(maps: &BeliefMaps, w: &Window, k: NodeKey, clearance: f64) -> b
 /// Whether a body of `radius` can stand at `p` on `grid`: its cell is inside the map and FREE
 /// or FP, and every cell whose centre lies within `radius` is inside the map and neither
 /// OCCUPIED nor FN.
+/// Candidate points of node fitting: cell centres of the belief grid within `FIT_REACH` of
+/// `home`, row by row.
+fn fit_candidates(maps: &BeliefMaps, home: (f64, f64)) -> impl Iterator<Item = (f64, f64)> + '_ {
+    let (hc, hr) = maps.cell_of(home.0, home.1);
+    let n = (FIT_REACH / maps.cell_size).floor() as i64;
+    (-n..=n)
+        .flat_map(move |dr| (-n..=n).map(move |dc| maps.coords_of(hc + dc, hr + dr)))
+        .filter(move |&(x, y)| (x - home.0).abs() <= FIT_REACH && (y - home.1).abs() <= FIT_REACH)
+}
+
 pub fn disc_free(maps: &BeliefMaps, grid: &Grid, p: (f64, f64), radius: f64) -> bool {
     let (c, r) = maps.cell_of(p.0, p.1);
     if !grid.in_bounds(c, r) {

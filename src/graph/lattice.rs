@@ -1,4 +1,4 @@
-use crate::map::{codes, py_divmod, py_floordiv, round1, round_half_even, Grid, RayWalk};
+use crate::map::{codes, py_divmod, py_floordiv, round1, round_half_even, Grid};
 use crate::mapping::BeliefMaps;
 
 /// Lattice spacing of the node grid (metres), aligned with world (0, 0).
@@ -42,7 +42,7 @@ pub enum Blocks {
 }
 
 impl Blocks {
-    #[inline]
+    #[cfg(test)]
     fn blocks(self, k: u8) -> bool {
         match self {
             Blocks::OccupiedUnknown => k == codes::OCCUPIED || k == codes::UNKNOWN,
@@ -57,17 +57,47 @@ impl Blocks {
 
 /// True when the walk from `a` to `b` meets no blocking cell. The start cell is tested, the
 /// end cell never (as in the reference), so the test is not symmetric.
+///
+/// The walk is [`crate::map::RayWalk`]'s (4-connected, it stops where it leaves the grid) written as one
+/// loop per cell test, so that the test is not re-dispatched at every cell.
 #[inline]
 pub fn los_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocks: Blocks) -> bool {
-    for (x, y, end) in RayWalk::new(a.0, a.1, b.0, b.1, grid.width, grid.height) {
-        if end {
+    use codes::{FALSE_NEGATIVE, FALSE_POSITIVE, OCCUPIED, UNKNOWN};
+    match blocks {
+        Blocks::OccupiedUnknown => walk_clear(grid, a, b, |k| k == OCCUPIED || k == UNKNOWN),
+        Blocks::Occupied => walk_clear(grid, a, b, |k| k == OCCUPIED),
+        Blocks::Uncertain => {
+            walk_clear(grid, a, b, |k| k == OCCUPIED || k == FALSE_NEGATIVE || k == FALSE_POSITIVE || k == UNKNOWN)
+        }
+        Blocks::OccupiedFalseNegative => walk_clear(grid, a, b, |k| k == OCCUPIED || k == FALSE_NEGATIVE),
+    }
+}
+
+#[inline(always)]
+fn walk_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocked: impl Fn(u8) -> bool) -> bool {
+    let (w, h) = (grid.width as i64, grid.height as i64);
+    let ((mut x, mut y), (x1, y1)) = (a, b);
+    let (dx, dy) = ((x1 - x).abs(), (y1 - y).abs());
+    let (dx2, dy2) = (2 * dx, 2 * dy);
+    let mut err = dx - dy;
+    let sx = if x1 > x { 1 } else { -1 };
+    let sy = if y1 > y { 1 } else { -1 };
+    let data = &grid.data[..];
+    loop {
+        if x < 0 || y < 0 || x >= w || y >= h || (x == x1 && y == y1) {
             return true;
         }
-        if blocks.blocks(grid.data[y as usize * grid.width + x as usize]) {
+        if blocked(data[(y * w + x) as usize]) {
             return false;
         }
+        if err > 0 {
+            x += sx;
+            err -= dy2;
+        } else {
+            y += sy;
+            err += dx2;
+        }
     }
-    true
 }
 
 /// `los_clear` between two nodes for a body of half-width `clearance` (m): the centre line and
@@ -207,4 +237,49 @@ pub fn lattice_keys(maps: &BeliefMaps, w: &Window) -> Vec<NodeKey> {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod los_tests {
+    use super::*;
+    use crate::map::RayWalk;
+    use rand::{RngExt, SeedableRng};
+
+    /// The walk over the reference's `RayWalk`, as `los_clear` was written before.
+    fn los_reference(grid: &Grid, a: (i64, i64), b: (i64, i64), blocks: Blocks) -> bool {
+        for (x, y, end) in RayWalk::new(a.0, a.1, b.0, b.1, grid.width, grid.height) {
+            if end {
+                return true;
+            }
+            if blocks.blocks(grid.data[y as usize * grid.width + x as usize]) {
+                return false;
+            }
+        }
+        true
+    }
+
+    #[test]
+    fn los_clear_equals_the_raywalk_loop() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let values = [codes::FREE, codes::OCCUPIED, codes::UNKNOWN, codes::FALSE_NEGATIVE, codes::FALSE_POSITIVE];
+        for _ in 0..20 {
+            let (w, h) = (rng.random_range(1..40usize), rng.random_range(1..40usize));
+            let mut g = Grid::filled(w, h, codes::FREE);
+            let density = rng.random_range(0.0..0.3);
+            for v in g.data.iter_mut() {
+                if rng.random_range(0.0..1.0) < density {
+                    *v = values[rng.random_range(0..values.len())];
+                }
+            }
+            for _ in 0..500 {
+                let mut p = || (rng.random_range(-3..w as i64 + 3), rng.random_range(-3..h as i64 + 3));
+                let (a, b) = (p(), p());
+                for blocks in
+                    [Blocks::OccupiedUnknown, Blocks::Occupied, Blocks::Uncertain, Blocks::OccupiedFalseNegative]
+                {
+                    assert_eq!(los_clear(&g, a, b, blocks), los_reference(&g, a, b, blocks), "{a:?} {b:?} {blocks:?}");
+                }
+            }
+        }
+    }
 }

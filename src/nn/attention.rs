@@ -2,6 +2,7 @@
 
 use candle_core::{Device, Result, Tensor, D};
 
+use super::gemm::{Epilogue, Packed};
 use super::kernels::full_attention;
 use super::sparse::{sparse_attention, Csr};
 use super::weights::StateDict;
@@ -38,6 +39,8 @@ pub struct MultiHeadAttention {
     w_qkv: Tensor,
     /// (d, d): w_out viewed as (heads·hd, d).
     w_out: Tensor,
+    /// The four projections packed for the row-slice path (`*_rows`).
+    packed: [Packed; 4],
 }
 
 impl MultiHeadAttention {
@@ -52,7 +55,45 @@ impl MultiHeadAttention {
         let w_out = get("w_out")?.reshape((heads * hd, d))?.contiguous()?;
         let w_kv = Tensor::cat(&[&w_key, &w_value], 1)?.contiguous()?;
         let w_qkv = Tensor::cat(&[&w_query, &w_key, &w_value], 1)?.contiguous()?;
-        Ok(MultiHeadAttention { heads, head_dim: hd, w_query, w_key, w_value, w_kv, w_qkv, w_out })
+        let packed = [Packed::new(&w_query)?, Packed::new(&w_key)?, Packed::new(&w_value)?, Packed::new(&w_out)?];
+        Ok(MultiHeadAttention { heads, head_dim: hd, w_query, w_key, w_value, w_kv, w_qkv, w_out, packed })
+    }
+
+    /// `residual + self_attention(x)` with neighbour-list keys, on row-major (rows, d) slices.
+    /// Bit-identical to the tensor path: a column of the fused [q | k | v] product is the same
+    /// FMA chain as the column of its own projection.
+    pub fn self_attention_rows(&self, x: &[f32], rows: usize, adj: &Csr, residual: &[f32]) -> Result<Vec<f32>> {
+        let [wq, wk, wv, _] = &self.packed;
+        let none = Epilogue::default();
+        let q = wq.matmul(x, rows, none)?;
+        let k = wk.matmul(x, rows, none)?;
+        let v = wv.matmul(x, rows, none)?;
+        let o = sparse_attention(&q, &k, &v, adj, self.heads, self.scale());
+        self.out_rows(&o, rows, residual)
+    }
+
+    /// `residual + cross_attention(q_in, kv_in)` over every key (`counts`: the multiplicity
+    /// of each key, as [`KeyMask::Weighted`]), on row-major slices.
+    pub fn cross_attention_rows(
+        &self,
+        q_in: &[f32],
+        nq: usize,
+        kv_in: &[f32],
+        nk: usize,
+        counts: Option<&[f32]>,
+        residual: &[f32],
+    ) -> Result<Vec<f32>> {
+        let [wq, wk, wv, _] = &self.packed;
+        let none = Epilogue::default();
+        let q = wq.matmul(q_in, nq, none)?;
+        let k = wk.matmul(kv_in, nk, none)?;
+        let v = wv.matmul(kv_in, nk, none)?;
+        let o = full_attention(&q, &k, &v, nq, nk, self.heads, self.scale(), counts);
+        self.out_rows(&o, nq, residual)
+    }
+
+    fn out_rows(&self, heads_out: &[f32], rows: usize, residual: &[f32]) -> Result<Vec<f32>> {
+        self.packed[3].matmul(heads_out, rows, Epilogue { residual: Some(residual), ..Default::default() })
     }
 
     fn scale(&self) -> f32 {

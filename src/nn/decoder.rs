@@ -36,4 +36,20 @@ impl DecoderLayer {
         let h = (tgt + self.attention.cross_attention(&q, &m, mask)?)?;
         &h + self.ff.forward(&self.norm2.forward(&h)?)?
     }
+
+    /// [`DecoderLayer::forward`] with [`KeyMask::All`] (`counts` None) or
+    /// [`KeyMask::Weighted`] on row-major slices: tgt (nq, d), memory (nk, d); bit-identical.
+    pub fn forward_rows(
+        &self,
+        tgt: &[f32],
+        nq: usize,
+        memory: &[f32],
+        nk: usize,
+        counts: Option<&[f32]>,
+    ) -> Result<Vec<f32>> {
+        let q = self.norm1.forward_rows(tgt);
+        let m = self.norm1.forward_rows(memory);
+        let h = self.attention.cross_attention_rows(&q, nq, &m, nk, counts, tgt)?;
+        self.ff.forward_rows(&self.norm2.forward_rows(&h), nq, &h)
+    }
 }

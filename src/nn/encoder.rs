@@ -4,6 +4,7 @@ use candle_core::{Result, Tensor};
 
 use super::attention::{KeyMask, MultiHeadAttention};
 use super::layers::{FeedForward, LayerNorm};
+use super::sparse::Csr;
 use super::weights::StateDict;
 
 /// h = x + MHA(LN1(x)); out = h + FF(LN2(h)).
@@ -29,6 +30,13 @@ impl EncoderLayer {
         let h = (x + self.attention.self_attention(&self.norm1.forward(x)?, mask)?)?;
         &h + self.ff.forward(&self.norm2.forward(&h)?)?
     }
+
+    /// [`EncoderLayer::forward`] with [`KeyMask::Sparse`] on a row-major (rows, d) slice, with
+    /// packed products and the LayerNorms on the calling thread; bit-identical.
+    pub fn forward_rows(&self, x: &[f32], rows: usize, adj: &Csr) -> Result<Vec<f32>> {
+        let h = self.attention.self_attention_rows(&self.norm1.forward_rows(x), rows, adj, x)?;
+        self.ff.forward_rows(&self.norm2.forward_rows(&h), rows, &h)
+    }
 }
 
 /// `{prefix}.layers.0..count`, applied in order with one shared mask.
@@ -48,6 +56,15 @@ impl Encoder {
         let mut h = x.clone();
         for l in &self.layers {
             h = l.forward(&h, mask)?;
+        }
+        Ok(h)
+    }
+
+    /// [`Encoder::forward`] with [`KeyMask::Sparse`] on a row-major slice; bit-identical.
+    pub fn forward_rows(&self, x: &[f32], rows: usize, adj: &Csr) -> Result<Vec<f32>> {
+        let mut h = x.to_vec();
+        for l in &self.layers {
+            h = l.forward_rows(&h, rows, adj)?;
         }
         Ok(h)
     }

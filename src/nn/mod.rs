@@ -5,6 +5,7 @@ mod compress;
 mod decoder;
 mod encoder;
 mod error;
+mod gemm;
 mod kernels;
 mod layers;
 mod policy;

@@ -59,13 +59,16 @@ pub struct PolicyOutput {
 /// The ORION PolicyNet(9, 128) with its weights. Immutable after loading, hence `Send + Sync`:
 /// one instance can serve episodes running on several threads.
 ///
-/// Threading: every matrix product goes through candle's CPU GEMM, which splits work over
-/// `RAYON_NUM_THREADS` threads (default: all cores), and candle's element-wise ops use a pool
-/// of `CANDLE_NUM_THREADS` (default: the same). The attention kernels of this module always
-/// run on the calling thread. When episodes already run in parallel, set
-/// `RAYON_NUM_THREADS=1` (which both read) so that each forward stays on its own thread.
-/// Results are deterministic on a given machine (candle's GEMM picks its SIMD kernel at run
-/// time, so another CPU may differ in the last bits).
+/// Threading: in the (default) sparse mode the products of the graph-sized matrices use the
+/// weights packed at load time (`gemm.rs`), split over rayon's threads only when
+/// `RAYON_NUM_THREADS` (default: all cores) allows more than one and the product is large;
+/// LayerNorm, attention kernels and everything else run on the calling thread. The remaining
+/// one-row products and the dense mode go through candle's CPU GEMM, which reads the same
+/// variable, and candle's element-wise ops use a pool of `CANDLE_NUM_THREADS` (default: the
+/// same). When episodes already run in parallel, set `RAYON_NUM_THREADS=1` so that each
+/// forward stays on its own thread. Results do not depend on the thread count and equal
+/// candle's bit for bit; they are deterministic on a given machine (candle's GEMM picks its
+/// SIMD kernel at run time, so another CPU may differ in the last bits).
 #[derive(Clone, Debug)]
 pub struct PolicyNet {
     initial_embedding: Linear,
@@ -186,30 +189,59 @@ impl PolicyNet {
     fn run(&self, obs: &Observation, edge: &Csr, navi: &Csr) -> candle_core::Result<PolicyOutput> {
         let n = obs.node_inputs.len();
         let dev = Device::Cpu;
+        let (g, g_rows) = match self.mode {
+            AttentionMode::Sparse => {
+                // Row slices through packed products, on the calling thread; bit-identical to
+                // the tensor formulation (see `gemm.rs` and the unit test below).
+                let flat = |f: &[[f32; FEATURE_DIM]]| f.iter().flatten().copied().collect::<Vec<f32>>();
+                let e = self.initial_embedding.forward_rows(&flat(&obs.node_inputs), n, false, None)?;
+                let s = self.encoder.forward_rows(&e, n, edge)?;
+                // The current graph's isolated identical (UNKNOWN) nodes are computed once.
+                let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
+                let m = comp.rows();
+                let xn: Vec<f32> = comp.reps.iter().flat_map(|&i| obs.navi_node_inputs[i]).collect();
+                let en = self.initial_embedding.forward_rows(&xn, m, false, None)?;
+                let sn = self.update_graph_encoder.forward_rows(&en, m, &comp.adj)?;
+                let g = self.feature_combine.forward_rows(&s, n, &sn, m, Some(&comp.counts))?;
+                (Tensor::from_slice(&g, (n, EMBED), &dev)?, g)
+            }
+            AttentionMode::Dense => {
+                let g = self.dense_features(obs, edge, navi)?;
+                let rows = g.flatten_all()?.to_vec1::<f32>()?;
+                (g, rows)
+            }
+        };
+        self.heads(obs, &g, |h| {
+            let hv = h.flatten_all()?.to_vec1::<f32>()?;
+            Tensor::from_vec(self.decoder.forward_rows(&hv, 1, &g_rows, n, None)?, (1, EMBED), &dev)
+        })
+    }
+
+    /// The encoders and the fusion layer in the reference's dense formulation.
+    fn dense_features(&self, obs: &Observation, edge: &Csr, navi: &Csr) -> candle_core::Result<Tensor> {
+        let n = obs.node_inputs.len();
+        let dev = Device::Cpu;
         let feats = |f: &[[f32; FEATURE_DIM]]| {
             Tensor::from_vec(f.iter().flatten().copied().collect::<Vec<f32>>(), (f.len(), FEATURE_DIM), &dev)
         };
         let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
-        let g = match self.mode {
-            AttentionMode::Sparse => {
-                let s = self.encoder.forward(&e, KeyMask::Sparse(edge))?;
-                // The current graph's isolated identical (UNKNOWN) nodes are computed once.
-                let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
-                let xn: Vec<[f32; FEATURE_DIM]> = comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
-                let en = self.initial_embedding.forward(&feats(&xn)?)?;
-                let sn = self.update_graph_encoder.forward(&en, KeyMask::Sparse(&comp.adj))?;
-                self.feature_combine.forward(&s, &sn, KeyMask::Weighted(&comp.counts))?
-            }
-            AttentionMode::Dense => {
-                let en = self.initial_embedding.forward(&feats(&obs.navi_node_inputs)?)?;
-                let m1 = Tensor::from_vec(edge.dense_mask(), (n, n), &dev)?;
-                let m2 = Tensor::from_vec(navi.dense_mask(), (n, n), &dev)?;
-                let s = self.encoder.forward(&e, KeyMask::Dense(&m1))?;
-                let sn = self.update_graph_encoder.forward(&en, KeyMask::Dense(&m2))?;
-                self.feature_combine.forward(&s, &sn, KeyMask::All)?
-            }
-        };
+        let en = self.initial_embedding.forward(&feats(&obs.navi_node_inputs)?)?;
+        let m1 = Tensor::from_vec(edge.dense_mask(), (n, n), &dev)?;
+        let m2 = Tensor::from_vec(navi.dense_mask(), (n, n), &dev)?;
+        let s = self.encoder.forward(&e, KeyMask::Dense(&m1))?;
+        let sn = self.update_graph_encoder.forward(&en, KeyMask::Dense(&m2))?;
+        self.feature_combine.forward(&s, &sn, KeyMask::All)
+    }
 
+    /// Termination head, decoder (`decode`: the decoder layer on the query row h over g) and
+    /// pointer, from the fused node features g (n, d).
+    fn heads(
+        &self,
+        obs: &Observation,
+        g: &Tensor,
+        decode: impl Fn(&Tensor) -> candle_core::Result<Tensor>,
+    ) -> candle_core::Result<PolicyOutput> {
+        let dev = Device::Cpu;
         let cur = g.narrow(0, obs.current_index, 1)?;
         let prev = obs.prev_option as usize;
         let t_in = (&cur + &self.option_embedding1[prev])?;
@@ -219,7 +251,7 @@ impl PolicyNet {
         let option = if terminate { 1 - obs.prev_option } else { obs.prev_option };
 
         let h = (&cur + &self.option_embedding2[option as usize])?;
-        let d = self.decoder.forward(&h, &g, KeyMask::All)?;
+        let d = decode(&h)?;
         let sq = self.current_embedding.forward(&Tensor::cat(&[&d, &h], 1)?)?;
         let idx: Vec<u32> = obs.current_edge.iter().map(|&i| i as u32).collect();
         let k = idx.len();
@@ -241,6 +273,25 @@ impl PolicyNet {
             action_index,
             next_node_index: obs.current_edge[action_index],
         })
+    }
+
+    /// The sparse forward in candle tensor ops throughout (the formulation before the packed
+    /// row path), kept to check that the two agree bit for bit.
+    #[cfg(test)]
+    fn run_tensors(&self, obs: &Observation) -> candle_core::Result<PolicyOutput> {
+        let (edge, _) = validate(obs).expect("valid fixture");
+        let dev = Device::Cpu;
+        let feats = |f: &[[f32; FEATURE_DIM]]| {
+            Tensor::from_vec(f.iter().flatten().copied().collect::<Vec<f32>>(), (f.len(), FEATURE_DIM), &dev)
+        };
+        let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
+        let s = self.encoder.forward(&e, KeyMask::Sparse(&edge))?;
+        let comp = CompressedGraph::build(&obs.navi_node_inputs, &obs.navi_adj);
+        let xn: Vec<[f32; FEATURE_DIM]> = comp.reps.iter().map(|&i| obs.navi_node_inputs[i]).collect();
+        let en = self.initial_embedding.forward(&feats(&xn)?)?;
+        let sn = self.update_graph_encoder.forward(&en, KeyMask::Sparse(&comp.adj))?;
+        let g = self.feature_combine.forward(&s, &sn, KeyMask::Weighted(&comp.counts))?;
+        self.heads(obs, &g, |h| self.decoder.forward(h, &g, KeyMask::All))
     }
 
     /// Floating-point operations of one forward on `obs` in the given mode (multiply-add = 2).
@@ -324,4 +375,37 @@ pub(crate) fn validate(obs: &Observation) -> Result<(Csr, Csr), NnError> {
     let edge = Csr::from_lists(&obs.edge_adj, n).map_err(|m| bad(format!("edge_adj: {m}")))?;
     let navi = Csr::from_lists(&obs.navi_adj, n).map_err(|m| bad(format!("navi_adj: {m}")))?;
     Ok((edge, navi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The packed row path gives the same bits as candle's tensor ops, on every fixture
+    /// observation, with the shipped weights and the fixtures' random ones.
+    #[test]
+    fn row_path_equals_tensor_path_bit_for_bit() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/orion-reference");
+        let mut nets = vec![PolicyNet::shipped().expect("shipped weights")];
+        nets.push(PolicyNet::load(dir.join("policy_random_seed1155.pth")).expect("fixture weights"));
+        let mut seen = 0;
+        for entry in std::fs::read_dir(&dir).expect("fixtures") {
+            let p = entry.expect("entry").path();
+            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
+            if !(name.contains("_agent") && name.ends_with(".json")) {
+                continue;
+            }
+            let obs: Observation = serde_json::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
+            for net in &nets {
+                let a = net.forward(&obs);
+                let b = net.run_tensors(&obs).expect("tensor path");
+                let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a.logp), bits(&b.logp), "{name}: logp");
+                assert_eq!(a.termination_logit.to_bits(), b.termination_logit.to_bits(), "{name}: termination");
+                assert_eq!(a, b);
+            }
+            seen += 1;
+        }
+        assert!(seen >= 6, "only {seen} fixture observations");
+    }
 }
