@@ -381,7 +381,64 @@ fn sac_resume_equals_uninterrupted_run() {
             assert!(r[k].as_f64().is_some_and(f64::is_finite), "{k} in {r}");
         }
     }
-    // The shipped policy loads in the inference network.
-    PolicyNet::load(a.join(POLICY)).unwrap();
+    // The run's policy loads in the inference network, from the bare file and from the
+    // checkpoint's `policy_model` entry alike.
+    let bare = PolicyNet::load(a.join(POLICY)).unwrap();
+    let from_ck = PolicyNet::load(a.join(SAC_CHECKPOINT)).unwrap();
+    let o: orion_sim::observe::Observation = serde_json::from_str(
+        &std::fs::read_to_string(nn_common::fixtures().join("train_img_1_3agents_step0_agent0.json")).unwrap(),
+    )
+    .unwrap();
+    assert_eq!(bare.try_forward(&o).unwrap().logp, from_ck.try_forward(&o).unwrap().logp);
+    // The curves of an option-critic run.
+    let png = d.join("sac_curves.png");
+    let out = bin().args(["plot", &a.display().to_string(), "-o", &png.display().to_string()]).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(std::fs::metadata(&png).unwrap().len() > 10_000);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+fn bin() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_orion-sim"))
+}
+
+/// A bad `[sac]` field, or resuming an imitation run as an option-critic one, is one line
+/// naming the file and the field, exit 2.
+#[test]
+fn bad_sac_config_is_one_line_and_exit_2() {
+    let d = tempdir("bad");
+    let good = std::fs::read_to_string(tiny_sac_config(&d, 2)).unwrap();
+    for (from, to, needle) in [
+        ("batch = 3", "batch = 0", "sac.batch"),
+        ("min_replay = 6", "min_replay = 400", "sac.min_replay"),
+        ("lr = 1e-4", "lr = 2.0", "sac.lr"),
+        ("target_every = 2", "target_every = 0", "sac.target_every"),
+        ("stage = \"sac\"", "stage = \"ppo\"", "stage"),
+    ] {
+        assert!(good.contains(from), "{from}");
+        let p = d.join("bad.toml");
+        std::fs::write(&p, good.replace(from, to)).unwrap();
+        let out = bin()
+            .args(["train", &p.display().to_string(), "--out", &d.join("x").display().to_string()])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains("bad.toml") && err.contains(needle), "{needle}: {err}");
+    }
+    // An imitation run folder cannot be resumed with stage = "sac".
+    let dagger = d.join("dagger.toml");
+    std::fs::write(&dagger, good.replace("stage = \"sac\"", "stage = \"dagger\"").replace("[sac]", "[sac]\n")).unwrap();
+    let run = d.join("dagger_run");
+    let c = TrainConfig::load(&dagger).unwrap();
+    let mut t = orion_sim::train::Trainer::new(c, &dagger, &run, 1).unwrap();
+    t.run(Budget { rounds: Some(0), wall_s: None }, &indicatif::ProgressBar::hidden()).unwrap();
+    let sac_cfg = d.join("tiny_sac.toml");
+    let out =
+        bin().args(["train", &sac_cfg.display().to_string(), "--resume", &run.display().to_string()]).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }

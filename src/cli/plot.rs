@@ -1,6 +1,7 @@
 //! `orion-sim plot RUN/metrics.jsonl -o curves.png|.svg`: training curves — losses, success on
 //! the held-out training maps (with greedy's on the same maps as a reference line) and the
-//! rollouts', and the held-out makespan. Text is drawn with the embedded DejaVu Sans, so no
+//! rollouts', and the held-out makespan. For an option-critic run: the critics' squared
+//! errors, the policy and termination losses and the return per episode instead. Text is drawn with the embedded DejaVu Sans, so no
 //! system fonts are needed.
 
 use crate::error::InputError;
@@ -30,6 +31,18 @@ struct Curves {
     greedy_success: Option<f64>,
     greedy_makespan: Option<f64>,
     rounds: f64,
+    /// Option-critic rounds: critic MSEs, policy and termination losses, return.
+    q1: Series,
+    q2: Series,
+    pol: Series,
+    sterm: Series,
+    ret: Series,
+}
+
+impl Curves {
+    fn sac(&self) -> bool {
+        !self.ret.is_empty()
+    }
 }
 
 fn read(path: &PathBuf) -> anyhow::Result<Curves> {
@@ -45,6 +58,11 @@ fn read(path: &PathBuf) -> anyhow::Result<Curves> {
         greedy_success: None,
         greedy_makespan: None,
         rounds: 1.0,
+        q1: vec![],
+        q2: vec![],
+        pol: vec![],
+        sterm: vec![],
+        ret: vec![],
     };
     for (i, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
         let r: Record = serde_json::from_str(line)
@@ -71,6 +89,26 @@ fn read(path: &PathBuf) -> anyhow::Result<Curves> {
                     c.held_makespan.push((x, m));
                 }
             }
+            "sac_round" => {
+                if let Some(r) = v("return_per_episode") {
+                    c.ret.push((x, r));
+                }
+                if let Some(s) = v("rollout_success") {
+                    c.rollout.push((x, s));
+                }
+                if r.values.get("updates").and_then(|u| u.as_u64()).unwrap_or(0) > 0 {
+                    if let (Some(a), Some(b)) = (v("loss_q1"), v("loss_q2")) {
+                        c.q1.push((x, a));
+                        c.q2.push((x, b));
+                    }
+                }
+                if r.values.get("policy_updates").and_then(|u| u.as_u64()).unwrap_or(0) > 0 {
+                    if let (Some(a), Some(b)) = (v("loss_policy"), v("loss_termination")) {
+                        c.pol.push((x, a));
+                        c.sterm.push((x, b));
+                    }
+                }
+            }
             "eval_greedy" => {
                 c.greedy_success = v("success");
                 c.greedy_makespan = v("makespan");
@@ -78,7 +116,7 @@ fn read(path: &PathBuf) -> anyhow::Result<Curves> {
             _ => {}
         }
     }
-    if c.ce.is_empty() && c.held.is_empty() {
+    if c.ce.is_empty() && c.held.is_empty() && c.ret.is_empty() {
         return Err(InputError::new(&path, "no training rounds or evaluations in the log").into());
     }
     Ok(c)
@@ -143,31 +181,59 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("plot: {e}"))?;
-    let areas = root.split_evenly((1, 3));
-    let lmax = c.ce.iter().chain(&c.term).map(|p| p.1).fold(0.1, f64::max) * 1.1;
+    let areas = root.split_evenly((1, if c.sac() { 5 } else { 3 }));
+    let mut at = 0;
+    if c.sac() {
+        let range = |ss: &[&Series]| {
+            let (lo, hi) =
+                ss.iter().flat_map(|s| s.iter().map(|p| p.1)).fold((0f64, 0.1f64), |(a, b), y| (a.min(y), b.max(y)));
+            (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo))
+        };
+        panel(
+            &areas[0],
+            "critic squared error",
+            c.rounds,
+            range(&[&c.q1, &c.q2]),
+            &[("Q1", &c.q1, BLUE), ("Q2", &c.q2, RED)],
+            None,
+        )?;
+        panel(
+            &areas[1],
+            "policy losses",
+            c.rounds,
+            range(&[&c.pol, &c.sterm]),
+            &[("policy", &c.pol, BLUE), ("termination", &c.sterm, RED)],
+            None,
+        )?;
+        panel(&areas[2], "return per episode", c.rounds, range(&[&c.ret]), &[("rollouts", &c.ret, BLUE)], None)?;
+        at = 3;
+    } else {
+        let lmax = c.ce.iter().chain(&c.term).map(|p| p.1).fold(0.1, f64::max) * 1.1;
+        panel(
+            &areas[0],
+            "imitation losses",
+            c.rounds,
+            (0.0, lmax),
+            &[("slot cross-entropy", &c.ce, BLUE), ("termination BCE", &c.term, RED)],
+            None,
+        )?;
+        at += 1;
+    }
     panel(
-        &areas[0],
-        "imitation losses",
-        c.rounds,
-        (0.0, lmax),
-        &[("slot cross-entropy", &c.ce, BLUE), ("termination BCE", &c.term, RED)],
-        None,
-    )?;
-    panel(
-        &areas[1],
+        &areas[at],
         "success rate",
         c.rounds,
         (0.0, 1.05),
         &[
             ("held-out maps (learner)", &c.held, BLUE),
-            ("rollouts (mix)", &c.rollout, RGBColor(150, 150, 150)),
+            (if c.sac() { "rollouts (sampled)" } else { "rollouts (mix)" }, &c.rollout, RGBColor(150, 150, 150)),
             ("train accuracy", &c.acc, GREEN),
         ],
         c.greedy_success.map(|g| ("greedy, held-out", g, RED)),
     )?;
     let mmax = c.held_makespan.iter().map(|p| p.1).chain(c.greedy_makespan).fold(1.0, f64::max) * 1.15;
     panel(
-        &areas[2],
+        &areas[at + 1],
         "held-out makespan (m, successful)",
         c.rounds,
         (0.0, mmax),
@@ -180,7 +246,7 @@ where
 
 impl crate::viz::Figure for Curves {
     fn size(&self) -> (u32, u32) {
-        (1500, 450)
+        (if self.sac() { 2500 } else { 1500 }, 450)
     }
 
     fn draw<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> anyhow::Result<()>
