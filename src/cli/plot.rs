@@ -219,16 +219,19 @@ where
         )?;
         at += 1;
     }
+    let mut success: Vec<(&str, &Series, RGBColor)> = vec![
+        ("held-out maps (learner)", &c.held, BLUE),
+        (if c.sac() { "rollouts (sampled)" } else { "rollouts (mix)" }, &c.rollout, RGBColor(150, 150, 150)),
+    ];
+    if !c.acc.is_empty() {
+        success.push(("train accuracy", &c.acc, GREEN));
+    }
     panel(
         &areas[at],
         "success rate",
         c.rounds,
         (0.0, 1.05),
-        &[
-            ("held-out maps (learner)", &c.held, BLUE),
-            (if c.sac() { "rollouts (sampled)" } else { "rollouts (mix)" }, &c.rollout, RGBColor(150, 150, 150)),
-            ("train accuracy", &c.acc, GREEN),
-        ],
+        &success,
         c.greedy_success.map(|g| ("greedy, held-out", g, RED)),
     )?;
     let mmax = c.held_makespan.iter().map(|p| p.1).chain(c.greedy_makespan).fold(1.0, f64::max) * 1.15;
