@@ -59,6 +59,8 @@ pub const MAX_LIDAR_TILT_DEG: f64 = 10.0;
 pub const MAX_GRAPH_AGENTS: usize = 64;
 /// Team sizes a training config may draw.
 pub const MAX_TRAIN_AGENTS: usize = 10;
+/// Transitions an option-critic replay may hold (about 0.1 MB each).
+pub const MAX_REPLAY: usize = 100_000;
 /// Runs of one validation suite.
 pub const MAX_SUITE_RUNS: usize = 100_000;
 /// Cells of a belief-grid approach path search.
@@ -112,6 +114,7 @@ pub fn table() -> Vec<Limit> {
         l("LiDAR tilt", format!("≤ {} °", num(MAX_LIDAR_TILT_DEG)), "URDF/SDF sensor pose"),
         l("agents", format!("1 ≤ n ≤ {MAX_GRAPH_AGENTS}"), "eval, observe (graph mode)"),
         l("agents", format!("1 ≤ n ≤ {MAX_TRAIN_AGENTS}"), "training config"),
+        l("sac.replay_size", format!("batch ≤ n ≤ {} (≈ 0.1 MB per transition)", num(MAX_REPLAY as f64)), "training config"),
         l("suite runs", format!("≤ {MAX_SUITE_RUNS}"), "validate suites (cases × seeds × variations)"),
         l("MCAP chunk", format!("≤ {} MiB uncompressed", MAX_MCAP_CHUNK_BYTES >> 20), "recover (a larger chunk counts as damaged)"),
         l(

@@ -412,6 +412,7 @@ fn bad_sac_config_is_one_line_and_exit_2() {
         ("batch = 3", "batch = 0", "sac.batch"),
         ("min_replay = 6", "min_replay = 400", "sac.min_replay"),
         ("lr = 1e-4", "lr = 2.0", "sac.lr"),
+        ("replay_size = 40", "replay_size = 5000000", "sac.replay_size"),
         ("target_every = 2", "target_every = 0", "sac.target_every"),
         ("stage = \"sac\"", "stage = \"ppo\"", "stage"),
     ] {

@@ -234,8 +234,17 @@ impl SacConfig {
         if self.batch == 0 || self.batch > 4096 {
             return bad("sac.batch", format!("must be 1..=4096, got {}", self.batch));
         }
-        if self.replay_size < self.batch || self.replay_size > 2_000_000 {
-            return bad("sac.replay_size", format!("must be batch..=2000000, got {}", self.replay_size));
+        // A transition's states take about 0.1 MB (two graphs' features and edges, the critic's
+        // ground-truth graph), so the replay is capped where it would need ≈ 10 GB.
+        if self.replay_size < self.batch || self.replay_size > crate::limits::MAX_REPLAY {
+            return bad(
+                "sac.replay_size",
+                format!(
+                    "must be batch..={} (about 0.1 MB per transition), got {}",
+                    crate::limits::MAX_REPLAY,
+                    self.replay_size
+                ),
+            );
         }
         if self.min_replay < self.batch || self.min_replay > self.replay_size {
             return bad("sac.min_replay", format!("must be batch..=replay_size, got {}", self.min_replay));
