@@ -126,3 +126,39 @@ fn imitation_loss_decreases_on_a_tiny_dataset() {
     let last = *losses.last().unwrap();
     assert!(last < 0.3 * losses[0], "loss {} → {last}", losses[0]);
 }
+
+/// Against exact arithmetic: the trainable network evaluated in float64 (the same code on
+/// f64 tensors) stands for the exact result. Both float32 networks, trainable and inference,
+/// are within 2e-5 of it on every fixture observation, and no closer to each other than that
+/// float32 noise allows (measured: inference 1.5e-5, trainable 1.5e-5, dense inference 3.7e-5).
+#[test]
+fn both_float32_networks_are_within_float32_noise_of_the_exact_forward() {
+    let obs = observations();
+    let params = fixture_params();
+    let exact = params.to_f64().unwrap();
+    let net = PolicyNet::load(nn_common::policy_safetensors()).unwrap();
+    let (mut worst_inf, mut worst_train, mut worst_term) = (0f64, 0f64, 0f64);
+    for (name, o) in &obs {
+        let out = net.forward(o);
+        let b = Batch::new(&[o], &[out.option], None).unwrap();
+        let f64_fwd = forward(&exact, &b).unwrap();
+        assert_eq!(f64_fwd.logp.dtype(), candle_core::DType::F64, "evaluated in double precision");
+        let lp64 = f64_fwd.logp.to_vec2::<f64>().unwrap();
+        let t64 = f64_fwd.term_logit.flatten_all().unwrap().to_vec1::<f64>().unwrap()[0];
+        let f32_fwd = forward(&params, &b).unwrap();
+        let lp32 = f32_fwd.logp.to_vec2::<f32>().unwrap();
+        let t32 = f32_fwd.term_logit.flatten_all().unwrap().to_vec1::<f32>().unwrap()[0];
+        for k in 0..o.current_edge.len() {
+            if o.edge_padding_mask[k] != 0 {
+                continue;
+            }
+            worst_inf = worst_inf.max((lp64[0][k] - out.logp[k] as f64).abs());
+            worst_train = worst_train.max((lp64[0][k] - lp32[0][k] as f64).abs());
+        }
+        worst_term = worst_term.max((t64 - out.termination_logit as f64).abs()).max((t64 - t32 as f64).abs());
+        assert!(lp64[0].iter().all(|v| v.is_finite()), "{name}");
+    }
+    println!("against float64: inference {worst_inf:.2e}, trainable {worst_train:.2e}, termination {worst_term:.2e}");
+    assert!(worst_inf <= 2e-5 && worst_train <= 2e-5, "inference {worst_inf:e}, trainable {worst_train:e}");
+    assert!(worst_term <= 2e-6, "termination {worst_term:e}");
+}

@@ -52,6 +52,47 @@ impl AttnPattern {
     }
 }
 
+/// The float types the forward runs in: f32 (training) and f64 (a double-precision
+/// evaluation of the same computation).
+pub trait AttnFloat:
+    Copy
+    + PartialOrd
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::AddAssign
+    + std::ops::MulAssign
+{
+    const ZERO: Self;
+    const ONE: Self;
+    const NEG_INF: Self;
+    fn from_f32(x: f32) -> Self;
+    fn exp(self) -> Self;
+    fn max(self, o: Self) -> Self;
+}
+
+macro_rules! attn_float {
+    ($t:ty) => {
+        impl AttnFloat for $t {
+            const ZERO: Self = 0.0;
+            const ONE: Self = 1.0;
+            const NEG_INF: Self = <$t>::NEG_INFINITY;
+            fn from_f32(x: f32) -> Self {
+                x as $t
+            }
+            fn exp(self) -> Self {
+                <$t>::exp(self)
+            }
+            fn max(self, o: Self) -> Self {
+                <$t>::max(self, o)
+            }
+        }
+    };
+}
+attn_float!(f32);
+attn_float!(f64);
+
 /// The op: q (rows, d), k (n_keys, d), v (n_keys, d) → (rows, d), heads concatenated
 /// head-major (column h·hd + t), scores scaled by 1/√hd.
 #[derive(Clone, Debug)]
@@ -65,6 +106,10 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
         CpuStorage::F32(v) => v.as_slice(),
         _ => candle_core::bail!("csr attention expects f32"),
     };
+    contiguous(data, l)
+}
+
+fn contiguous<'a, T>(data: &'a [T], l: &Layout) -> Result<&'a [T]> {
     match l.contiguous_offsets() {
         Some((a, b)) => Ok(&data[a..b]),
         None => candle_core::bail!("csr attention expects contiguous inputs"),
@@ -74,19 +119,19 @@ fn slice<'a>(s: &'a CpuStorage, l: &Layout) -> Result<&'a [f32]> {
 impl CsrAttention {
     /// Softmax weights of row i, head h into `w` (one per listed key).
     #[allow(clippy::too_many_arguments)]
-    fn weights(&self, q: &[f32], k: &[f32], d: usize, i: usize, h: usize, scale: f32, w: &mut Vec<f32>) {
+    fn weights<T: AttnFloat>(&self, q: &[T], k: &[T], d: usize, i: usize, h: usize, scale: T, w: &mut Vec<T>) {
         let p = &self.pattern;
         let hd = d / self.heads;
         let r = p.range(i);
         w.clear();
         let qi = &q[i * d + h * hd..i * d + (h + 1) * hd];
-        let mut m = f32::NEG_INFINITY;
+        let mut m = T::NEG_INF;
         for e in r.clone() {
-            let mut s = p.bias[e];
+            let mut s = T::from_f32(p.bias[e]);
             if p.qk[i] {
                 let j = p.keys[e] as usize;
                 let kj = &k[j * d + h * hd..j * d + (h + 1) * hd];
-                let mut dot = 0f32;
+                let mut dot = T::ZERO;
                 for t in 0..hd {
                     dot += qi[t] * kj[t];
                 }
@@ -95,23 +140,23 @@ impl CsrAttention {
             m = m.max(s);
             w.push(s);
         }
-        let mut sum = 0f32;
+        let mut sum = T::ZERO;
         for x in w.iter_mut() {
             *x = (*x - m).exp();
             sum += *x;
         }
-        let inv = 1.0 / sum;
+        let inv = T::ONE / sum;
         for x in w.iter_mut() {
             *x *= inv;
         }
     }
 
     /// Forward on raw slices.
-    pub fn forward_slices(&self, q: &[f32], k: &[f32], v: &[f32], d: usize) -> Vec<f32> {
+    pub fn forward_slices<T: AttnFloat>(&self, q: &[T], k: &[T], v: &[T], d: usize) -> Vec<T> {
         let p = &self.pattern;
         let hd = d / self.heads;
-        let scale = 1.0 / (hd as f32).sqrt();
-        let mut out = vec![0f32; p.rows() * d];
+        let scale = T::ONE / T::from_f32((hd as f32).sqrt());
+        let mut out = vec![T::ZERO; p.rows() * d];
         let mut w = Vec::new();
         for i in 0..p.rows() {
             for h in 0..self.heads {
@@ -210,8 +255,13 @@ impl CustomOp3 for CsrAttention {
                 self.pattern.n_keys
             );
         }
-        let out = self.forward_slices(slice(s1, l1)?, slice(s2, l2)?, slice(s3, l3)?, d);
-        Ok((CpuStorage::F32(out), Shape::from((rows, d))))
+        let out = match (s1, s2, s3) {
+            (CpuStorage::F64(a), CpuStorage::F64(b), CpuStorage::F64(c)) => {
+                CpuStorage::F64(self.forward_slices(contiguous(a, l1)?, contiguous(b, l2)?, contiguous(c, l3)?, d))
+            }
+            _ => CpuStorage::F32(self.forward_slices(slice(s1, l1)?, slice(s2, l2)?, slice(s3, l3)?, d)),
+        };
+        Ok((out, Shape::from((rows, d))))
     }
 
     fn bwd(

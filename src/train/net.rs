@@ -142,6 +142,15 @@ impl Params {
             .ok_or_else(|| candle_core::Error::Msg(format!("parameter {name} missing")))
     }
 
+    /// Copies of every parameter in float64: the same network evaluated in double precision.
+    pub fn to_f64(&self) -> Result<Params> {
+        let mut vars = BTreeMap::new();
+        for (k, v) in &self.vars {
+            vars.insert(k.clone(), Var::from_tensor(&v.as_tensor().to_dtype(DType::F64)?)?);
+        }
+        Ok(Params { vars })
+    }
+
     /// Independent copies of every parameter.
     pub fn deep_copy(&self) -> Result<Params> {
         let mut vars = BTreeMap::new();
@@ -397,14 +406,16 @@ pub fn forward_own_option(p: &Params, batch: &Batch) -> Result<(Forward, Vec<u8>
 }
 
 fn own_options(term_logit: &Tensor, batch: &Batch) -> Result<Vec<u8>> {
-    let l = term_logit.flatten_all()?.to_vec1::<f32>()?;
+    let l = term_logit.flatten_all()?.to_dtype(DType::F32)?.to_vec1::<f32>()?;
     let prev = batch.prev.to_vec1::<u32>()?;
     Ok(l.iter().zip(&prev).map(|(&l, &p)| if l > 0.0 { 1 - p as u8 } else { p as u8 }).collect())
 }
 
 fn forward_with(p: &Params, batch: &Batch, own_option: bool) -> Result<Forward> {
-    let e = linear(p, "initial_embedding", &batch.x)?;
-    let en = linear(p, "initial_embedding", &batch.xn)?;
+    // The parameters' float type (f32; f64 for a double-precision evaluation).
+    let dt = p.get("initial_embedding.weight")?.dtype();
+    let e = linear(p, "initial_embedding", &batch.x.to_dtype(dt)?)?;
+    let en = linear(p, "initial_embedding", &batch.xn.to_dtype(dt)?)?;
     let mut s = e;
     for i in 0..ENCODER_LAYERS {
         s = encoder_layer(p, &format!("encoder.layers.{i}"), &s, &batch.enc)?;
@@ -433,7 +444,7 @@ fn forward_with(p: &Params, batch: &Batch, own_option: bool) -> Result<Forward> 
     let kk = nb.matmul(p.get("pointer.w_key")?)?.reshape((batch.size, SLOTS, EMBED))?;
     let u = kk.broadcast_mul(&qq.unsqueeze(1)?)?.sum(D::Minus1)?;
     let u = ((u / (EMBED as f64).sqrt())?.tanh()? * crate::nn::Pointer::CLIP as f64)?;
-    let fill = Tensor::full(MASK_FILL, (batch.size, SLOTS), &Device::Cpu)?;
+    let fill = Tensor::full(MASK_FILL, (batch.size, SLOTS), &Device::Cpu)?.to_dtype(dt)?;
     let u = batch.slot_mask.where_cond(&fill, &u)?;
     Ok(Forward { logp: log_softmax(&u)?, term_logit })
 }
