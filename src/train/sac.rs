@@ -48,14 +48,12 @@ use super::net::{forward_own_option, Batch, Params, SLOTS};
 use super::qnet::{q_encode, q_head, qnet_init, QBatch};
 use super::reward::{RewardTerms, RewardTracker};
 use super::trainer::{
-    append_record, evaluate_held_out, summary_json, training_maps, truncate_metrics, write_atomic, Budget, CONFIG,
-    METRICS, POLICY, STATE,
+    append_record, evaluate_held_out, open_run, summary_json, training_episode, training_maps, truncate_metrics,
+    write_atomic, Budget, CONFIG, METRICS, POLICY, STATE,
 };
-use crate::cli::common::episode_seed;
-use crate::episode::{EpisodeConfig, EpisodeResult, GraphEpisode};
+use crate::episode::{EpisodeResult, GraphEpisode};
 use crate::error::InputError;
 use crate::graph::key_of_coords;
-use crate::map::load_orion_pair;
 use crate::nn::{PolicyNet, QNet, StateDict};
 use crate::observe::Observation;
 use crate::planner::{Ablation, Decision, Planner, StageRules, TeamView};
@@ -535,34 +533,7 @@ impl SacTrainer {
     }
 
     pub fn resume(cfg: TrainConfig, cfg_path: &Path, out: &Path, threads: usize) -> anyhow::Result<SacTrainer> {
-        let state_path = out.join(STATE);
-        let state: SacRunState = serde_json::from_str(
-            &fs::read_to_string(&state_path)
-                .map_err(|e| InputError::new(&state_path, format!("no training run to resume: {e}")))?,
-        )
-        .map_err(|e| InputError::new(&state_path, format!("unreadable run state: {e}")))?;
-        let saved: TrainConfig = serde_json::from_str(&fs::read_to_string(out.join(CONFIG))?)
-            .map_err(|e| InputError::new(out.join(CONFIG), format!("unreadable: {e}")))?;
-        let data = |c: &TrainConfig| {
-            let mut c = c.clone();
-            c.dagger = Default::default();
-            c.sac = Default::default();
-            c.eval = Default::default();
-            c.checkpoint = Default::default();
-            c.init = None;
-            c
-        };
-        if data(&saved) != data(&cfg) {
-            return Err(InputError::new(
-                cfg_path,
-                format!(
-                    "differs from the config of the run in {} in a data field (seed, prior_dir, truth_dir, agents, \
-                     held_out, max_steps, stage); only [sac], [dagger], [eval] and [checkpoint] may change",
-                    out.display()
-                ),
-            )
-            .into());
-        }
+        let (state, saved): (SacRunState, TrainConfig) = open_run(&cfg, cfg_path, out)?;
         let changed = saved.sac != cfg.sac || saved.eval != cfg.eval || saved.checkpoint != cfg.checkpoint;
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
         let mut learner = load_learner(&out.join(SAC_CHECKPOINT), &cfg.sac)?;
@@ -591,13 +562,7 @@ impl SacTrainer {
         let wall0 = self.state.wall_s;
         self.state.chunks += 1;
         if self.state.round == 0 && self.cfg.eval.every > 0 {
-            let e = evaluate_held_out(
-                &pool,
-                &self.held_out,
-                &self.cfg,
-                Some(Arc::new(self.learner.policy.inference_net()?)),
-            )?;
-            self.log("eval", summary_json(&e))?;
+            self.evaluate(&pool)?;
         }
         let rounds = self.total_rounds();
         let mut done_here = 0;
@@ -677,13 +642,7 @@ impl SacTrainer {
             ));
             let last = self.state.round == rounds;
             if self.cfg.eval.every > 0 && (self.state.round % self.cfg.eval.every == 0 || last) {
-                let e = evaluate_held_out(
-                    &pool,
-                    &self.held_out,
-                    &self.cfg,
-                    Some(Arc::new(self.learner.policy.inference_net()?)),
-                )?;
-                self.log("eval", summary_json(&e))?;
+                self.evaluate(&pool)?;
             }
             if self.cfg.checkpoint.every > 0 && self.state.round % self.cfg.checkpoint.every == 0 && !last {
                 self.state.wall_s = wall0 + started.elapsed().as_secs_f64();
@@ -692,6 +651,13 @@ impl SacTrainer {
         }
         self.state.wall_s = wall0 + started.elapsed().as_secs_f64();
         self.save()
+    }
+
+    /// The policy on the held-out maps, logged as an `eval` record.
+    fn evaluate(&self, pool: &rayon::ThreadPool) -> anyhow::Result<()> {
+        let net = Arc::new(self.learner.policy.inference_net()?);
+        let e = evaluate_held_out(pool, &self.held_out, &self.cfg, Some(net))?;
+        self.log("eval", summary_json(&e))
     }
 
     fn update_once(&mut self, pool: &rayon::ThreadPool) -> anyhow::Result<UpdateStats> {
@@ -714,19 +680,10 @@ impl SacTrainer {
             (0..n)
                 .into_par_iter()
                 .map(|e| {
-                    let idx = (round * n + e) as u64;
-                    let mut rng = stream_rng(cfg.seed, idx, "sac-episode");
-                    let (prior, truth) = &maps[rng.random_range(0..maps.len())];
-                    let agents = cfg.agents[rng.random_range(0..cfg.agents.len())];
-                    let pair = load_orion_pair(prior, truth, agents)?;
-                    let ecfg = EpisodeConfig {
-                        max_steps: cfg.max_steps,
-                        seed: episode_seed(cfg.seed ^ idx, &pair.name()),
-                        ..Default::default()
-                    };
-                    let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
+                    let (mut ep, mut rng) = training_episode(cfg, maps, (round * n + e) as u64, "sac-episode")?;
+                    let name = ep.name.clone();
                     rollout_ablated(&mut ep, net.clone(), rng.random(), cfg.ablation)
-                        .with_context(|| format!("rollout on {}", pair.name()))
+                        .with_context(|| format!("rollout on {name}"))
                 })
                 .collect()
         });

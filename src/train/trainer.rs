@@ -174,34 +174,7 @@ impl Trainer {
     /// With the config unchanged, the resumed run computes exactly what the uninterrupted
     /// one would.
     pub fn resume(cfg: TrainConfig, cfg_path: &Path, out: &Path, threads: usize) -> anyhow::Result<Trainer> {
-        let state_path = out.join(STATE);
-        let state: TrainState = serde_json::from_str(
-            &fs::read_to_string(&state_path)
-                .map_err(|e| InputError::new(&state_path, format!("no training run to resume: {e}")))?,
-        )
-        .map_err(|e| InputError::new(&state_path, format!("unreadable run state: {e}")))?;
-        let saved: TrainConfig = serde_json::from_str(&fs::read_to_string(out.join(CONFIG))?)
-            .map_err(|e| InputError::new(out.join(CONFIG), format!("unreadable: {e}")))?;
-        let data_fields = |c: &TrainConfig| {
-            let mut c = c.clone();
-            c.dagger = Default::default();
-            c.eval = Default::default();
-            c.checkpoint = Default::default();
-            c.sac = Default::default();
-            c.init = None;
-            c
-        };
-        if data_fields(&saved) != data_fields(&cfg) {
-            return Err(InputError::new(
-                cfg_path,
-                format!(
-                    "differs from the config of the run in {} in a data field (seed, prior_dir, truth_dir, \
-                     agents, held_out, max_steps, stage); only [dagger], [sac], [eval] and [checkpoint] may change",
-                    out.display()
-                ),
-            )
-            .into());
-        }
+        let (state, saved): (TrainState, TrainConfig) = open_run(&cfg, cfg_path, out)?;
         let changed = saved.dagger != cfg.dagger || saved.eval != cfg.eval || saved.checkpoint != cfg.checkpoint;
         let (train_maps, held_out) = training_maps(&cfg, cfg_path)?;
         let ck = out.join(CHECKPOINT);
@@ -320,24 +293,14 @@ impl Trainer {
             (0..n)
                 .into_par_iter()
                 .map(|e| {
-                    let idx = (round * n + e) as u64;
-                    let mut rng = stream_rng(cfg.seed, idx, "dagger-episode");
-                    let (prior, truth) = &maps[rng.random_range(0..maps.len())];
-                    let agents = cfg.agents[rng.random_range(0..cfg.agents.len())];
-                    let pair = load_orion_pair(prior, truth, agents)?;
-                    let ecfg = EpisodeConfig {
-                        max_steps: cfg.max_steps,
-                        seed: episode_seed(cfg.seed ^ idx, &pair.name()),
-                        ..Default::default()
-                    };
-                    let mut ep = GraphEpisode::new(&pair, agents, ecfg)?;
+                    let (mut ep, mut rng) = training_episode(cfg, maps, (round * n + e) as u64, "dagger-episode")?;
                     let expert = match cfg.dagger.expert {
                         ExpertKind::Truth => Expert::truth(ep.privileged_gt(), &ep.belief.targets),
                         ExpertKind::Belief => Expert::belief(&ep.belief.targets),
                     };
                     let mut planner = MixPlanner::new(net.clone(), expert, beta, cfg.dagger.sample, rng.random());
                     planner.ablation = cfg.ablation;
-                    let r = ep.run(&mut planner).with_context(|| format!("rollout on {}", pair.name()))?;
+                    let r = ep.run(&mut planner).with_context(|| format!("rollout on {}", ep.name))?;
                     Ok((std::mem::take(&mut planner.samples), planner.stats, r))
                 })
                 .collect()
@@ -452,6 +415,66 @@ impl Trainer {
         write_dataset(&self.out.join(DATASET), &self.dataset)?;
         write_atomic(&self.out.join(STATE), serde_json::to_string_pretty(&self.state)?.as_bytes())
     }
+}
+
+/// Rollout `idx` of a run: its stream (named `purpose`) draws the training pair and the team
+/// size; the stream is returned for the rollout's further draws.
+pub(super) fn training_episode(
+    cfg: &TrainConfig,
+    maps: &[(PathBuf, PathBuf)],
+    idx: u64,
+    purpose: &str,
+) -> anyhow::Result<(GraphEpisode, rand_chacha::ChaCha8Rng)> {
+    let mut rng = stream_rng(cfg.seed, idx, purpose);
+    let (prior, truth) = &maps[rng.random_range(0..maps.len())];
+    let agents = cfg.agents[rng.random_range(0..cfg.agents.len())];
+    let pair = load_orion_pair(prior, truth, agents)?;
+    let ecfg = EpisodeConfig {
+        max_steps: cfg.max_steps,
+        seed: episode_seed(cfg.seed ^ idx, &pair.name()),
+        ..Default::default()
+    };
+    Ok((GraphEpisode::new(&pair, agents, ecfg)?, rng))
+}
+
+/// Reads a run folder's state and saved config for a resume and checks `cfg` against the
+/// run's: the data fields (seed, map folders, team sizes, held-out count, step limit, stage,
+/// ablation) must be equal; `[dagger]`, `[sac]`, `[eval]`, `[checkpoint]` and `init` may
+/// differ. Returns the state and the saved config.
+pub(super) fn open_run<S: serde::de::DeserializeOwned>(
+    cfg: &TrainConfig,
+    cfg_path: &Path,
+    out: &Path,
+) -> anyhow::Result<(S, TrainConfig)> {
+    let state_path = out.join(STATE);
+    let state: S = serde_json::from_str(
+        &fs::read_to_string(&state_path)
+            .map_err(|e| InputError::new(&state_path, format!("no training run to resume: {e}")))?,
+    )
+    .map_err(|e| InputError::new(&state_path, format!("unreadable run state: {e}")))?;
+    let saved: TrainConfig = serde_json::from_str(&fs::read_to_string(out.join(CONFIG))?)
+        .map_err(|e| InputError::new(out.join(CONFIG), format!("unreadable: {e}")))?;
+    let data_fields = |c: &TrainConfig| {
+        let mut c = c.clone();
+        c.dagger = Default::default();
+        c.sac = Default::default();
+        c.eval = Default::default();
+        c.checkpoint = Default::default();
+        c.init = None;
+        c
+    };
+    if data_fields(&saved) != data_fields(cfg) {
+        return Err(InputError::new(
+            cfg_path,
+            format!(
+                "differs from the config of the run in {} in a data field (seed, prior_dir, truth_dir, agents, \
+                 held_out, max_steps, stage, ablation); only [dagger], [sac], [eval] and [checkpoint] may change",
+                out.display()
+            ),
+        )
+        .into());
+    }
+    Ok((state, saved))
 }
 
 /// Greedy (`net` = None) or a policy on the held-out maps (`[eval] agents`, seeded per map).
