@@ -21,7 +21,9 @@
 //! - **Targets** are hard copies of the critics every `target_every` updates.
 //!
 //! Not carried over: the reference's training-only A* trick (episodes ≥ 3000) and its
-//! training finish rule (all agents reached); rollouts use the test rules `eval` uses.
+//! training finish rule (all agents reached); rollouts use the test rules `eval` uses. The
+//! reference's last transition of an agent carries the team's done flag (usually 0); here an
+//! agent's own end stops bootstrapping.
 //!
 //! Determinism as for DAgger: every draw comes from a named stream of (seed, index); the
 //! round's episodes join the replay in order; a resumed run ends as an uninterrupted one.
