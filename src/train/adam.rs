@@ -4,7 +4,9 @@
 use std::collections::BTreeMap;
 
 use candle_core::backprop::GradStore;
-use candle_core::{Result, Tensor, Var};
+use candle_core::{DType, Device, Result, Tensor, Var};
+
+use crate::error::InputError;
 
 /// PyTorch's Adam (no weight decay, no amsgrad): bias-corrected moments.
 #[derive(Clone, Debug)]
@@ -61,5 +63,38 @@ impl Adam {
             v.set(&(v.as_tensor().detach() - (upd * self.lr)?)?)?;
         }
         Ok(norm)
+    }
+
+    /// Writes the optimiser's state as checkpoint entries `{prefix}.exp_avg.<name>`,
+    /// `{prefix}.exp_avg_sq.<name>` and `{prefix}.step` (the reference's Adam state_dict,
+    /// flattened).
+    pub fn export(&self, prefix: &str, t: &mut std::collections::HashMap<String, Tensor>) -> Result<()> {
+        for (k, (m, s)) in &self.moments {
+            t.insert(format!("{prefix}.exp_avg.{k}"), m.copy()?);
+            t.insert(format!("{prefix}.exp_avg_sq.{k}"), s.copy()?);
+        }
+        t.insert(format!("{prefix}.step"), Tensor::new(&[self.step as i64], &Device::Cpu)?);
+        Ok(())
+    }
+
+    /// Reads back what [`Adam::export`] wrote for the parameters `vars`; a missing entry names
+    /// the checkpoint file.
+    pub fn import(
+        all: &std::collections::HashMap<String, Tensor>,
+        path: &std::path::Path,
+        prefix: &str,
+        vars: &BTreeMap<String, Var>,
+        lr: f64,
+    ) -> anyhow::Result<Adam> {
+        let mut a = Adam::new(lr, vars)?;
+        let get = |n: String| {
+            all.get(&n).cloned().ok_or_else(|| InputError::new(path, format!("checkpoint lacks optimiser state `{n}`")))
+        };
+        for (k, (m, s)) in a.moments.iter_mut() {
+            *m = get(format!("{prefix}.exp_avg.{k}"))?;
+            *s = get(format!("{prefix}.exp_avg_sq.{k}"))?;
+        }
+        a.step = get(format!("{prefix}.step"))?.to_dtype(DType::I64)?.to_vec1::<i64>()?[0] as u64;
+        Ok(a)
     }
 }

@@ -142,6 +142,14 @@ impl Params {
             .ok_or_else(|| candle_core::Error::Msg(format!("parameter {name} missing")))
     }
 
+    /// Writes every parameter as a checkpoint entry `{prefix}.<name>`.
+    pub fn export(&self, prefix: &str, t: &mut std::collections::HashMap<String, Tensor>) -> Result<()> {
+        for (k, v) in &self.vars {
+            t.insert(format!("{prefix}.{k}"), v.as_tensor().copy()?);
+        }
+        Ok(())
+    }
+
     /// Copies of every parameter in float64: the same network evaluated in double precision.
     pub fn to_f64(&self) -> Result<Params> {
         let mut vars = BTreeMap::new();

@@ -30,7 +30,6 @@
 
 use std::collections::{BTreeMap, HashMap as StdHashMap, VecDeque};
 use std::fs;
-use std::io::{BufRead, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -50,8 +49,8 @@ use super::net::{forward_own_option, Batch, Params, SLOTS};
 use super::qnet::{q_encode, q_head, qnet_init, QBatch};
 use super::reward::{RewardTerms, RewardTracker};
 use super::trainer::{
-    append_record, evaluate_held_out, open_run, summary_json, training_episode, training_maps, truncate_metrics,
-    write_atomic, Budget, CONFIG, METRICS, POLICY, STATE,
+    append_record, evaluate_held_out, open_run, read_lines, summary_json, training_episode, training_maps,
+    truncate_metrics, write_atomic, Budget, LinesWriter, CONFIG, METRICS, POLICY, STATE,
 };
 use crate::episode::{EpisodeResult, GraphEpisode};
 use crate::error::InputError;
@@ -179,14 +178,21 @@ pub fn rollout_ablated(
         }
         let tokens_now = cg.tokens(&ep.positions);
         let pre = rt.before(ep);
-        planner.obs = states.iter().map(|s| s.as_ref().map(|(o, _)| o.clone())).collect();
+        let mut critics: Vec<Option<CriticState>> = vec![None; n];
+        for a in 0..n {
+            if let Some((o, c)) = states[a].take() {
+                planner.obs[a] = Some(o);
+                critics[a] = Some(c);
+            }
+        }
         planner.chosen = vec![None; n];
         ep.step(&mut planner)?;
         let tokens_next = cg.tokens(&ep.positions);
         let rewards = rt.after(ep, &pre);
         let requested: Vec<[f64; 2]> = ep.records.last().map(|r| r.requested.clone()).unwrap_or_default();
         for &a in &acting {
-            let (obs, mut critic) = states[a].take().expect("state of an acting agent");
+            let obs = planner.obs[a].take().expect("observation of an acting agent");
+            let mut critic = critics[a].take().expect("critic state of an acting agent");
             critic.agent_indices = tokens_now.clone();
             critic.next_indices = tokens_next.clone();
             let (action, option) = match planner.chosen[a] {
@@ -704,38 +710,22 @@ impl SacTrainer {
     }
 }
 
-fn put_params(t: &mut StdHashMap<String, Tensor>, prefix: &str, p: &Params) -> anyhow::Result<()> {
-    for (k, v) in &p.vars {
-        t.insert(format!("{prefix}.{k}"), v.as_tensor().copy()?);
-    }
-    Ok(())
-}
-
-fn put_adam(t: &mut StdHashMap<String, Tensor>, prefix: &str, a: &Adam) -> anyhow::Result<()> {
-    for (k, (m, s)) in &a.moments {
-        t.insert(format!("{prefix}.exp_avg.{k}"), m.copy()?);
-        t.insert(format!("{prefix}.exp_avg_sq.{k}"), s.copy()?);
-    }
-    t.insert(format!("{prefix}.step"), Tensor::new(&[a.step as i64], &Device::Cpu)?);
-    Ok(())
-}
-
 /// Checkpoint layout (one safetensors file), the reference's entries flattened:
 /// `policy_model.*`, `q_net1_model.*`, `q_net2_model.*`, `log_alpha`, the four optimisers'
 /// `exp_avg.*`/`exp_avg_sq.*`/`step`, `episode`; plus `target_q_net1_model.*` and
 /// `target_q_net2_model.*` (the reference rebuilds its targets on load; exact resume needs them).
 pub fn save_learner(path: &Path, l: &Learner, episodes: u64) -> anyhow::Result<()> {
     let mut t = StdHashMap::new();
-    put_params(&mut t, "policy_model", &l.policy)?;
-    put_params(&mut t, "q_net1_model", &l.q1)?;
-    put_params(&mut t, "q_net2_model", &l.q2)?;
-    put_params(&mut t, "target_q_net1_model", &l.t1)?;
-    put_params(&mut t, "target_q_net2_model", &l.t2)?;
+    l.policy.export("policy_model", &mut t)?;
+    l.q1.export("q_net1_model", &mut t)?;
+    l.q2.export("q_net2_model", &mut t)?;
+    l.t1.export("target_q_net1_model", &mut t)?;
+    l.t2.export("target_q_net2_model", &mut t)?;
     t.insert("log_alpha".into(), l.log_alpha.get("log_alpha")?.copy()?);
-    put_adam(&mut t, "policy_optimizer", &l.opt_policy)?;
-    put_adam(&mut t, "q_net1_optimizer", &l.opt_q1)?;
-    put_adam(&mut t, "q_net2_optimizer", &l.opt_q2)?;
-    put_adam(&mut t, "log_alpha_optimizer", &l.opt_alpha)?;
+    l.opt_policy.export("policy_optimizer", &mut t)?;
+    l.opt_q1.export("q_net1_optimizer", &mut t)?;
+    l.opt_q2.export("q_net2_optimizer", &mut t)?;
+    l.opt_alpha.export("log_alpha_optimizer", &mut t)?;
     t.insert("episode".into(), Tensor::new(&[episodes as i64], &Device::Cpu)?);
     let tmp = path.with_extension("tmp");
     candle_core::safetensors::save(&t, &tmp)?;
@@ -755,19 +745,6 @@ fn take_params(all: &StdHashMap<String, Tensor>, path: &Path, prefix: &str, poli
     })
 }
 
-fn take_adam(all: &StdHashMap<String, Tensor>, path: &Path, prefix: &str, p: &Params, lr: f64) -> anyhow::Result<Adam> {
-    let mut a = Adam::new(lr, &p.vars)?;
-    let get = |n: String| {
-        all.get(&n).cloned().ok_or_else(|| InputError::new(path, format!("checkpoint lacks optimiser state `{n}`")))
-    };
-    for (k, (m, s)) in a.moments.iter_mut() {
-        *m = get(format!("{prefix}.exp_avg.{k}"))?;
-        *s = get(format!("{prefix}.exp_avg_sq.{k}"))?;
-    }
-    a.step = get(format!("{prefix}.step"))?.to_dtype(DType::I64)?.to_vec1::<i64>()?[0] as u64;
-    Ok(a)
-}
-
 /// Reads a SAC checkpoint back (the learning rates come from the config).
 pub fn load_learner(path: &Path, cfg: &super::config::SacConfig) -> anyhow::Result<Learner> {
     let all = candle_core::safetensors::load(path, &Device::Cpu)
@@ -780,10 +757,10 @@ pub fn load_learner(path: &Path, cfg: &super::config::SacConfig) -> anyhow::Resu
     let la = all.get("log_alpha").ok_or_else(|| InputError::new(path, "checkpoint lacks `log_alpha`"))?;
     let log_alpha =
         Params { vars: BTreeMap::from([("log_alpha".to_string(), Var::from_tensor(&la.to_dtype(DType::F32)?)?)]) };
-    let opt_policy = take_adam(&all, path, "policy_optimizer", &policy, cfg.lr)?;
-    let opt_q1 = take_adam(&all, path, "q_net1_optimizer", &q1, cfg.lr)?;
-    let opt_q2 = take_adam(&all, path, "q_net2_optimizer", &q2, cfg.lr)?;
-    let opt_alpha = take_adam(&all, path, "log_alpha_optimizer", &log_alpha, cfg.alpha_lr)?;
+    let opt_policy = Adam::import(&all, path, "policy_optimizer", &policy.vars, cfg.lr)?;
+    let opt_q1 = Adam::import(&all, path, "q_net1_optimizer", &q1.vars, cfg.lr)?;
+    let opt_q2 = Adam::import(&all, path, "q_net2_optimizer", &q2.vars, cfg.lr)?;
+    let opt_alpha = Adam::import(&all, path, "log_alpha_optimizer", &log_alpha.vars, cfg.alpha_lr)?;
     let updates = opt_q1.step;
     Ok(Learner {
         policy,
@@ -802,64 +779,52 @@ pub fn load_learner(path: &Path, cfg: &super::config::SacConfig) -> anyhow::Resu
 }
 
 /// One line of the replay file: a state (written once however many transitions share it) or
-/// a transition naming its states by number.
+/// a transition naming its states by number. `S` is `&SacState` when writing, `SacState` when
+/// reading.
 #[derive(Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "lowercase")]
-enum ReplayLine {
-    State { id: usize, state: SacState },
+enum ReplayLine<S> {
+    State { id: usize, state: S },
     Transition { s: usize, action: usize, option: u8, is_term: bool, reward: f32, done: bool, next: Option<usize> },
 }
 
 fn write_replay(path: &Path, replay: &VecDeque<Transition>) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let f = fs::File::create(&tmp)?;
-        let mut enc = zstd::Encoder::new(std::io::BufWriter::new(f), 3)?;
-        let mut ids: StdHashMap<*const SacState, usize> = StdHashMap::new();
-        let mut id_of = |st: &Arc<SacState>, enc: &mut zstd::Encoder<_>| -> anyhow::Result<usize> {
-            let key = Arc::as_ptr(st);
-            if let Some(&i) = ids.get(&key) {
-                return Ok(i);
-            }
-            let i = ids.len();
-            ids.insert(key, i);
-            serde_json::to_writer(&mut *enc, &ReplayLine::State { id: i, state: (**st).clone() })?;
-            enc.write_all(b"\n")?;
-            Ok(i)
-        };
-        for t in replay {
-            let s = id_of(&t.s, &mut enc)?;
-            let next = match &t.next {
-                Some(n) => Some(id_of(n, &mut enc)?),
-                None => None,
-            };
-            let line = ReplayLine::Transition {
-                s,
-                action: t.action,
-                option: t.option,
-                is_term: t.is_term,
-                reward: t.reward,
-                done: t.done,
-                next,
-            };
-            serde_json::to_writer(&mut enc, &line)?;
-            enc.write_all(b"\n")?;
+    let mut w = LinesWriter::create(path)?;
+    let mut ids: StdHashMap<*const SacState, usize> = StdHashMap::new();
+    let mut id_of = |st: &Arc<SacState>, w: &mut LinesWriter| -> anyhow::Result<usize> {
+        let key = Arc::as_ptr(st);
+        if let Some(&i) = ids.get(&key) {
+            return Ok(i);
         }
-        enc.finish()?.flush()?;
+        let i = ids.len();
+        ids.insert(key, i);
+        w.put(&ReplayLine::State { id: i, state: &**st })?;
+        Ok(i)
+    };
+    for t in replay {
+        let s = id_of(&t.s, &mut w)?;
+        let next = match &t.next {
+            Some(n) => Some(id_of(n, &mut w)?),
+            None => None,
+        };
+        let line: ReplayLine<&SacState> = ReplayLine::Transition {
+            s,
+            action: t.action,
+            option: t.option,
+            is_term: t.is_term,
+            reward: t.reward,
+            done: t.done,
+            next,
+        };
+        w.put(&line)?;
     }
-    fs::rename(&tmp, path)?;
-    Ok(())
+    w.finish()
 }
 
 fn read_replay(path: &Path) -> anyhow::Result<VecDeque<Transition>> {
-    let f = fs::File::open(path).map_err(|e| InputError::new(path, format!("cannot open the replay: {e}")))?;
-    let dec = std::io::BufReader::new(zstd::Decoder::new(f)?);
     let mut states: StdHashMap<usize, Arc<SacState>> = StdHashMap::new();
     let mut out = VecDeque::new();
-    for (i, line) in dec.lines().enumerate() {
-        let line = line.map_err(|e| InputError::new(path, format!("corrupt replay: {e}")))?;
-        let l: ReplayLine =
-            serde_json::from_str(&line).map_err(|e| InputError::new(path, format!("replay line {i}: {e}")))?;
+    read_lines(path, "replay", |i, l: ReplayLine<SacState>| {
         match l {
             ReplayLine::State { id, state } => {
                 states.insert(id, Arc::new(state));
@@ -878,6 +843,7 @@ fn read_replay(path: &Path) -> anyhow::Result<VecDeque<Transition>> {
                 out.push_back(Transition { s: get(s)?, action, option, is_term, reward, done, next });
             }
         }
-    }
+        Ok(())
+    })?;
     Ok(out)
 }

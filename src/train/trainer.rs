@@ -15,7 +15,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
-use candle_core::{DType, Device, Tensor};
+use candle_core::{Device, Tensor};
 use rand::seq::index::sample as sample_indices;
 use rand::RngExt;
 use rayon::prelude::*;
@@ -567,17 +567,10 @@ pub fn save_checkpoint(
 ) -> anyhow::Result<()> {
     let mut t = std::collections::HashMap::new();
     if let Some(e) = ema {
-        for (k, v) in &e.vars {
-            t.insert(format!("policy_ema.{k}"), v.as_tensor().copy()?);
-        }
+        e.export("policy_ema", &mut t)?;
     }
-    for (k, v) in &p.vars {
-        t.insert(format!("policy_model.{k}"), v.as_tensor().copy()?);
-        let (m, s) = &adam.moments[k];
-        t.insert(format!("policy_optimizer.exp_avg.{k}"), m.copy()?);
-        t.insert(format!("policy_optimizer.exp_avg_sq.{k}"), s.copy()?);
-    }
-    t.insert("policy_optimizer.step".into(), Tensor::new(&[adam.step as i64], &Device::Cpu)?);
+    p.export("policy_model", &mut t)?;
+    adam.export("policy_optimizer", &mut t)?;
     t.insert("episode".into(), Tensor::new(&[st.episodes as i64], &Device::Cpu)?);
     let tmp = path.with_extension("tmp");
     candle_core::safetensors::save(&t, &tmp)?;
@@ -595,45 +588,68 @@ pub fn load_checkpoint(path: &Path, lr: f64) -> anyhow::Result<(Params, Adam, Op
     };
     let all = candle_core::safetensors::load(path, &Device::Cpu)
         .map_err(|e| InputError::new(path, format!("unreadable checkpoint: {e}")))?;
-    let mut adam = Adam::new(lr, &params.vars)?;
-    for (k, (m, s)) in adam.moments.iter_mut() {
-        let get = |n: String| {
-            all.get(&n).cloned().ok_or_else(|| InputError::new(path, format!("checkpoint lacks optimiser state `{n}`")))
-        };
-        *m = get(format!("policy_optimizer.exp_avg.{k}"))?;
-        *s = get(format!("policy_optimizer.exp_avg_sq.{k}"))?;
-    }
-    let step = all
-        .get("policy_optimizer.step")
-        .ok_or_else(|| InputError::new(path, "checkpoint lacks `policy_optimizer.step`"))?
-        .to_dtype(DType::I64)?
-        .to_vec1::<i64>()?[0];
-    adam.step = step as u64;
+    let adam = Adam::import(&all, path, "policy_optimizer", &params.vars, lr)?;
     Ok((params, adam, ema))
 }
 
-fn write_dataset(path: &Path, d: &VecDeque<Sample>) -> anyhow::Result<()> {
-    let tmp = path.with_extension("tmp");
-    {
-        let f = fs::File::create(&tmp)?;
-        let mut enc = zstd::Encoder::new(std::io::BufWriter::new(f), 3)?;
-        for s in d {
-            serde_json::to_writer(&mut enc, s)?;
-            enc.write_all(b"\n")?;
-        }
-        enc.finish()?.flush()?;
+/// A zstd-compressed JSON Lines file written beside its path and renamed into place when
+/// finished (datasets and replays).
+pub(super) struct LinesWriter {
+    enc: zstd::Encoder<'static, std::io::BufWriter<fs::File>>,
+    tmp: PathBuf,
+    path: PathBuf,
+}
+
+impl LinesWriter {
+    pub(super) fn create(path: &Path) -> anyhow::Result<LinesWriter> {
+        let tmp = path.with_extension("tmp");
+        let f = fs::File::create(&tmp).with_context(|| format!("writing {}", tmp.display()))?;
+        Ok(LinesWriter { enc: zstd::Encoder::new(std::io::BufWriter::new(f), 3)?, tmp, path: path.to_path_buf() })
     }
-    fs::rename(&tmp, path)?;
+
+    pub(super) fn put<T: Serialize>(&mut self, v: &T) -> anyhow::Result<()> {
+        serde_json::to_writer(&mut self.enc, v)?;
+        self.enc.write_all(b"\n")?;
+        Ok(())
+    }
+
+    pub(super) fn finish(self) -> anyhow::Result<()> {
+        self.enc.finish()?.flush()?;
+        fs::rename(&self.tmp, &self.path).with_context(|| format!("renaming to {}", self.path.display()))?;
+        Ok(())
+    }
+}
+
+/// The lines of a file [`LinesWriter`] wrote, parsed one by one; `what` names the file's kind
+/// in errors ("dataset", "replay").
+pub(super) fn read_lines<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    what: &str,
+    mut each: impl FnMut(usize, T) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let f = fs::File::open(path).map_err(|e| InputError::new(path, format!("cannot open the {what}: {e}")))?;
+    let dec = std::io::BufReader::new(zstd::Decoder::new(f)?);
+    for (i, line) in dec.lines().enumerate() {
+        let line = line.map_err(|e| InputError::new(path, format!("corrupt {what}: {e}")))?;
+        let v = serde_json::from_str(&line).map_err(|e| InputError::new(path, format!("{what} line {i}: {e}")))?;
+        each(i, v)?;
+    }
     Ok(())
 }
 
-fn read_dataset(path: &Path) -> anyhow::Result<VecDeque<Sample>> {
-    let f = fs::File::open(path).map_err(|e| InputError::new(path, format!("cannot open the dataset: {e}")))?;
-    let dec = std::io::BufReader::new(zstd::Decoder::new(f)?);
-    let mut out = VecDeque::new();
-    for (i, line) in dec.lines().enumerate() {
-        let line = line.map_err(|e| InputError::new(path, format!("corrupt dataset: {e}")))?;
-        out.push_back(serde_json::from_str(&line).map_err(|e| InputError::new(path, format!("sample {i}: {e}")))?);
+fn write_dataset(path: &Path, d: &VecDeque<Sample>) -> anyhow::Result<()> {
+    let mut w = LinesWriter::create(path)?;
+    for s in d {
+        w.put(s)?;
     }
+    w.finish()
+}
+
+fn read_dataset(path: &Path) -> anyhow::Result<VecDeque<Sample>> {
+    let mut out = VecDeque::new();
+    read_lines(path, "dataset", |_, s: Sample| {
+        out.push_back(s);
+        Ok(())
+    })?;
     Ok(out)
 }
