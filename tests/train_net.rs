@@ -63,6 +63,44 @@ fn trainable_forward_equals_inference_forward() {
     assert!(worst_dense <= 5e-5, "trainable vs dense inference: {worst_dense:e}");
 }
 
+/// The trainable and the inference forwards are one function: with the same weights, both
+/// evaluated in float64 — the inference network in the reference's dense formulation (n×n
+/// scores, −1e8 fill, every UNKNOWN node its own key), the trainable one on CSR patterns with
+/// masked keys excluded and identical nodes merged — give the same log-probabilities and
+/// termination logits within 1e-5 on every fixture observation (measured about 1e-13). In
+/// float32 each formulation carries its own summation-order noise (the test above, and
+/// `both_float32_networks_are_within_float32_noise_of_the_exact_forward`); float64 takes that
+/// noise away, so a difference in the formulas themselves would show here.
+#[test]
+fn trainable_forward_equals_inference_forward_in_float64() {
+    let obs = observations();
+    let params = fixture_params().to_f64().unwrap();
+    let net = PolicyNet::load(nn_common::policy_safetensors()).unwrap().exact().unwrap();
+    assert!(net.is_exact());
+    let (mut worst, mut worst_term, mut scale) = (0f64, 0f64, 0f64);
+    for (name, o) in &obs {
+        let out = net.try_forward_wide(o).unwrap();
+        let b = Batch::new(&[o], &[out.option], None).unwrap();
+        let f = forward(&params, &b).unwrap();
+        assert_eq!(f.logp.dtype(), candle_core::DType::F64, "trainable evaluated in double precision");
+        let lp = f.logp.to_vec2::<f64>().unwrap();
+        let t = f.term_logit.flatten_all().unwrap().to_vec1::<f64>().unwrap()[0];
+        for k in 0..o.current_edge.len() {
+            if o.edge_padding_mask[k] != 0 {
+                assert!(lp[0][k] < -1e7 && out.logp[k] < -1e7, "{name}: masked slot {k}");
+                continue;
+            }
+            worst = worst.max((lp[0][k] - out.logp[k]).abs());
+            scale = scale.max(out.logp[k].abs());
+        }
+        worst_term = worst_term.max((t - out.termination_logit).abs());
+    }
+    println!("float64 trainable vs float64 inference: logp {worst:.2e} (|logp| up to {scale:.1}), termination {worst_term:.2e}");
+    assert!(scale > 1.0, "log-probabilities spread (not all uniform)");
+    assert!(worst <= 1e-5, "log-probabilities: {worst:e}");
+    assert!(worst_term <= 1e-5, "termination logits: {worst_term:e}");
+}
+
 /// A batch is the same as its samples one by one (block-diagonal patterns).
 #[test]
 fn batching_does_not_mix_samples() {

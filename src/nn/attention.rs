@@ -1,6 +1,7 @@
 //! The reference's bias-free multi-head attention (8 heads of 16) and the 10·tanh pointer.
 
-use candle_core::{Device, Result, Tensor, D};
+use candle_core::{DType, Device, Result, Tensor, D};
+use num_traits::Float;
 
 use super::gemm::{Epilogue, Packed};
 use super::kernels::full_attention;
@@ -57,6 +58,21 @@ impl MultiHeadAttention {
         let w_qkv = Tensor::cat(&[&w_query, &w_key, &w_value], 1)?.contiguous()?;
         let packed = [Packed::new(&w_query)?, Packed::new(&w_key)?, Packed::new(&w_value)?, Packed::new(&w_out)?];
         Ok(MultiHeadAttention { heads, head_dim: hd, w_query, w_key, w_value, w_kv, w_qkv, w_out, packed })
+    }
+
+    /// The same projections in float64 (see [`crate::nn::PolicyNet::exact`]); the packed
+    /// float32 copies stay for the row path, which a float64 network never takes.
+    pub fn to_f64(&self) -> Result<Self> {
+        let f = |t: &Tensor| t.to_dtype(DType::F64);
+        Ok(MultiHeadAttention {
+            w_query: f(&self.w_query)?,
+            w_key: f(&self.w_key)?,
+            w_value: f(&self.w_value)?,
+            w_kv: f(&self.w_kv)?,
+            w_qkv: f(&self.w_qkv)?,
+            w_out: f(&self.w_out)?,
+            ..self.clone()
+        })
     }
 
     /// `residual + self_attention(x)` with neighbour-list keys, on row-major (rows, d) slices.
@@ -126,6 +142,17 @@ impl MultiHeadAttention {
     }
 
     fn attend(&self, q: &Tensor, k: &Tensor, v: &Tensor, mask: KeyMask) -> Result<Tensor> {
+        if q.dtype() != DType::F32 {
+            // Float64 (exact) evaluation: the dense formulation only.
+            let heads_out = match mask {
+                KeyMask::All => self.dense_heads(q, k, v, None)?,
+                KeyMask::Dense(m) => self.dense_heads(q, k, v, Some(m))?,
+                KeyMask::Sparse(_) | KeyMask::Weighted(_) => {
+                    candle_core::bail!("{:?} attention has a float32 kernel only", q.dtype())
+                }
+            };
+            return heads_out.matmul(&self.w_out);
+        }
         let heads_out = match mask {
             KeyMask::Sparse(adj) => {
                 let (nq, d) = q.dims2()?;
@@ -159,7 +186,7 @@ impl MultiHeadAttention {
         let mut scores = (qh.matmul(&kt)? * self.scale() as f64)?;
         if let Some(m) = mask {
             let m = m.unsqueeze(0)?.broadcast_as((h, nq, nk))?;
-            let fill = Tensor::full(MASK_FILL, (h, nq, nk), &Device::Cpu)?;
+            let fill = Tensor::full(MASK_FILL, (h, nq, nk), &Device::Cpu)?.to_dtype(scores.dtype())?;
             scores = m.where_cond(&fill, &scores)?;
         }
         let attn = candle_nn::ops::softmax_last_dim(&scores)?;
@@ -181,23 +208,42 @@ impl Pointer {
         Ok(Pointer { w_query: sd.f32(&format!("{prefix}.w_query"))?, w_key: sd.f32(&format!("{prefix}.w_key"))? })
     }
 
-    /// q: (1, d), keys: (k, d), masked: one flag per key (true = masked) → k log-probabilities.
-    pub fn log_probs(&self, q: &Tensor, keys: &Tensor, masked: &[bool]) -> Result<Vec<f32>> {
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(Pointer { w_query: self.w_query.to_dtype(DType::F64)?, w_key: self.w_key.to_dtype(DType::F64)? })
+    }
+
+    /// q: (1, d), keys: (k, d), masked: one flag per key (true = masked) → k log-probabilities,
+    /// computed in the tensors' float type (f32, or f64 for an exact evaluation) and returned
+    /// widened to f64 (exactly, for f32).
+    pub fn log_probs(&self, q: &Tensor, keys: &Tensor, masked: &[bool]) -> Result<Vec<f64>> {
         let d = q.dim(D::Minus1)?;
         let qq = q.matmul(&self.w_query)?;
         let kk = keys.matmul(&self.w_key)?;
-        let u = qq.matmul(&kk.t()?)?.flatten_all()?.to_vec1::<f32>()?;
-        let norm = 1.0 / (d as f32).sqrt();
-        let u: Vec<f32> =
-            u.iter().zip(masked).map(|(&s, &m)| if m { MASK_FILL } else { Self::CLIP * (s * norm).tanh() }).collect();
-        Ok(log_softmax(&u))
+        let u = qq.matmul(&kk.t()?)?.flatten_all()?;
+        if u.dtype() == DType::F32 {
+            Ok(Self::scores(&u.to_vec1::<f32>()?, d, masked).into_iter().map(f64::from).collect())
+        } else {
+            Self::scores(&u.to_dtype(DType::F64)?.to_vec1::<f64>()?, d, masked).into_iter().map(Ok).collect()
+        }
+    }
+
+    /// log_softmax(CLIP·tanh(u/√d)), masked keys at MASK_FILL.
+    fn scores<T: Float + std::iter::Sum>(u: &[T], d: usize, masked: &[bool]) -> Vec<T> {
+        let cast = |x: f32| T::from(x).expect("float constant");
+        let norm = T::one() / T::from(d).expect("width").sqrt();
+        let u: Vec<T> = u
+            .iter()
+            .zip(masked)
+            .map(|(&s, &m)| if m { cast(MASK_FILL) } else { cast(Self::CLIP) * (s * norm).tanh() })
+            .collect();
+        log_softmax(&u)
     }
 }
 
 /// log_softmax as (x − max) − ln Σ exp(x − max).
-pub fn log_softmax(u: &[f32]) -> Vec<f32> {
-    let m = u.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-    let s: f32 = u.iter().map(|&x| (x - m).exp()).sum();
+pub fn log_softmax<T: Float + std::iter::Sum>(u: &[T]) -> Vec<T> {
+    let m = u.iter().copied().fold(T::neg_infinity(), T::max);
+    let s: T = u.iter().map(|&x| (x - m).exp()).sum();
     let ls = s.ln();
     u.iter().map(|&x| (x - m) - ls).collect()
 }

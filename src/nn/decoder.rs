@@ -29,6 +29,16 @@ impl DecoderLayer {
         })
     }
 
+    /// The same layer in float64 (see [`crate::nn::PolicyNet::exact`]).
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(DecoderLayer {
+            attention: self.attention.to_f64()?,
+            norm1: self.norm1.to_f64()?,
+            ff: self.ff.to_f64()?,
+            norm2: self.norm2.to_f64()?,
+        })
+    }
+
     /// tgt: (nq, d), memory: (nk, d).
     pub fn forward(&self, tgt: &Tensor, memory: &Tensor, mask: KeyMask) -> Result<Tensor> {
         let q = self.norm1.forward(tgt)?;

@@ -26,6 +26,16 @@ impl EncoderLayer {
         })
     }
 
+    /// The same layer in float64 (see [`crate::nn::PolicyNet::exact`]).
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(EncoderLayer {
+            attention: self.attention.to_f64()?,
+            norm1: self.norm1.to_f64()?,
+            ff: self.ff.to_f64()?,
+            norm2: self.norm2.to_f64()?,
+        })
+    }
+
     pub fn forward(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {
         let h = (x + self.attention.self_attention(&self.norm1.forward(x)?, mask)?)?;
         &h + self.ff.forward(&self.norm2.forward(&h)?)?
@@ -50,6 +60,10 @@ impl Encoder {
         let layers =
             (0..count).map(|i| EncoderLayer::load(sd, &format!("{prefix}.layers.{i}"))).collect::<Result<_>>()?;
         Ok(Encoder { layers })
+    }
+
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(Encoder { layers: self.layers.iter().map(EncoderLayer::to_f64).collect::<Result<_>>()? })
     }
 
     pub fn forward(&self, x: &Tensor, mask: KeyMask) -> Result<Tensor> {

@@ -1,6 +1,6 @@
 //! Dense building blocks: Linear (PyTorch convention), LayerNorm, and the transformer FF block.
 
-use candle_core::{Result, Tensor};
+use candle_core::{DType, Result, Tensor};
 
 use super::gemm::{Epilogue, Packed};
 use super::weights::StateDict;
@@ -32,6 +32,16 @@ impl Linear {
         x.matmul(&self.weight_t)?.broadcast_add(&self.bias)
     }
 
+    /// The same layer with its tensors in float64, for [`crate::nn::PolicyNet::exact`] (the
+    /// packed float32 copy stays for the row path, which a float64 network never takes).
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(Linear {
+            weight_t: self.weight_t.to_dtype(DType::F64)?,
+            bias: self.bias.to_dtype(DType::F64)?,
+            ..self.clone()
+        })
+    }
+
     /// [`Linear::forward`] on a row-major (rows, in) slice, optionally followed by ReLU and
     /// then added to `residual` (rows, out): `residual + relu?(x·Wᵀ + b)`, bit-identical to
     /// the tensor ops.
@@ -61,7 +71,20 @@ impl LayerNorm {
     }
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
-        candle_nn::ops::layer_norm(&x.contiguous()?, &self.weight, &self.bias, Self::EPS)
+        if x.dtype() == DType::F32 {
+            candle_nn::ops::layer_norm(&x.contiguous()?, &self.weight, &self.bias, Self::EPS)
+        } else {
+            // candle's fused op has no float64 kernel; the composed one computes the same.
+            candle_nn::ops::layer_norm_slow(x, &self.weight, &self.bias, Self::EPS)
+        }
+    }
+
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(LayerNorm {
+            weight: self.weight.to_dtype(DType::F64)?,
+            bias: self.bias.to_dtype(DType::F64)?,
+            ..self.clone()
+        })
     }
 
     /// [`LayerNorm::forward`] on a row-major slice of rows of width d, on the calling thread
@@ -116,6 +139,10 @@ impl FeedForward {
 
     pub fn forward(&self, x: &Tensor) -> Result<Tensor> {
         self.fc2.forward(&self.fc1.forward(x)?.relu()?)
+    }
+
+    pub fn to_f64(&self) -> Result<Self> {
+        Ok(FeedForward { fc1: self.fc1.to_f64()?, fc2: self.fc2.to_f64()? })
     }
 
     /// `residual + FF(x)` on row-major slices (bit-identical to the tensor ops).

@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use candle_core::{Device, Tensor};
+use candle_core::{DType, Device, Tensor};
 
 use super::attention::{KeyMask, Pointer};
 use super::compress::CompressedGraph;
@@ -39,13 +39,14 @@ pub enum AttentionMode {
     Dense,
 }
 
-/// One decision of the policy for one observation.
+/// One decision of the policy for one observation (`T = f64`: before rounding to float32,
+/// see [`PolicyNet::try_forward_wide`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct PolicyOutput {
+pub struct PolicyOutput<T = f32> {
     /// Log-probabilities over the `current_edge` slots (the masked own slot is ≈ −1e8).
-    pub logp: Vec<f32>,
+    pub logp: Vec<T>,
     /// Termination-head logit for `prev_option`.
-    pub termination_logit: f32,
+    pub termination_logit: T,
     /// sigmoid(logit) > 0.5.
     pub terminate: bool,
     /// The new option: flipped when `terminate`, else `prev_option`.
@@ -54,6 +55,20 @@ pub struct PolicyOutput {
     pub action_index: usize,
     /// `current_edge[action_index]`: the node to move to.
     pub next_node_index: usize,
+}
+
+impl PolicyOutput<f64> {
+    /// Rounded to float32 (exact for a float32 network's widened outputs).
+    pub fn narrow(self) -> PolicyOutput {
+        PolicyOutput {
+            logp: self.logp.iter().map(|&v| v as f32).collect(),
+            termination_logit: self.termination_logit as f32,
+            terminate: self.terminate,
+            option: self.option,
+            action_index: self.action_index,
+            next_node_index: self.next_node_index,
+        }
+    }
 }
 
 /// The ORION PolicyNet(9, 128) with its weights. Immutable after loading, hence `Send + Sync`:
@@ -154,7 +169,40 @@ impl PolicyNet {
         })
     }
 
-    /// Select dense or sparse encoder attention (default sparse).
+    /// The same network evaluated in float64 in the dense formulation: the exact result that
+    /// the float32 formulations approximate, for checks (it is about 10× slower than sparse).
+    /// Its [`PolicyNet::try_forward_wide`] returns the float64 values; [`PolicyNet::forward`]
+    /// rounds them.
+    pub fn exact(&self) -> candle_core::Result<PolicyNet> {
+        let rows = |r: &[Tensor; 2]| -> candle_core::Result<[Tensor; 2]> {
+            Ok([r[0].to_dtype(DType::F64)?, r[1].to_dtype(DType::F64)?])
+        };
+        Ok(PolicyNet {
+            initial_embedding: self.initial_embedding.to_f64()?,
+            encoder: self.encoder.to_f64()?,
+            update_graph_encoder: self.update_graph_encoder.to_f64()?,
+            feature_combine: self.feature_combine.to_f64()?,
+            decoder: self.decoder.to_f64()?,
+            current_embedding: self.current_embedding.to_f64()?,
+            pointer: self.pointer.to_f64()?,
+            termination_fc1: self.termination_fc1.to_f64()?,
+            termination_fc2: self.termination_fc2.to_f64()?,
+            option_embedding1: rows(&self.option_embedding1)?,
+            option_embedding2: rows(&self.option_embedding2)?,
+            mode: AttentionMode::Dense,
+        })
+    }
+
+    /// Whether this network computes in float64 ([`PolicyNet::exact`]).
+    pub fn is_exact(&self) -> bool {
+        self.initial_embedding.weight_t.dtype() == DType::F64
+    }
+
+    fn dtype(&self) -> DType {
+        self.initial_embedding.weight_t.dtype()
+    }
+
+    /// Select dense or sparse encoder attention (default sparse; an exact network is dense).
     pub fn with_mode(mut self, mode: AttentionMode) -> Self {
         self.mode = mode;
         self
@@ -182,13 +230,23 @@ impl PolicyNet {
 
     /// One decision, with the observation checked first.
     pub fn try_forward(&self, obs: &Observation) -> Result<PolicyOutput, NnError> {
+        Ok(self.try_forward_wide(obs)?.narrow())
+    }
+
+    /// [`PolicyNet::try_forward`] with the outputs as float64: the float32 values widened, or
+    /// for a network from [`PolicyNet::exact`] the float64 evaluation itself.
+    pub fn try_forward_wide(&self, obs: &Observation) -> Result<PolicyOutput<f64>, NnError> {
         let (edge, navi) = validate(obs)?;
         Ok(self.run(obs, &edge, &navi)?)
     }
 
-    fn run(&self, obs: &Observation, edge: &Csr, navi: &Csr) -> candle_core::Result<PolicyOutput> {
+    fn run(&self, obs: &Observation, edge: &Csr, navi: &Csr) -> candle_core::Result<PolicyOutput<f64>> {
         let n = obs.node_inputs.len();
         let dev = Device::Cpu;
+        if self.is_exact() {
+            let g = self.dense_features(obs, edge, navi)?;
+            return self.heads(obs, &g, |h| self.decoder.forward(h, &g, KeyMask::All));
+        }
         let (g, g_rows) = match self.mode {
             AttentionMode::Sparse => {
                 // Row slices through packed products, on the calling thread; bit-identical to
@@ -222,7 +280,8 @@ impl PolicyNet {
         let n = obs.node_inputs.len();
         let dev = Device::Cpu;
         let feats = |f: &[[f32; FEATURE_DIM]]| {
-            Tensor::from_vec(f.iter().flatten().copied().collect::<Vec<f32>>(), (f.len(), FEATURE_DIM), &dev)
+            Tensor::from_vec(f.iter().flatten().copied().collect::<Vec<f32>>(), (f.len(), FEATURE_DIM), &dev)?
+                .to_dtype(self.dtype())
         };
         let e = self.initial_embedding.forward(&feats(&obs.node_inputs)?)?;
         let en = self.initial_embedding.forward(&feats(&obs.navi_node_inputs)?)?;
@@ -240,14 +299,19 @@ impl PolicyNet {
         obs: &Observation,
         g: &Tensor,
         decode: impl Fn(&Tensor) -> candle_core::Result<Tensor>,
-    ) -> candle_core::Result<PolicyOutput> {
+    ) -> candle_core::Result<PolicyOutput<f64>> {
         let dev = Device::Cpu;
         let cur = g.narrow(0, obs.current_index, 1)?;
         let prev = obs.prev_option as usize;
         let t_in = (&cur + &self.option_embedding1[prev])?;
         let logit = self.termination_fc2.forward(&self.termination_fc1.forward(&t_in)?.relu()?)?;
-        let termination_logit = logit.flatten_all()?.to_vec1::<f32>()?[0];
-        let terminate = 1.0 / (1.0 + (-termination_logit).exp()) > 0.5;
+        let termination_logit = logit.to_dtype(DType::F64)?.flatten_all()?.to_vec1::<f64>()?[0];
+        let terminate = if self.is_exact() {
+            1.0 / (1.0 + (-termination_logit).exp()) > 0.5
+        } else {
+            let l = termination_logit as f32;
+            1.0 / (1.0 + (-l).exp()) > 0.5
+        };
         let option = if terminate { 1 - obs.prev_option } else { obs.prev_option };
 
         let h = (&cur + &self.option_embedding2[option as usize])?;
@@ -278,7 +342,7 @@ impl PolicyNet {
     /// The sparse forward in candle tensor ops throughout (the formulation before the packed
     /// row path), kept to check that the two agree bit for bit.
     #[cfg(test)]
-    fn run_tensors(&self, obs: &Observation) -> candle_core::Result<PolicyOutput> {
+    fn run_tensors(&self, obs: &Observation) -> candle_core::Result<PolicyOutput<f64>> {
         let (edge, _) = validate(obs).expect("valid fixture");
         let dev = Device::Cpu;
         let feats = |f: &[[f32; FEATURE_DIM]]| {
@@ -398,7 +462,7 @@ mod tests {
             let obs: Observation = serde_json::from_str(&std::fs::read_to_string(&p).expect("read")).expect("parse");
             for net in &nets {
                 let a = net.forward(&obs);
-                let b = net.run_tensors(&obs).expect("tensor path");
+                let b = net.run_tensors(&obs).expect("tensor path").narrow();
                 let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&a.logp), bits(&b.logp), "{name}: logp");
                 assert_eq!(a.termination_logit.to_bits(), b.termination_logit.to_bits(), "{name}: termination");

@@ -20,7 +20,7 @@ pub struct AttnPattern {
     pub offsets: Vec<u32>,
     pub keys: Vec<u32>,
     /// Added to the scaled score of each listed pair.
-    pub bias: Vec<f32>,
+    pub bias: Vec<f64>,
     /// Per row: whether scores depend on q·k (false: a fully masked row, bias only).
     pub qk: Vec<bool>,
     /// Number of key rows.
@@ -37,7 +37,7 @@ impl AttnPattern {
     }
 
     /// Appends a row attending to `keys` (with biases) through q·k.
-    pub fn push_row(&mut self, keys: impl IntoIterator<Item = (u32, f32)>, qk: bool) {
+    pub fn push_row(&mut self, keys: impl IntoIterator<Item = (u32, f64)>, qk: bool) {
         for (k, b) in keys {
             debug_assert!((k as usize) < self.n_keys);
             self.keys.push(k);
@@ -68,6 +68,7 @@ pub trait AttnFloat:
     const ONE: Self;
     const NEG_INF: Self;
     fn from_f32(x: f32) -> Self;
+    fn from_f64(x: f64) -> Self;
     fn exp(self) -> Self;
     fn max(self, o: Self) -> Self;
 }
@@ -79,6 +80,9 @@ macro_rules! attn_float {
             const ONE: Self = 1.0;
             const NEG_INF: Self = <$t>::NEG_INFINITY;
             fn from_f32(x: f32) -> Self {
+                x as $t
+            }
+            fn from_f64(x: f64) -> Self {
                 x as $t
             }
             fn exp(self) -> Self {
@@ -127,7 +131,7 @@ impl CsrAttention {
         let qi = &q[i * d + h * hd..i * d + (h + 1) * hd];
         let mut m = T::NEG_INF;
         for e in r.clone() {
-            let mut s = T::from_f32(p.bias[e]);
+            let mut s = T::from_f64(p.bias[e]);
             if p.qk[i] {
                 let j = p.keys[e] as usize;
                 let kj = &k[j * d + h * hd..j * d + (h + 1) * hd];
@@ -305,8 +309,8 @@ mod tests {
         let (rows, nk, d, heads) = (4, 5, 8, 2);
         let mut p = AttnPattern::new(nk);
         p.push_row([(0, 0.0), (2, 0.0), (3, 0.0)], true);
-        p.push_row([(1, 0.0), (4, 0.3_f32.ln())], true);
-        p.push_row((0..nk as u32).map(|j| (j, ((j + 1) as f32).ln())), false);
+        p.push_row([(1, 0.0), (4, 0.3_f64.ln())], true);
+        p.push_row((0..nk as u32).map(|j| (j, ((j + 1) as f64).ln())), false);
         p.push_row([(4, 0.0)], true);
         let op = CsrAttention { pattern: Arc::new(p), heads };
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);

@@ -266,7 +266,8 @@ impl Batch {
                     enc.push_row(l.iter().map(|&j| (no + j, 0.0)), true);
                 }
             }
-            let ln_counts: Vec<f32> = c.counts.iter().map(|&w| w.ln()).collect();
+            // ln of the multiplicities in f64, so that a float64 evaluation is exact too.
+            let ln_counts: Vec<f64> = c.counts.iter().map(|&w| f64::from(w).ln()).collect();
             for r in 0..m {
                 let l = c.adj.row(r);
                 if l.is_empty() {
