@@ -34,6 +34,11 @@ pub struct LoopArgs {
     /// Seed for generated placements.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// Thread counts, comma-separated: each count runs on a pool of that many threads (sweeps
+    /// and scan conversion in parallel over robots; results identical at any count). With one
+    /// thread RTF is over the bench thread's CPU time, with more over the process's.
+    #[arg(long, value_delimiter = ',', default_value = "1")]
+    pub threads: Vec<usize>,
 }
 
 struct Measured {
@@ -45,6 +50,24 @@ struct Measured {
     contacts: (usize, usize),
     give_ways: usize,
     rounds: usize,
+    /// Resident memory (MB) at the end of the run, the episode still alive.
+    rss_mb: Option<f64>,
+}
+
+/// CPU time (s) of every thread of the process.
+fn process_cpu_time() -> Option<f64> {
+    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    // SAFETY: clock_gettime writes one timespec through a valid pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as f64 + ts.tv_nsec as f64 * 1e-9)
+}
+
+/// Resident set size (MB) from /proc/self/status.
+fn resident_mb() -> Option<f64> {
+    let s = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = s.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb / 1024.0)
 }
 
 fn scenario_with(
@@ -95,20 +118,37 @@ fn scenario_with(
     l
 }
 
-fn measure(l: crate::scenario::LoadedScenario, seconds: f64, pipeline: bool) -> anyhow::Result<Measured> {
+fn measure(
+    l: crate::scenario::LoadedScenario,
+    seconds: f64,
+    pipeline: bool,
+    threads: usize,
+) -> anyhow::Result<Measured> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
+    pool.install(|| measure_on_pool(l, seconds, pipeline, threads))
+}
+
+fn measure_on_pool(
+    l: crate::scenario::LoadedScenario,
+    seconds: f64,
+    pipeline: bool,
+    threads: usize,
+) -> anyhow::Result<Measured> {
+    let cpu_time = if threads <= 1 { thread_cpu_time } else { process_cpu_time };
     let spec = PlannerSpec::new(&l.scenario.planner.name, l.scenario.planner.weights.as_deref())
         .map_err(|e| anyhow::anyhow!("planner: {}", e.message))?;
     let mut planner = spec.build();
     let mut ep = PhysicsEpisode::new(l)?;
     ep.set_profiling(true);
     ep.set_pipeline_lidar(pipeline);
-    let cpu0 = thread_cpu_time();
+    let cpu0 = cpu_time();
     let t0 = Instant::now();
     while !ep.is_finished() && ep.sim.time() < seconds {
         ep.step(planner.as_mut())?;
     }
     let wall = t0.elapsed().as_secs_f64();
-    let cpu = thread_cpu_time().zip(cpu0).map(|(a, b)| a - b);
+    let cpu = cpu_time().zip(cpu0).map(|(a, b)| a - b);
+    let rss_mb = resident_mb();
     let r = ep.result(planner.name());
     Ok(Measured {
         sim: ep.sim.time(),
@@ -122,6 +162,7 @@ fn measure(l: crate::scenario::LoadedScenario, seconds: f64, pipeline: bool) -> 
         ),
         give_ways: ep.give_ways,
         rounds: ep.rounds,
+        rss_mb,
     })
 }
 
@@ -134,18 +175,19 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
     let s = &base.scenario;
     let lidar = s.lidar_config(&base.models[0]);
     println!(
-        "bench loop: {} (world {}, planner {}), {} beams at {} Hz, physics at {} Hz, mapping on, up to {} s sim per run, 1 thread",
+        "bench loop: {} (world {}, planner {}), {} beams at {} Hz, physics at {} Hz, mapping on, up to {} s sim per run",
         s.name, base.world.name, s.planner.name, lidar.samples, lidar.rate_hz, s.physics_hz, args.seconds
     );
     println!(
-        "RTF = simulated s / CPU s of the bench thread (wall in RTF_wall); per-phase columns: wall ms per simulated s"
+        "RTF = simulated s / CPU s (1 thread: the bench thread's; more: the process's), RTF_wall = simulated s / wall s; per-phase columns: wall ms per simulated s; rss_MB: resident memory at the end of the run"
     );
     println!(
         "decide_ms = absorb (changed cells, node deletion) + graphs (graph updates) + obs (observations) + plan (planner / network) + the bookkeeping around them"
     );
     println!(
-        "{:>6} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>13} {:>7}",
+        "{:>6} {:>7} {:>9} {:>7} {:>8} {:>8} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>9} {:>8} {:>9} {:>13} {:>7} {:>7}",
         "robots",
+        "threads",
         "lidar",
         "sim_s",
         "cpu_s",
@@ -162,17 +204,19 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "rounds",
         "arrived",
         "static/robot",
-        "giveway"
+        "giveway",
+        "rss_MB"
     );
     for &n in &args.robots {
         let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
-        for &pipeline in variants {
-            let m = measure(scenario_with(&base, n, args.seed, args.world.is_some()), args.seconds, pipeline)?;
+        for (&pipeline, &threads) in variants.iter().flat_map(|p| args.threads.iter().map(move |t| (p, t))) {
+            let m = measure(scenario_with(&base, n, args.seed, args.world.is_some()), args.seconds, pipeline, threads)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
             println!(
-                "{:>6} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>13} {:>7}",
+                "{:>6} {:>7} {:>9} {:>7.1} {:>8.3} {:>8.1} {:>9.1} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>9.2} {:>8} {:>9} {:>13} {:>7} {:>7}",
                 n,
+                threads,
                 if pipeline { "pipeline" } else { "binned" },
                 m.sim,
                 cpu,
@@ -189,7 +233,8 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
                 m.rounds,
                 format!("{}/{}", m.arrived, n),
                 format!("{}/{}", m.contacts.0, m.contacts.1),
-                m.give_ways
+                m.give_ways,
+                m.rss_mb.map(|r| format!("{r:.0}")).unwrap_or_else(|| "-".into())
             );
         }
     }

@@ -1,33 +1,21 @@
 use super::belief::{approximate_target, TeamBelief};
 use super::conflicts::{resolve, ConflictRules, Request};
+use crate::control::traffic::{
+    corridor_free, segment_distance, Traffic, GIVE_WAY_AFTER, GIVE_WAY_HOLD, PATH_MARGIN, SAFETY_RANGE, STOP_GAP,
+};
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::error::{InputError, InputResult};
 use crate::graph::{key_of_coords, node_cell, node_coords, segment_clear, Blocks, GtGraph, NodeKey};
 use crate::map::codes;
-use crate::mapping::{Beam, EvidenceParams, ScanMapper, TeamMaps};
+use crate::mapping::{near_returns, scan_beams, EvidenceParams, ScanMapper, TeamMaps};
 use crate::observe::Observation;
 use crate::physics::{ContactOther, PhysicsSim, RobotHandle};
 use crate::planner::{Planner, TeamView};
 use crate::scenario::LoadedScenario;
-use crate::sensor::{BeamReturn, LaserScan, LidarUnit};
+use crate::sensor::{LaserScan, LidarUnit};
 use crate::world::{rasterize, Pose2};
+use rayon::prelude::*;
 use serde::Serialize;
-
-/// Free distance (m) a robot keeps in front of another robot in its path.
-const STOP_GAP: f64 = 0.3;
-/// A robot counts as in another's path when its centre lies within this distance (m) beyond the
-/// two footprints of the other's heading line (passing closer than this slows nobody down).
-const PASS_MARGIN: f64 = 0.05;
-/// Crossing traffic: a lower-id robot whose predicted path comes within this distance (m) of
-/// the two footprints makes the other wait.
-const PATH_MARGIN: f64 = 0.2;
-/// How far ahead (s) crossing traffic is looked for.
-const CROSSING_HORIZON: f64 = 2.0;
-/// A robot held up this long (s) by a robot that is itself held up by it, or that stands still,
-/// gives way: the one with the higher id steps aside to a free neighbouring node.
-const GIVE_WAY_AFTER: f64 = 2.0;
-/// How long (s) a robot that gave way waits on the side node before asking its planner again.
-const GIVE_WAY_HOLD: f64 = 3.0;
 
 /// Free space kept beyond the widest footprint by physics-mode nodes and edges (m): covers the
 /// 0.4 m rasterisation of shelf faces and the tracker's deviation from the straight line.
@@ -39,29 +27,6 @@ const INFLATION_M: f64 = 0.0;
 /// answer of "wait here" does not trigger a decision at every physics step.
 const MIN_DECISION_INTERVAL: f64 = 0.5;
 
-/// The range (m) from which beam `i` clears free space when beams are thinned (see
-/// `MappingSettings::thin_beams`): 0 for every 8th beam; for the others the range at which
-/// the beams of the next sparser set (every 8th, 4th or 2nd) are one cell apart.
-fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
-    let rank = if i == 0 { 3 } else { i.trailing_zeros().min(3) };
-    if rank >= 3 || increment <= 0.0 {
-        0.0
-    } else {
-        cell / ((1u32 << (rank + 1)) as f64 * increment)
-    }
-}
-
-/// Distance (m) from `p` to the segment a–b.
-fn segment_distance(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
-    let (ux, uy) = (b.0 - a.0, b.1 - a.1);
-    let len2 = ux * ux + uy * uy;
-    let t = if len2 > 0.0 { (((p.0 - a.0) * ux + (p.1 - a.1) * uy) / len2).clamp(0.0, 1.0) } else { 0.0 };
-    (a.0 + t * ux - p.0).hypot(a.1 + t * uy - p.1)
-}
-
-/// Returns closer than this (m) feed a robot's safety field.
-const SAFETY_RANGE: f64 = 3.0;
-
 /// Under `allow_unreachable`: seconds between checks whether a robot's target is still
 /// reachable on the team's observations (see [`crate::graph::optimistically_reachable`]) …
 const REACH_CHECK_EVERY: f64 = 1.0;
@@ -71,24 +36,6 @@ const UNREACHABLE_FOR: f64 = 5.0;
 /// same waypoint this long gives up too ("stalled").
 const STALL_AFTER: f64 = 30.0;
 const STALL_MOVE: f64 = 0.25;
-
-/// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
-/// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
-fn corridor_free(pose: &Pose2, radius: f64, points: &[(f64, f64)]) -> f64 {
-    let dir = (pose.yaw.cos(), pose.yaw.sin());
-    let reach = radius + 0.05;
-    points.iter().filter_map(|&q| free_along(pose, dir, q, reach, reach)).fold(f64::INFINITY, f64::min)
-}
-
-/// How far (m) a disc at `pose` moving along `dir` (cos, sin of the heading) travels before
-/// its centre comes within `reach` of `point`, if the point lies ahead within `include` of the
-/// heading line.
-fn free_along(pose: &Pose2, dir: (f64, f64), point: (f64, f64), reach: f64, include: f64) -> Option<f64> {
-    let (dx, dy) = (point.0 - pose.x, point.1 - pose.y);
-    let ahead = dx * dir.0 + dy * dir.1;
-    let lateral = (dy * dir.0 - dx * dir.1).abs();
-    (ahead > 0.0 && lateral < include).then(|| ahead - (reach * reach - lateral.min(reach).powi(2)).sqrt())
-}
 
 /// Per-robot outcome of a physics run.
 #[derive(Clone, Debug, Serialize)]
@@ -457,108 +404,6 @@ impl PhysicsEpisode {
         }
     }
 
-    /// The other robots as discs `(x, y, radius + 0.15 m)`: a return inside one is on a teammate.
-    fn teammates(&self, robot: usize) -> Vec<(f64, f64, f64)> {
-        (0..self.n_robots())
-            .filter(|&j| j != robot)
-            .map(|j| {
-                let p = self.sim.pose(self.handles[j]);
-                (p.x, p.y, self.radii[j] + 0.15)
-            })
-            .collect()
-    }
-
-    /// Beams of a scan in map coordinates; returns that land on a teammate (whose position the
-    /// team knows) carry no obstacle evidence, so robots are not mapped as shelves.
-    fn beams(&self, scan: &LaserScan, others: &[(f64, f64, f64)]) -> Vec<Beam> {
-        let thin = self.scenario.scenario.mapping.thin_beams;
-        let (inc, cell) = (scan.angle_increment.abs(), self.belief.maps.cell_size);
-        let mut out = Vec::with_capacity(scan.ranges.len());
-        for i in 0..scan.ranges.len() {
-            let (range, hit) = match scan.beam(i) {
-                BeamReturn::Hit(r) => (r, true),
-                BeamReturn::NoReturn => (scan.range_max, false),
-                BeamReturn::TooClose | BeamReturn::Invalid => continue,
-            };
-            let o = scan.beam_origin(i);
-            let (sin, cos) = (o.yaw + scan.angle(i)).sin_cos();
-            let at = |r: f64| (o.x + r * cos, o.y + r * sin);
-            // A return lies on the obstacle's surface; 2 cm further in it falls inside the
-            // obstacle's cell even when the surface is exactly a cell border.
-            let end = at(if hit { range + 0.02 } else { range });
-            let on_robot = hit && others.iter().any(|&(x, y, r)| (end.0 - x).powi(2) + (end.1 - y).powi(2) <= r * r);
-            let hit = hit && !on_robot;
-            let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
-            if from > 0.0 {
-                // Thinned: the free space before `from` is cleared by the sparser beams.
-                if range > from {
-                    out.push(Beam { origin: at(from), end, hit });
-                } else if hit {
-                    out.push(Beam { origin: end, end, hit: true });
-                }
-            } else {
-                out.push(Beam { origin: (o.x, o.y), end, hit });
-            }
-        }
-        out
-    }
-
-    /// The map-frame points of robot `i`'s scan returns within [`SAFETY_RANGE`] that are not on
-    /// a teammate (teammates are kept apart by their known positions instead).
-    fn static_returns(scan: &LaserScan, others: &[(f64, f64, f64)]) -> Vec<(f64, f64)> {
-        (0..scan.ranges.len())
-            .filter_map(|b| match scan.beam(b) {
-                BeamReturn::Hit(r) if r < SAFETY_RANGE => Some(scan.point(b, r)),
-                _ => None,
-            })
-            .filter(|&(x, y)| others.iter().all(|&(ox, oy, rr)| (x - ox).powi(2) + (y - oy).powi(2) > rr * rr))
-            .collect()
-    }
-
-    /// Free distance (m) along robot `i`'s heading before its footprint would touch another
-    /// robot in its path (∞ when none is).
-    fn free_ahead(&self, i: usize, poses: &[Pose2]) -> (f64, Option<usize>) {
-        let p = poses[i];
-        let (c, s) = (p.yaw.cos(), p.yaw.sin());
-        let mut free = (f64::INFINITY, None);
-        for (j, q) in poses.iter().enumerate() {
-            if j == i {
-                continue;
-            }
-            let reach = self.radii[i] + self.radii[j];
-            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PASS_MARGIN) {
-                if d < free.0 {
-                    free = (d, Some(j));
-                }
-            }
-        }
-        free
-    }
-
-    /// A moving lower-id robot that, both moving straight on (robot `i` at speed `v`, the
-    /// others at their current speeds), would come within [`PATH_MARGIN`] of robot `i`'s footprint in
-    /// the next [`CROSSING_HORIZON`] seconds while closing in.
-    fn crossing(&self, i: usize, poses: &[Pose2], speeds: &[f64], v: f64) -> Option<usize> {
-        let p = poses[i];
-        let vi = (v * p.yaw.cos(), v * p.yaw.sin());
-        (0..i).find(|&j| {
-            // Standing robots are kept clear of by the path rule (`free_ahead`).
-            if speeds[j].abs() < 0.05 {
-                return false;
-            }
-            let q = poses[j];
-            let r = (q.x - p.x, q.y - p.y);
-            let u = (speeds[j] * q.yaw.cos() - vi.0, speeds[j] * q.yaw.sin() - vi.1);
-            let (ru, uu) = (r.0 * u.0 + r.1 * u.1, u.0 * u.0 + u.1 * u.1);
-            if ru >= 0.0 || uu < 1e-9 {
-                return false;
-            }
-            let t = (-ru / uu).min(CROSSING_HORIZON);
-            let closest = ((r.0 + u.0 * t).powi(2) + (r.1 + u.1 * t).powi(2)).sqrt();
-            closest < self.radii[i] + self.radii[j] + PATH_MARGIN
-        })
-    }
-
     /// Deadlock breaking between robots that hold each other up: after [`GIVE_WAY_AFTER`], a
     /// robot held up by a robot that is held up by it (the higher id of the two moves) or by
     /// one standing still (finished, or waiting) steps aside to a neighbouring node of the
@@ -566,6 +411,10 @@ impl PhysicsEpisode {
     /// the other robot at a distance, the one most directly away from it, and stays there
     /// [`GIVE_WAY_HOLD`] before asking its planner again.
     fn give_way(&mut self, t: f64, poses: &[Pose2]) {
+        // How many robots stand on or head for each node (built at the first robot that may
+        // step aside; kept up to date as robots pick side nodes).
+        let mut claims: rustc_hash::FxHashMap<NodeKey, usize> = Default::default();
+        let mut counted = false;
         for i in 0..self.n_robots() {
             let Some((since, j)) = self.held[i] else { continue };
             if t - since < GIVE_WAY_AFTER || t < self.hold_until[i] {
@@ -577,10 +426,17 @@ impl PhysicsEpisode {
             if !((mutual && i > j) || (!mutual && still)) {
                 continue;
             }
-            let taken: Vec<NodeKey> = (0..self.n_robots())
-                .filter(|&k| k != i)
-                .flat_map(|k| [self.nodes[k], self.waypoint_nodes[k]])
-                .collect();
+            if !counted {
+                counted = true;
+                for k in 0..self.n_robots() {
+                    *claims.entry(self.nodes[k]).or_insert(0) += 1;
+                    *claims.entry(self.waypoint_nodes[k]).or_insert(0) += 1;
+                }
+            }
+            let taken = |k: &NodeKey| {
+                let own = (self.nodes[i] == *k) as usize + (self.waypoint_nodes[i] == *k) as usize;
+                claims.get(k).is_some_and(|&c| c > own)
+            };
             let (px, py) = (poses[j].x, poses[j].y);
             let here = (poses[i].x, poses[i].y);
             let away = (here.0 - px, here.1 - py);
@@ -602,7 +458,7 @@ impl PhysicsEpisode {
                 .unwrap_or(&[])
                 .iter()
                 .copied()
-                .filter(|k| !taken.contains(k))
+                .filter(|k| !taken(k))
                 .filter(|&k| segment_distance(here, g.pos(k), (px, py)) >= keep)
                 .filter(|&k| {
                     let m = &self.belief.maps;
@@ -610,6 +466,10 @@ impl PhysicsEpisode {
                 })
                 .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)));
             if let Some(k) = pick {
+                if let Some(c) = claims.get_mut(&self.waypoint_nodes[i]) {
+                    *c -= 1;
+                }
+                *claims.entry(k).or_insert(0) += 1;
                 self.waypoint_nodes[i] = k;
                 self.waypoints[i] = self.belief.combined.pos(k);
                 self.decided_at[i] = t;
@@ -643,34 +503,53 @@ impl PhysicsEpisode {
     pub fn step(&mut self, planner: &mut dyn Planner) -> anyhow::Result<(Vec<(usize, LaserScan)>, bool)> {
         let n = self.n_robots();
         let t = self.sim.time();
-        // Sensing.
+        // The team as it stands during this step (nothing moves before `sim.step`).
+        let traffic = Traffic::new(
+            self.handles.iter().map(|&h| self.sim.pose(h)).collect(),
+            self.handles.iter().map(|&h| self.sim.velocity(h).0).collect(),
+            self.radii.clone(),
+        );
+        // Sensing: the due sweeps, then their map evidence. Sweeps and the conversion of scans
+        // to beams run in parallel over robots (each sweep draws from its own robot's noise
+        // stream); the evidence goes into the map one scan after the other, in robot order, so
+        // results do not depend on the thread count.
         let mut scans = Vec::new();
         if self.lidars.iter().any(|l| l.due(t)) {
             let c = self.clock();
             self.sim.sync_queries();
+            let (sim, handles, pipeline) = (&self.sim, &self.handles, self.pipeline_lidar);
+            scans = self
+                .lidars
+                .par_iter_mut()
+                .enumerate()
+                .filter(|(_, l)| l.due(t))
+                .map(|(i, l)| {
+                    let s = if pipeline { l.scan_with_pipeline(sim, handles[i]) } else { l.scan(sim, handles[i]) };
+                    (i, s)
+                })
+                .collect();
             self.charge(c, |p| &mut p.lidar);
-            for i in 0..n {
-                if self.lidars[i].due(t) {
-                    let c = self.clock();
-                    let s = if self.pipeline_lidar {
-                        self.lidars[i].scan_with_pipeline(&self.sim, self.handles[i])
-                    } else {
-                        self.lidars[i].scan(&self.sim, self.handles[i])
-                    };
-                    self.charge(c, |p| &mut p.lidar);
-                    let c = self.clock();
-                    let others = self.teammates(i);
-                    if self.map_due(i, t) {
-                        let beams = self.beams(&s, &others);
-                        self.mapper.integrate(&mut self.belief.maps, &beams);
-                        self.mapped[i] = (self.sim.pose(self.handles[i]), t);
-                        self.mapped_scans += 1;
-                    }
-                    self.near_returns[i] = Self::static_returns(&s, &others);
-                    self.charge(c, |p| &mut p.mapping);
-                    scans.push((i, s));
+            let c = self.clock();
+            let thin = self.scenario.scenario.mapping.thin_beams;
+            let cell = self.belief.maps.cell_size;
+            let due: Vec<bool> = scans.iter().map(|(i, _)| self.map_due(*i, t)).collect();
+            let evidence: Vec<_> = scans
+                .par_iter()
+                .zip(due)
+                .map(|((i, s), due)| {
+                    let on_teammate = |p| traffic.on_teammate(*i, p);
+                    (due.then(|| scan_beams(s, on_teammate, thin, cell)), near_returns(s, SAFETY_RANGE, on_teammate))
+                })
+                .collect();
+            for ((i, _), (beams, near)) in scans.iter().zip(evidence) {
+                if let Some(beams) = beams {
+                    self.mapper.integrate(&mut self.belief.maps, &beams);
+                    self.mapped[*i] = (self.sim.pose(self.handles[*i]), t);
+                    self.mapped_scans += 1;
                 }
+                self.near_returns[*i] = near;
             }
+            self.charge(c, |p| &mut p.mapping);
         }
         let c = self.clock();
         // A robot whose straight way to its waypoint now crosses a mapped obstacle asks again.
@@ -723,16 +602,15 @@ impl PhysicsEpisode {
         // robot in its path (the corridor of its footprint width along its heading) and of its
         // own scan's returns there; it waits for crossing traffic of lower id; robots that hold
         // each other up are sorted out by `give_way`.
-        let poses: Vec<Pose2> = self.handles.iter().map(|&h| self.sim.pose(h)).collect();
-        let speeds: Vec<f64> = self.handles.iter().map(|&h| self.sim.velocity(h).0).collect();
+        let poses = &traffic.poses;
         for i in 0..n {
             let pose = poses[i];
             let cmd = if self.done[i] { None } else { Some(self.trackers[i].command(&pose, self.waypoints[i])) };
             let (mut v, w) = cmd.map(|c| (c.v, c.omega)).unwrap_or((0.0, 0.0));
             let mut blocker = None;
             if v > 0.0 {
-                let (free, by) = self.free_ahead(i, &poses);
                 let decel = self.trackers[i].params.max_decel;
+                let (free, by) = traffic.free_ahead(i, v, decel);
                 // Half the braking budget: the other robot may be closing in too.
                 let limit = (decel * (free - STOP_GAP).max(0.0)).sqrt();
                 // The safety field: returns of the robot's own latest scan in its path.
@@ -743,7 +621,7 @@ impl PhysicsEpisode {
                 }
                 v = v.min(limit);
                 // Crossing traffic: give way to a lower id whose path comes close to ours.
-                if let Some(j) = self.crossing(i, &poses, &speeds, v) {
+                if let Some(j) = traffic.crossing(i, v) {
                     v = 0.0;
                     blocker = Some(j);
                 }
@@ -755,7 +633,7 @@ impl PhysicsEpisode {
             };
             self.sim.set_command(self.handles[i], v, w);
         }
-        self.give_way(t, &poses);
+        self.give_way(t, poses);
         self.sim.step();
         let now = self.sim.time();
         for e in self.sim.drain_contact_events() {
@@ -963,39 +841,5 @@ impl PhysicsEpisode {
             robots,
             contacts: self.contacts.clone(),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn safety_field_sees_returns_in_the_path_only() {
-        let pose = Pose2::new(0.0, 0.0, 0.0);
-        // A return 2 m straight ahead: the 0.4 m disc (+5 cm) touches it after 1.55 m.
-        assert!((corridor_free(&pose, 0.4, &[(2.0, 0.0)]) - 1.55).abs() < 1e-12);
-        // Off to the side (beyond the disc), behind, or nothing at all: no limit.
-        assert_eq!(corridor_free(&pose, 0.4, &[(2.0, 0.5), (-1.0, 0.0)]), f64::INFINITY);
-        // Grazing at 0.3 m lateral offset: touch distance √(0.45² − 0.3²) before it.
-        let d = corridor_free(&pose, 0.4, &[(2.0, -0.3)]);
-        assert!((d - (2.0 - (0.45f64 * 0.45 - 0.09).sqrt())).abs() < 1e-12, "{d}");
-        // Heading north: the same return is now to the side.
-        assert_eq!(
-            corridor_free(&Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), 0.4, &[(2.0, 0.0)]),
-            f64::INFINITY
-        );
-    }
-
-    #[test]
-    fn thinned_beams_start_clearing_where_the_sparser_set_is_a_cell_apart() {
-        let inc = std::f64::consts::TAU / 720.0;
-        assert_eq!(clear_from(0, inc, 0.4), 0.0);
-        assert_eq!(clear_from(8, inc, 0.4), 0.0);
-        // Every 4th (not 8th): the every-8th beams are 8·inc·d apart, one cell at d = 0.4/(8·inc).
-        assert!((clear_from(4, inc, 0.4) - 0.4 / (8.0 * inc)).abs() < 1e-12);
-        assert!((clear_from(2, inc, 0.4) - 0.4 / (4.0 * inc)).abs() < 1e-12);
-        assert!((clear_from(7, inc, 0.4) - 0.4 / (2.0 * inc)).abs() < 1e-12);
-        assert!(clear_from(7, inc, 0.4) > 20.0, "odd beams of a 720-beam sweep clear nothing within 20 m");
     }
 }

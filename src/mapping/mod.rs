@@ -3,8 +3,10 @@
 //! feeds it with the reference ray walk on the ground truth; physics mode with LiDAR beams
 //! through `ScanMapper`.
 
+mod beams;
 mod scan_mapper;
 mod team_maps;
 
+pub use beams::{clear_from, near_returns, scan_beams};
 pub use scan_mapper::{Beam, EvidenceParams, ScanMapper};
 pub use team_maps::{BeliefMaps, TeamMaps, SENSOR_RANGE_M};

@@ -3,7 +3,9 @@
 mod contacts;
 mod diff_drive;
 mod sim;
+mod static_index;
 
 pub use contacts::{ContactEvent, ContactOther, ContactStats};
 pub use diff_drive::{actuate, wheel_targets, WheelState};
 pub use sim::{PhysicsConfig, PhysicsSim, RobotHandle};
+pub use static_index::{box_of, StaticIndex};

@@ -91,7 +91,7 @@ pub struct PhysicsSim {
     steps: u64,
     queries_fresh: bool,
     /// The fixed colliders on a grid, for per-sweep LiDAR scenes.
-    statics: crate::sensor::StaticIndex,
+    statics: super::StaticIndex,
 }
 
 impl PhysicsSim {
@@ -109,7 +109,7 @@ impl PhysicsSim {
         for (i, r) in world.wall_rects().iter().enumerate() {
             rapier.insert_collider(rect_collider(r, tag(TAG_WALL, i)), None);
         }
-        let statics = crate::sensor::StaticIndex::new(&rapier.colliders, 4.0);
+        let statics = super::StaticIndex::new(&rapier.colliders, 4.0);
         PhysicsSim {
             statics,
             rapier,
@@ -244,21 +244,21 @@ impl PhysicsSim {
         self.rapier.query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(self.robots[robot.0].body))
     }
 
-    /// The colliders a LiDAR of `robot` can see, binned for one sweep (see
-    /// [`crate::sensor::BinnedScene`]): the fixed ones from the static index, every other
-    /// robot's footprint at its current pose. Casts give what [`Self::query_excluding`] gives.
-    pub fn binned_scene(
-        &self,
-        robot: RobotHandle,
-        center: (f64, f64),
-        pad: f64,
-        range: f64,
-        bins: usize,
-    ) -> crate::sensor::BinnedScene<'_> {
+    /// Every collider of the scene.
+    pub fn colliders(&self) -> &rapier2d::prelude::ColliderSet {
+        &self.rapier.colliders
+    }
+
+    /// The fixed colliders on a grid.
+    pub fn static_index(&self) -> &super::StaticIndex {
+        &self.statics
+    }
+
+    /// The colliders of every robot but `robot`, at their current poses.
+    pub fn other_robot_colliders(&self, robot: RobotHandle) -> impl Iterator<Item = &rapier2d::prelude::Collider> + '_ {
         let me = self.robots[robot.0].collider;
         let colliders = &self.rapier.colliders;
-        let others = self.robots.iter().filter(|r| r.collider != me).map(|r| &colliders[r.collider]);
-        crate::sensor::BinnedScene::build_indexed(&self.statics, colliders, others, center, pad, range, bins)
+        self.robots.iter().filter(move |r| r.collider != me).map(move |r| &colliders[r.collider])
     }
 
     /// Advances by one step of `config.dt`.

@@ -11,5 +11,5 @@ pub use laser_scan::{BeamReturn, LaserScan};
 pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
-pub use scene::{BinnedScene, RayScene, StaticIndex};
+pub use scene::{BinnedScene, RayScene};
 pub use unit::{cast_sweep, LidarUnit};

@@ -71,7 +71,7 @@ impl LidarUnit {
 }
 
 /// Casts one sweep of `robot`'s LiDAR: into the per-sweep binned scene
-/// ([`PhysicsSim::binned_scene`], one bearing bin per two beams) or, with `binned` false,
+/// ([`super::BinnedScene::for_robot`], one bearing bin per two beams) or, with `binned` false,
 /// through the rapier query pipeline; the ranges are the same. Call `sim.sync_queries()` first.
 pub fn cast_sweep(
     sim: &PhysicsSim,
@@ -85,7 +85,7 @@ pub fn cast_sweep(
     if binned {
         let (center, pad) = sweep.origin_spread(cfg, noise);
         let bins = (cfg.samples / 2).clamp(64, 1440);
-        let scene = sim.binned_scene(robot, center, pad, cfg.range_max, bins);
+        let scene = super::BinnedScene::for_robot(sim, robot, center, pad, cfg.range_max, bins);
         scan(cfg, noise, &scene, sweep, rng)
     } else {
         scan(cfg, noise, &sim.query_excluding(robot), sweep, rng)

@@ -1,0 +1,351 @@
+//! Traffic and safety rules between robots in physics mode: the safety field on a robot's own
+//! returns, keeping a stopping distance to robots in its path, waiting for crossing traffic of
+//! lower id, and the spatial index that keeps every one of these queries local (no work
+//! quadratic in the team size).
+
+use crate::world::Pose2;
+
+/// Free distance (m) a robot keeps in front of another robot in its path.
+pub const STOP_GAP: f64 = 0.3;
+/// A robot counts as in another's path when its centre lies within this distance (m) beyond the
+/// two footprints of the other's heading line (passing closer than this slows nobody down).
+pub const PASS_MARGIN: f64 = 0.05;
+/// Crossing traffic: a lower-id robot whose predicted path comes within this distance (m) of
+/// the two footprints makes the other wait.
+pub const PATH_MARGIN: f64 = 0.2;
+/// How far ahead (s) crossing traffic is looked for.
+pub const CROSSING_HORIZON: f64 = 2.0;
+/// A robot held up this long (s) by a robot that is itself held up by it, or that stands still,
+/// gives way: the one with the higher id steps aside to a free neighbouring node.
+pub const GIVE_WAY_AFTER: f64 = 2.0;
+/// How long (s) a robot that gave way waits on the side node before asking its planner again.
+pub const GIVE_WAY_HOLD: f64 = 3.0;
+/// Returns closer than this (m) feed a robot's safety field.
+pub const SAFETY_RANGE: f64 = 3.0;
+/// A return within this distance (m) of a teammate's footprint circle is on that teammate.
+pub const TEAMMATE_MARGIN: f64 = 0.15;
+/// Extra radius (m) on every bounded query, so that rounding never decides what is left out.
+const QUERY_SLACK: f64 = 1.0;
+
+/// Free distance (m) along the heading of a disc of `radius` at `pose` before it would touch
+/// one of `points` (the safety field of a collision monitor; ∞ when none is in its path).
+pub fn corridor_free(pose: &Pose2, radius: f64, points: &[(f64, f64)]) -> f64 {
+    let dir = (pose.yaw.cos(), pose.yaw.sin());
+    let reach = radius + 0.05;
+    points.iter().filter_map(|&q| free_along(pose, dir, q, reach, reach)).fold(f64::INFINITY, f64::min)
+}
+
+/// How far (m) a disc at `pose` moving along `dir` (cos, sin of the heading) travels before
+/// its centre comes within `reach` of `point`, if the point lies ahead within `include` of the
+/// heading line. Never less than `|point − pose| − include`.
+fn free_along(pose: &Pose2, dir: (f64, f64), point: (f64, f64), reach: f64, include: f64) -> Option<f64> {
+    let (dx, dy) = (point.0 - pose.x, point.1 - pose.y);
+    let ahead = dx * dir.0 + dy * dir.1;
+    let lateral = (dy * dir.0 - dx * dir.1).abs();
+    (ahead > 0.0 && lateral < include).then(|| ahead - (reach * reach - lateral.min(reach).powi(2)).sqrt())
+}
+
+/// Distance (m) from `p` to the segment a–b.
+pub fn segment_distance(a: (f64, f64), b: (f64, f64), p: (f64, f64)) -> f64 {
+    let (ux, uy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = ux * ux + uy * uy;
+    let t = if len2 > 0.0 { (((p.0 - a.0) * ux + (p.1 - a.1) * uy) / len2).clamp(0.0, 1.0) } else { 0.0 };
+    (a.0 + t * ux - p.0).hypot(a.1 + t * uy - p.1)
+}
+
+/// Points on a uniform grid: which lie within a radius of a point, in index order, looking
+/// only at the grid cells the disc covers.
+#[derive(Clone, Debug)]
+pub struct PointGrid {
+    points: Vec<(f64, f64)>,
+    cell: f64,
+    origin: (f64, f64),
+    cols: usize,
+    rows: usize,
+    /// CSR over cells: the points of cell c are `items[start[c]..start[c + 1]]`, ascending.
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl PointGrid {
+    /// `cell`: the grid's cell size (m). Non-finite points are kept out of every cell (they are
+    /// never within any radius).
+    pub fn new(points: &[(f64, f64)], cell: f64) -> Self {
+        let finite = || points.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+        let (mut lo, mut hi) = ((f64::INFINITY, f64::INFINITY), (f64::NEG_INFINITY, f64::NEG_INFINITY));
+        for p in finite() {
+            lo = (lo.0.min(p.0), lo.1.min(p.1));
+            hi = (hi.0.max(p.0), hi.1.max(p.1));
+        }
+        if lo.0 > hi.0 {
+            lo = (0.0, 0.0);
+            hi = (0.0, 0.0);
+        }
+        // At most ~4 cells per point: a sparse fleet on a huge floor does not allocate the floor.
+        let mut cell = cell.max(1e-3);
+        let budget = 4 * points.len().max(1) + 16;
+        while (((hi.0 - lo.0) / cell) as usize + 1) * (((hi.1 - lo.1) / cell) as usize + 1) > budget {
+            cell *= 2.0;
+        }
+        let cols = ((hi.0 - lo.0) / cell) as usize + 1;
+        let rows = ((hi.1 - lo.1) / cell) as usize + 1;
+        let mut grid =
+            PointGrid { points: points.to_vec(), cell, origin: lo, cols, rows, start: vec![], items: vec![] };
+        let mut count = vec![0u32; cols * rows + 1];
+        let cells: Vec<Option<usize>> = points.iter().map(|&p| grid.cell_of(p)).collect();
+        for c in cells.iter().flatten() {
+            count[c + 1] += 1;
+        }
+        for c in 0..cols * rows {
+            count[c + 1] += count[c];
+        }
+        let mut fill = count.clone();
+        let mut items = vec![0u32; count[cols * rows] as usize];
+        for (i, c) in cells.iter().enumerate() {
+            if let Some(c) = *c {
+                items[fill[c] as usize] = i as u32;
+                fill[c] += 1;
+            }
+        }
+        grid.start = count;
+        grid.items = items;
+        grid
+    }
+
+    fn cell_of(&self, p: (f64, f64)) -> Option<usize> {
+        if !(p.0.is_finite() && p.1.is_finite()) {
+            return None;
+        }
+        let c = (((p.0 - self.origin.0) / self.cell) as usize).min(self.cols - 1);
+        let r = (((p.1 - self.origin.1) / self.cell) as usize).min(self.rows - 1);
+        Some(r * self.cols + c)
+    }
+
+    /// Indices of the points within `radius` of `at` (distance ≤ radius), ascending.
+    pub fn within(&self, at: (f64, f64), radius: f64) -> Vec<usize> {
+        let mut out = Vec::new();
+        if !(radius >= 0.0) || !(at.0.is_finite() && at.1.is_finite()) {
+            return out;
+        }
+        let span = |v: f64, o: f64, n: usize| -> Option<(usize, usize)> {
+            let a = ((v - radius - o) / self.cell).floor();
+            let b = ((v + radius - o) / self.cell).floor();
+            if b < 0.0 || a > (n - 1) as f64 {
+                return None;
+            }
+            Some((a.max(0.0) as usize, (b as usize).min(n - 1)))
+        };
+        let (Some((c0, c1)), Some((r0, r1))) =
+            (span(at.0, self.origin.0, self.cols), span(at.1, self.origin.1, self.rows))
+        else {
+            return out;
+        };
+        let r2 = radius * radius;
+        for r in r0..=r1 {
+            let (a, b) = (self.start[r * self.cols + c0] as usize, self.start[r * self.cols + c1 + 1] as usize);
+            for &i in &self.items[a..b] {
+                let p = self.points[i as usize];
+                if (p.0 - at.0).powi(2) + (p.1 - at.1).powi(2) <= r2 {
+                    out.push(i as usize);
+                }
+            }
+        }
+        out.sort_unstable();
+        out
+    }
+}
+
+/// The team at one instant (poses, forward speeds, footprint radii) with a spatial index of
+/// the robots' centres: the per-robot traffic queries look at nearby robots only, with the same
+/// answers as looking at all of them.
+pub struct Traffic {
+    pub poses: Vec<Pose2>,
+    pub speeds: Vec<f64>,
+    pub radii: Vec<f64>,
+    grid: PointGrid,
+    max_radius: f64,
+    max_speed: f64,
+}
+
+impl Traffic {
+    pub fn new(poses: Vec<Pose2>, speeds: Vec<f64>, radii: Vec<f64>) -> Self {
+        let centres: Vec<(f64, f64)> = poses.iter().map(|p| (p.x, p.y)).collect();
+        let max_radius = radii.iter().copied().fold(0.0, f64::max);
+        let max_speed = speeds.iter().map(|s| s.abs()).fold(0.0, f64::max);
+        // Cells about the size of the widest query around a robot's footprint.
+        let grid = PointGrid::new(&centres, (4.0 * max_radius).max(2.0));
+        Traffic { poses, speeds, radii, grid, max_radius, max_speed }
+    }
+
+    pub fn len(&self) -> usize {
+        self.poses.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.poses.is_empty()
+    }
+
+    /// Whether map point `p` lies on a robot other than `robot` (within its footprint circle
+    /// plus [`TEAMMATE_MARGIN`]): a return there is a teammate, not a shelf.
+    pub fn on_teammate(&self, robot: usize, p: (f64, f64)) -> bool {
+        self.grid.within(p, self.max_radius + TEAMMATE_MARGIN).into_iter().any(|j| {
+            let q = &self.poses[j];
+            let r = self.radii[j] + TEAMMATE_MARGIN;
+            j != robot && (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
+        })
+    }
+
+    /// Free distance (m) along robot `i`'s heading before its footprint would touch another
+    /// robot in its path, and that robot; only robots that can limit a speed of `v` with
+    /// deceleration `decel` (m/s²) to a stop [`STOP_GAP`] short of them are looked at, so a
+    /// larger result than the true one (∞ instead of a far robot) never binds `v`.
+    pub fn free_ahead(&self, i: usize, v: f64, decel: f64) -> (f64, Option<usize>) {
+        let p = self.poses[i];
+        let (c, s) = (p.yaw.cos(), p.yaw.sin());
+        let reach_max = self.radii[i] + self.max_radius;
+        // free ≥ distance − reach − PASS_MARGIN, and free ≥ STOP_GAP + v²/decel cannot bind.
+        let horizon =
+            if decel > 0.0 { reach_max + PASS_MARGIN + STOP_GAP + v * v / decel + QUERY_SLACK } else { f64::INFINITY };
+        let candidates: Box<dyn Iterator<Item = usize>> = if horizon.is_finite() {
+            Box::new(self.grid.within((p.x, p.y), horizon).into_iter())
+        } else {
+            Box::new(0..self.len())
+        };
+        let mut free = (f64::INFINITY, None);
+        for j in candidates {
+            if j == i {
+                continue;
+            }
+            let q = &self.poses[j];
+            let reach = self.radii[i] + self.radii[j];
+            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PASS_MARGIN) {
+                if d < free.0 {
+                    free = (d, Some(j));
+                }
+            }
+        }
+        free
+    }
+
+    /// A moving lower-id robot that, both moving straight on (robot `i` at speed `v`, the
+    /// others at their current speeds), would come within [`PATH_MARGIN`] of robot `i`'s
+    /// footprint in the next [`CROSSING_HORIZON`] seconds while closing in.
+    pub fn crossing(&self, i: usize, v: f64) -> Option<usize> {
+        let p = self.poses[i];
+        // Closest approach ≥ distance − relative speed · horizon.
+        let horizon =
+            self.radii[i] + self.max_radius + PATH_MARGIN + (v.abs() + self.max_speed) * CROSSING_HORIZON + QUERY_SLACK;
+        self.grid.within((p.x, p.y), horizon).into_iter().take_while(|&j| j < i).find(|&j| self.crossing_pair(i, j, v))
+    }
+
+    /// Whether robot `j` is crossing traffic for robot `i` moving at `v` (see [`Self::crossing`]).
+    fn crossing_pair(&self, i: usize, j: usize, v: f64) -> bool {
+        // Standing robots are kept clear of by the path rule (`free_ahead`).
+        if self.speeds[j].abs() < 0.05 {
+            return false;
+        }
+        let (p, q) = (self.poses[i], self.poses[j]);
+        let vi = (v * p.yaw.cos(), v * p.yaw.sin());
+        let r = (q.x - p.x, q.y - p.y);
+        let u = (self.speeds[j] * q.yaw.cos() - vi.0, self.speeds[j] * q.yaw.sin() - vi.1);
+        let (ru, uu) = (r.0 * u.0 + r.1 * u.1, u.0 * u.0 + u.1 * u.1);
+        if ru >= 0.0 || uu < 1e-9 {
+            return false;
+        }
+        let t = (-ru / uu).min(CROSSING_HORIZON);
+        let closest = ((r.0 + u.0 * t).powi(2) + (r.1 + u.1 * t).powi(2)).sqrt();
+        closest < self.radii[i] + self.radii[j] + PATH_MARGIN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn safety_field_sees_returns_in_the_path_only() {
+        let pose = Pose2::new(0.0, 0.0, 0.0);
+        // A return 2 m straight ahead: the 0.4 m disc (+5 cm) touches it after 1.55 m.
+        assert!((corridor_free(&pose, 0.4, &[(2.0, 0.0)]) - 1.55).abs() < 1e-12);
+        // Off to the side (beyond the disc), behind, or nothing at all: no limit.
+        assert_eq!(corridor_free(&pose, 0.4, &[(2.0, 0.5), (-1.0, 0.0)]), f64::INFINITY);
+        // Grazing at 0.3 m lateral offset: touch distance √(0.45² − 0.3²) before it.
+        let d = corridor_free(&pose, 0.4, &[(2.0, -0.3)]);
+        assert!((d - (2.0 - (0.45f64 * 0.45 - 0.09).sqrt())).abs() < 1e-12, "{d}");
+        // Heading north: the same return is now to the side.
+        assert_eq!(
+            corridor_free(&Pose2::new(0.0, 0.0, std::f64::consts::FRAC_PI_2), 0.4, &[(2.0, 0.0)]),
+            f64::INFINITY
+        );
+    }
+
+    #[test]
+    fn point_grid_finds_exactly_the_points_within_the_radius() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let pts: Vec<(f64, f64)> =
+            (0..400).map(|_| (rng.random_range(-50.0..150.0), rng.random_range(0.0..80.0))).collect();
+        for cell in [0.5, 2.0, 7.0, 500.0] {
+            let g = PointGrid::new(&pts, cell);
+            for _ in 0..200 {
+                let at = (rng.random_range(-80.0..180.0), rng.random_range(-30.0..110.0));
+                let r = rng.random_range(0.0..30.0);
+                let brute: Vec<usize> = (0..pts.len())
+                    .filter(|&i| (pts[i].0 - at.0).powi(2) + (pts[i].1 - at.1).powi(2) <= r * r)
+                    .collect();
+                assert_eq!(g.within(at, r), brute, "cell {cell}, at {at:?}, r {r}");
+            }
+        }
+        assert!(PointGrid::new(&[], 2.0).within((0.0, 0.0), 10.0).is_empty());
+        let g = PointGrid::new(&[(f64::NAN, 0.0), (1.0, 1.0)], 2.0);
+        assert_eq!(g.within((1.0, 1.0), 0.5), vec![1]);
+    }
+
+    /// The indexed queries equal the all-pairs ones on random crowds, whenever the all-pairs
+    /// answer could change what the robot does.
+    #[test]
+    fn indexed_traffic_queries_equal_all_pairs() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for trial in 0..30 {
+            let n = 2 + trial * 7;
+            let side = 5.0 + trial as f64 * 2.0;
+            let poses: Vec<Pose2> = (0..n)
+                .map(|_| {
+                    Pose2::new(rng.random_range(0.0..side), rng.random_range(0.0..side), rng.random_range(-3.2..3.2))
+                })
+                .collect();
+            let speeds: Vec<f64> = (0..n).map(|_| rng.random_range(-0.2..1.5)).collect();
+            let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.2..0.5)).collect();
+            let t = Traffic::new(poses.clone(), speeds.clone(), radii.clone());
+            for i in 0..n {
+                let v = rng.random_range(0.0..1.5);
+                let decel = 1.0;
+                // All pairs, as the rules were first written.
+                let mut free = (f64::INFINITY, None);
+                for j in (0..n).filter(|&j| j != i) {
+                    let reach = radii[i] + radii[j];
+                    let dir = (poses[i].yaw.cos(), poses[i].yaw.sin());
+                    if let Some(d) = free_along(&poses[i], dir, (poses[j].x, poses[j].y), reach, reach + PASS_MARGIN) {
+                        if d < free.0 {
+                            free = (d, Some(j));
+                        }
+                    }
+                }
+                let (f, by) = t.free_ahead(i, v, decel);
+                let limit = |f: f64| (decel * (f - STOP_GAP).max(0.0)).sqrt();
+                assert_eq!(v.min(limit(f)), v.min(limit(free.0)), "trial {trial} robot {i}");
+                if limit(free.0) < 0.05 {
+                    assert_eq!(by, free.1);
+                }
+                let brute = (0..i).find(|&j| t.crossing_pair(i, j, v));
+                assert_eq!(t.crossing(i, v), brute, "trial {trial} robot {i}");
+                let p = (rng.random_range(0.0..side), rng.random_range(0.0..side));
+                let on = (0..n).any(|j| {
+                    let r = radii[j] + TEAMMATE_MARGIN;
+                    j != i && (p.0 - poses[j].x).powi(2) + (p.1 - poses[j].y).powi(2) <= r * r
+                });
+                assert_eq!(t.on_teammate(i, p), on);
+            }
+        }
+    }
+}
