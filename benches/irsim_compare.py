@@ -527,10 +527,10 @@ def run_orion(args, counts: list[int]) -> tuple[dict[int, dict], str, list[str]]
     text_cols = {"lidar", "arrived", "static/robot"}
     for line in lines:
         cols = line.split()
-        if cols[:2] == ["robots", "lidar"]:
+        if cols[:1] == ["robots"] and "lidar" in cols:
             header = cols
         elif header and len(cols) == len(header) and cols[0].isdigit():
-            row = {k: (v if k in text_cols else float(v)) for k, v in zip(header, cols)}
+            row = {k: (v if k in text_cols else float(v) if v != "-" else math.nan) for k, v in zip(header, cols)}
             if row["lidar"] != "binned":
                 continue
             # A run too short for the thread clock reads 0 CPU s and an infinite RTF: no number.

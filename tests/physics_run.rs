@@ -121,3 +121,27 @@ fn ten_robots_share_the_aisles_without_contact() {
     assert!(r.success, "{:?}", r.robots.iter().map(|b| (b.name.clone(), b.success)).collect::<Vec<_>>());
     assert!(r.contacts.is_empty(), "{:?}", r.contacts);
 }
+
+/// Sweeps and scan conversion run in parallel over robots: a ten-robot run gives the same
+/// result, bit for bit, on pools of one, two and three threads.
+#[test]
+fn physics_runs_are_identical_at_any_thread_count() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
+    let once = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut loaded = Scenario::load_all(&path).unwrap();
+            loaded.scenario.time_limit = 12.0;
+            let mut ep = PhysicsEpisode::new(loaded).unwrap();
+            let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
+            (serde_json::to_string(&r).unwrap(), ep.mapped_scans, ep.belief.maps.current.data.clone())
+        })
+    };
+    let one = once(1);
+    assert!(one.1 > 100, "the robots mapped their scans ({})", one.1);
+    for threads in [2, 3] {
+        let other = once(threads);
+        assert_eq!(one.0, other.0, "result on {threads} threads");
+        assert!(one.1 == other.1 && one.2 == other.2, "map on {threads} threads");
+    }
+}

@@ -1,4 +1,15 @@
 use crate::graph::{node_coords, CombinedGraph, NodeKey};
+use rustc_hash::{FxHashMap, FxHashSet};
+
+/// Nodes nearest to a taken request that are tried instead (the reference's 25).
+const CANDIDATES: usize = 25;
+
+/// A location as a hash key with `==`'s meaning: 0 and −0 are one key, NaN (equal to nothing)
+/// has none.
+fn key(p: Request) -> Option<[u64; 2]> {
+    let norm = |v: f64| if v == 0.0 { 0u64 } else { v.to_bits() };
+    (!p.0.is_nan() && !p.1.is_nan()).then(|| [norm(p.0), norm(p.1)])
+}
 
 /// Plan-level conflict rules. `reference()` reproduces the reference (vertex conflicts only;
 /// finished agents do not block their node); `default()` also forbids swaps and lets finished
@@ -42,32 +53,47 @@ pub fn resolve(
     seq.sort_by(|&a, &b| dist[a].total_cmp(&dist[b]));
     let mut out = requests.to_vec();
     let mut changed = 0;
-    for (j, &id) in seq.iter().enumerate() {
-        let solved: Vec<usize> = seq[..j].to_vec();
+    // The solved agents' (final) requests, and the solved agents by the node they stand on:
+    // "taken" is then two lookups instead of a pass over every solved agent.
+    let mut claimed: FxHashSet<[u64; 2]> = FxHashSet::default();
+    let mut standing: FxHashMap<[u64; 2], Vec<usize>> = FxHashMap::default();
+    for &id in &seq {
         let here = node_coords(positions[id]);
-        let bad = |p: Request| {
-            solved.iter().any(|&s| {
-                out[s] == p || (rules.avoid_swaps && p == node_coords(positions[s]) && out[s] == here && s != id)
+        let bad = |p: Request, out: &[Request]| {
+            key(p).is_some_and(|k| {
+                claimed.contains(&k)
+                    || (rules.avoid_swaps && standing.get(&k).is_some_and(|v| v.iter().any(|&s| out[s] == here)))
             })
         };
-        if !bad(out[id]) {
-            continue;
+        if bad(out[id], &out) {
+            changed += 1;
+            let want = out[id];
+            let mut cands: Vec<(f64, usize, NodeKey)> = order
+                .iter()
+                .enumerate()
+                .map(|(i, &k)| {
+                    let (x, y) = node_coords(k);
+                    ((x - want.0).powi(2) + (y - want.1).powi(2), i, k)
+                })
+                .collect();
+            // The 25 nearest (ties by order), nearest first: the first 25 of the sorted list.
+            let by = |a: &(f64, usize, NodeKey), b: &(f64, usize, NodeKey)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+            if cands.len() > CANDIDATES {
+                cands.select_nth_unstable_by(CANDIDATES, by);
+                cands.truncate(CANDIDATES);
+            }
+            cands.sort_by(by);
+            let nbrs = graph.neighbors(positions[id]).unwrap_or(&[]);
+            let pick = cands.iter().map(|c| c.2).find(|k| nbrs.contains(k) && !bad(node_coords(*k), &out));
+            // No candidate: the reference would spin forever; the agent waits on its node.
+            out[id] = pick.map(node_coords).unwrap_or(here);
         }
-        changed += 1;
-        let want = out[id];
-        let mut cands: Vec<(f64, usize, NodeKey)> = order
-            .iter()
-            .enumerate()
-            .map(|(i, &k)| {
-                let (x, y) = node_coords(k);
-                ((x - want.0).powi(2) + (y - want.1).powi(2), i, k)
-            })
-            .collect();
-        cands.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        let nbrs = graph.neighbors(positions[id]).unwrap_or(&[]);
-        let pick = cands.iter().take(25).map(|c| c.2).find(|k| nbrs.contains(k) && !bad(node_coords(*k)));
-        // No candidate: the reference would spin forever; the agent waits on its node.
-        out[id] = pick.map(node_coords).unwrap_or(here);
+        if let Some(k) = key(out[id]) {
+            claimed.insert(k);
+        }
+        if let Some(k) = key(here) {
+            standing.entry(k).or_default().push(id);
+        }
     }
     (out, changed)
 }

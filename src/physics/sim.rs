@@ -92,6 +92,9 @@ pub struct PhysicsSim {
     queries_fresh: bool,
     /// The fixed colliders on a grid, for per-sweep LiDAR scenes.
     statics: super::StaticIndex,
+    /// The robots' collider box centres on a grid, the largest half-diagonal of their boxes,
+    /// and the step they were taken at (rebuilt by [`Self::sync_queries`]).
+    robot_grid: Option<(crate::world::PointGrid, f64, u64)>,
 }
 
 impl PhysicsSim {
@@ -112,6 +115,7 @@ impl PhysicsSim {
         let statics = super::StaticIndex::new(&rapier.colliders, 4.0);
         PhysicsSim {
             statics,
+            robot_grid: None,
             rapier,
             config,
             robots: Vec::new(),
@@ -236,6 +240,13 @@ impl PhysicsSim {
             self.rapier.detect_collisions(&(), &());
             self.queries_fresh = true;
         }
+        if self.robot_grid.as_ref().is_none_or(|g| g.2 != self.steps || g.0.len() != self.robots.len()) {
+            let boxes: Vec<[f64; 4]> =
+                self.robots.iter().map(|r| super::box_of(&self.rapier.colliders[r.collider].compute_aabb())).collect();
+            let centres: Vec<(f64, f64)> = boxes.iter().map(|b| ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0)).collect();
+            let half = boxes.iter().map(|b| 0.5 * (b[2] - b[0]).hypot(b[3] - b[1])).fold(0.0, f64::max);
+            self.robot_grid = Some((crate::world::PointGrid::new(&centres, (4.0 * half).max(2.0)), half, self.steps));
+        }
     }
 
     /// A scene query that sees everything but `robot` itself. Call [`Self::sync_queries`]
@@ -254,11 +265,27 @@ impl PhysicsSim {
         &self.statics
     }
 
-    /// The colliders of every robot but `robot`, at their current poses.
-    pub fn other_robot_colliders(&self, robot: RobotHandle) -> impl Iterator<Item = &rapier2d::prelude::Collider> + '_ {
+    /// The colliders of every robot but `robot` whose box may come within `radius` of
+    /// `center` (a superset), at their current poses: through the robot grid when it is
+    /// current ([`Self::sync_queries`] since the last step), else all of them.
+    pub fn other_robot_colliders(
+        &self,
+        robot: RobotHandle,
+        center: (f64, f64),
+        radius: f64,
+    ) -> impl Iterator<Item = &rapier2d::prelude::Collider> + '_ {
         let me = self.robots[robot.0].collider;
         let colliders = &self.rapier.colliders;
-        self.robots.iter().filter(move |r| r.collider != me).map(move |r| &colliders[r.collider])
+        let near: Vec<usize> = match &self.robot_grid {
+            Some((grid, half, step)) if *step == self.steps && grid.len() == self.robots.len() => {
+                grid.within(center, radius + half + 1e-3)
+            }
+            _ => (0..self.robots.len()).collect(),
+        };
+        near.into_iter()
+            .map(move |i| &self.robots[i])
+            .filter(move |r| r.collider != me)
+            .map(move |r| &colliders[r.collider])
     }
 
     /// Advances by one step of `config.dt`.

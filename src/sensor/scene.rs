@@ -76,7 +76,8 @@ impl<'a> BinnedScene<'a> {
         bins: usize,
     ) -> Self {
         let colliders = sim.colliders();
-        Self::build_indexed(sim.static_index(), colliders, sim.other_robot_colliders(robot), center, pad, range, bins)
+        let others = sim.other_robot_colliders(robot, center, range + pad + 1e-3);
+        Self::build_indexed(sim.static_index(), colliders, others, center, pad, range, bins)
     }
 
     /// The scene from a [`StaticIndex`] of the fixed colliders (their boxes computed once) plus
