@@ -230,23 +230,33 @@ fn observe_writes_the_fixture_format() {
 #[test]
 fn bench_loop_runs_a_scenario_and_reports_the_split() {
     let out = bin()
-        .args(["bench", "loop", "--robots", "3,4", "--seconds", "3", "--scenario"])
+        .args(["bench", "loop", "--robots", "3,4", "--seconds", "3", "--threads", "1,2", "--scenario"])
         .arg(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_3robots.toml"))
         .output()
         .unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success(), "{text}{}", String::from_utf8_lossy(&out.stderr));
-    // One row for the scenario as written, one for 4 generated robots; both ran 3 s.
-    let rows: Vec<&str> =
-        text.lines().filter(|l| l.trim_start().starts_with('3') || l.trim_start().starts_with('4')).collect();
-    assert_eq!(rows.len(), 2, "{text}");
-    for r in rows {
-        let cols: Vec<&str> = r.split_whitespace().collect();
-        assert_eq!(cols[1], "binned");
-        assert_eq!(cols[2], "3.0", "{r}");
+    // One row for the scenario as written, one for 4 generated robots, each on 1 and 2
+    // threads; all ran 3 s, and the thread count changes nothing but the times.
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .filter(|l| l.trim_start().starts_with('3') || l.trim_start().starts_with('4'))
+        .map(|r| r.split_whitespace().collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{text}");
+    for (r, threads) in rows.iter().zip(["1", "2", "1", "2"]) {
+        assert_eq!(r[1], threads, "{r:?}");
+        assert_eq!(r[2], "binned", "{r:?}");
+        assert_eq!(r[3], "3.0", "{r:?}");
     }
-    let e = bin().args(["bench", "loop", "--scenario", "nope.toml"]).output().unwrap();
-    assert_eq!(e.status.code(), Some(2));
+    // rounds, arrived, contacts and give-ways (columns 15..19) agree across thread counts.
+    for pair in rows.chunks(2) {
+        assert_eq!(pair[0][15..19], pair[1][15..19], "{text}");
+    }
+    for bad in [["bench", "loop", "--scenario", "nope.toml"], ["bench", "loop", "--threads", "0"]] {
+        let e = bin().args(bad).output().unwrap();
+        assert_eq!(e.status.code(), Some(2), "{bad:?}");
+    }
 }
 
 #[test]

@@ -37,8 +37,8 @@ pub struct LoopArgs {
     /// Thread counts, comma-separated: each count runs on a pool of that many threads (sweeps
     /// and scan conversion in parallel over robots; results identical at any count). With one
     /// thread RTF is over the bench thread's CPU time, with more over the process's.
-    #[arg(long, value_delimiter = ',', default_value = "1")]
-    pub threads: Vec<usize>,
+    #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Vec<u16>,
 }
 
 struct Measured {
@@ -209,7 +209,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
     );
     for &n in &args.robots {
         let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
-        for (&pipeline, &threads) in variants.iter().flat_map(|p| args.threads.iter().map(move |t| (p, t))) {
+        for (&pipeline, threads) in variants.iter().flat_map(|p| args.threads.iter().map(move |&t| (p, t as usize))) {
             let m = measure(scenario_with(&base, n, args.seed, args.world.is_some()), args.seconds, pipeline, threads)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
