@@ -17,8 +17,8 @@ fn run_with(seed: u64, secs: f64, exact: bool) -> (String, PhysicsEpisode) {
     loaded.scenario.seed = seed;
     let mut ep = PhysicsEpisode::new(loaded).unwrap();
     if exact {
-        for l in &mut ep.lidars {
-            l.noise = orion_sim::sensor::LidarNoise::none();
+        for r in &mut ep.robots {
+            r.lidar.noise = orion_sim::sensor::LidarNoise::none();
         }
     }
     let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();

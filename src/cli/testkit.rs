@@ -96,8 +96,8 @@ fn physics_run(dir: &Path, scenario: &Path, seconds: f64) -> anyhow::Result<()> 
             }
         }
         let t = v.run.sim.time();
-        if (t * 50.0).round() as u64 % 50 == 0 && v.run.handles.len() > 1 {
-            let p = v.run.sim.pose(v.run.handles[1]);
+        if (t * 50.0).round() as u64 % 50 == 0 && v.run.n_robots() > 1 {
+            let p = v.run.sim.pose(v.run.robots[1].handle);
             poses.push(serde_json::json!({"t_ns": secs_to_ns(t), "x": p.x, "y": p.y, "yaw": p.yaw}));
         }
         Ok(())

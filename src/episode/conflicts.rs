@@ -1,4 +1,4 @@
-use crate::graph::{node_coords, CombinedGraph, NodeKey};
+use crate::graph::{key_of_coords, node_coords, CombinedGraph, NodeKey};
 use rustc_hash::{FxHashMap, FxHashSet};
 
 /// Nodes nearest to a taken request that are tried instead (the reference's 25).
@@ -96,4 +96,29 @@ pub fn resolve(
         }
     }
     (out, changed)
+}
+
+/// The outcome of one decision round's conflict resolution.
+pub struct Resolved {
+    /// The granted locations (a node's coordinates, or the raw point a finished agent asked for).
+    pub at: Vec<Request>,
+    /// The node each agent commits to: the granted node, or its own for a raw point.
+    pub nodes: Vec<NodeKey>,
+    /// How many agents had to be moved off their request.
+    pub changed: usize,
+}
+
+/// One decision round's request → resolve step, shared by both modes: every agent's request
+/// (`requests[i]`, resolved in order of `dist`) against the others' on the combined graph.
+pub fn resolve_to_nodes(
+    graph: &CombinedGraph,
+    positions: &[NodeKey],
+    requests: &[Request],
+    dist: &[f64],
+    rules: ConflictRules,
+) -> Resolved {
+    let order = graph.ordered();
+    let (at, changed) = resolve(graph, &order, positions, requests, dist, rules);
+    let nodes = at.iter().zip(positions).map(|(r, &here)| key_of_coords(r.0, r.1).unwrap_or(here)).collect();
+    Resolved { at, nodes, changed }
 }

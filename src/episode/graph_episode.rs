@@ -1,5 +1,5 @@
 use super::belief::{approximate_target, TeamBelief};
-use super::conflicts::{resolve, ConflictRules, Request};
+use super::conflicts::{resolve_to_nodes, ConflictRules, Request};
 use crate::error::{InputError, InputResult};
 use crate::graph::{key_of_coords, los_clear, node_cell, node_coords, Blocks, GtGraph, NodeKey};
 use crate::map::OrionPair;
@@ -364,9 +364,9 @@ impl GraphEpisode {
             }
         }
 
-        let order = self.belief.combined.ordered();
-        let (resolved, changed) =
-            resolve(&self.belief.combined, &order, &self.positions, &requests, &dists, self.config.conflicts);
+        let resolved =
+            resolve_to_nodes(&self.belief.combined, &self.positions, &requests, &dists, self.config.conflicts);
+        let changed = resolved.changed;
         if changed > 0 {
             self.conflicts_resolved += 1;
         }
@@ -387,7 +387,7 @@ impl GraphEpisode {
                 continue;
             }
             executed.push(a);
-            let next = key_of_coords(resolved[a].0, resolved[a].1).unwrap_or(self.positions[a]);
+            let next = resolved.nodes[a];
             self.travel[a] += dist(node_coords(self.positions[a]), node_coords(next));
             self.move_agent(a, next);
             if !self.reached[a] {
@@ -423,7 +423,7 @@ impl GraphEpisode {
             positions: positions_before,
             kinds,
             requested: requests.iter().map(|p| [p.0, p.1]).collect(),
-            resolved: resolved.iter().map(|p| [p.0, p.1]).collect(),
+            resolved: resolved.at.iter().map(|p| [p.0, p.1]).collect(),
             execution_order: executed,
             logp,
             termination_logit: term,

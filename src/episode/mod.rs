@@ -8,6 +8,6 @@ mod graph_episode;
 mod physics_episode;
 
 pub use belief::{approximate_target, collaboration_lists, TeamBelief};
-pub use conflicts::{resolve, ConflictRules, Request};
+pub use conflicts::{resolve, resolve_to_nodes, ConflictRules, Request, Resolved};
 pub use graph_episode::{DecisionKind, EpisodeConfig, EpisodeResult, GraphEpisode, StepRecord};
 pub use physics_episode::{ContactRecord, PhysicsEpisode, PhysicsResult, RobotResult, StepProfile, StepView};

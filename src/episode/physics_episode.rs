@@ -1,11 +1,11 @@
 use super::belief::{approximate_target, TeamBelief};
-use super::conflicts::{resolve, ConflictRules, Request};
+use super::conflicts::{resolve_to_nodes, ConflictRules, Request};
 use crate::control::traffic::{
     corridor_free, segment_distance, Traffic, GIVE_WAY_AFTER, GIVE_WAY_HOLD, PATH_MARGIN, SAFETY_RANGE, STOP_GAP,
 };
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::error::{InputError, InputResult};
-use crate::graph::{key_of_coords, node_cell, node_coords, segment_clear, Blocks, GtGraph, NodeKey};
+use crate::graph::{node_cell, node_coords, segment_clear, Blocks, GtGraph, NodeKey};
 use crate::map::codes;
 use crate::mapping::{near_returns, scan_beams, EvidenceParams, ScanMapper, TeamMaps};
 use crate::observe::Observation;
@@ -131,36 +131,10 @@ pub struct StepView<'a> {
 pub struct PhysicsEpisode {
     pub scenario: LoadedScenario,
     pub sim: PhysicsSim,
-    pub handles: Vec<RobotHandle>,
-    pub lidars: Vec<LidarUnit>,
-    trackers: Vec<WaypointTracker>,
+    /// Per robot, in scenario order.
+    pub robots: Vec<RobotState>,
     pub belief: TeamBelief,
     mapper: ScanMapper,
-    /// The lattice node each robot stands on (for the graph pipeline).
-    pub nodes: Vec<NodeKey>,
-    pub waypoints: Vec<(f64, f64)>,
-    waypoint_nodes: Vec<NodeKey>,
-    /// The waypoints after the current one on a robot's last stretch to its target, when no
-    /// straight line reaches the target from its node (see [`crate::graph::grid_path`]).
-    approach: Vec<std::collections::VecDeque<(f64, f64)>>,
-    decided_at: Vec<f64>,
-    /// Per robot: the returns of its latest scan within [`SAFETY_RANGE`] (map frame).
-    near_returns: Vec<Vec<(f64, f64)>>,
-    /// Per robot: pose and time of its last scan that went into the map.
-    mapped: Vec<(Pose2, f64)>,
-    /// Per robot: since when, and by whom, it has been held up (see [`GIVE_WAY_AFTER`]).
-    held: Vec<Option<(f64, usize)>>,
-    /// Per robot: no planner decision before this time (it is giving way).
-    hold_until: Vec<f64>,
-    pub target_pos: Vec<(f64, f64)>,
-    pub done: Vec<bool>,
-    arrival: Vec<Option<f64>>,
-    odometry: Vec<f64>,
-    last_pose: Vec<Pose2>,
-    decisions: Vec<usize>,
-    /// The option each robot carries between decisions (ORION).
-    prev_option: Vec<u8>,
-    radii: Vec<f64>,
     conflicts: ConflictRules,
     /// Number of planner consultations (team decision rounds).
     pub rounds: usize,
@@ -173,14 +147,49 @@ pub struct PhysicsEpisode {
     /// (same ranges; the benchmark's baseline).
     pipeline_lidar: bool,
     contacts: Vec<ContactRecord>,
-    /// Per robot: why it gave up (`allow_unreachable` only), since when its target has been
-    /// proved unreachable, and where (with which waypoint) it has stood still since when.
-    given_up: Vec<Option<&'static str>>,
-    unreachable_since: Vec<Option<f64>>,
-    stall: Vec<(f64, (f64, f64), (f64, f64))>,
     next_reach_check: f64,
-    /// Per robot: the radius of the largest disc inside its footprint (m).
-    inscribed: Vec<f64>,
+}
+
+/// What a physics run keeps per robot.
+pub struct RobotState {
+    pub handle: RobotHandle,
+    pub lidar: LidarUnit,
+    tracker: WaypointTracker,
+    /// The lattice node the robot stands on (for the graph pipeline).
+    pub node: NodeKey,
+    /// Where the robot is heading now, and the node that stands for it.
+    pub waypoint: (f64, f64),
+    waypoint_node: NodeKey,
+    /// The waypoints after the current one on the last stretch to the target, when no
+    /// straight line reaches the target from its node (see [`crate::graph::grid_path`]).
+    approach: std::collections::VecDeque<(f64, f64)>,
+    decided_at: f64,
+    /// The returns of its latest scan within [`SAFETY_RANGE`] (map frame).
+    near_returns: Vec<(f64, f64)>,
+    /// Pose and time of its last scan that went into the map.
+    mapped: (Pose2, f64),
+    /// Since when, and by whom, it has been held up (see [`GIVE_WAY_AFTER`]).
+    held: Option<(f64, usize)>,
+    /// No planner decision before this time (it is giving way).
+    hold_until: f64,
+    /// The raw target point.
+    pub target: (f64, f64),
+    pub done: bool,
+    arrival: Option<f64>,
+    odometry: f64,
+    last_pose: Pose2,
+    decisions: usize,
+    /// The option it carries between decisions (ORION).
+    prev_option: u8,
+    /// Bounding radius of the footprint (m).
+    radius: f64,
+    /// Radius of the largest disc inside the footprint (m).
+    inscribed: f64,
+    /// Why it gave up (`allow_unreachable` only), since when its target has been proved
+    /// unreachable, and where (with which waypoint) it has stood still since when.
+    given_up: Option<&'static str>,
+    unreachable_since: Option<f64>,
+    stall: (f64, (f64, f64), (f64, f64)),
 }
 
 /// The node a robot heads for to reach the raw target `t` (placement, so it may read the
@@ -284,50 +293,45 @@ impl PhysicsEpisode {
         }
         belief.set_targets(targets);
         let mut sim = PhysicsSim::new(&scenario.world, sc.physics_config());
-        let mut handles = Vec::new();
-        let mut lidars = Vec::new();
-        let mut trackers = Vec::new();
-        let mut radii = Vec::new();
-        for (i, (r, m)) in sc.robots.iter().zip(&scenario.models).enumerate() {
-            handles.push(sim.add_robot(m, r.start));
-            lidars.push(LidarUnit::new(sc.lidar_config(m), sc.lidar_noise(m), sc.seed, i, 0.0, r.start));
-            trackers.push(WaypointTracker::new(TrackerParams::for_drive(&m.drive, sc.waypoint_tolerance)));
-            radii.push(m.footprint.bounding_radius());
+        let mut robots = Vec::with_capacity(n);
+        for (i, ((r, m), target)) in sc.robots.iter().zip(&scenario.models).zip(target_pos).enumerate() {
+            let p = r.start;
+            robots.push(RobotState {
+                handle: sim.add_robot(m, p),
+                lidar: LidarUnit::new(sc.lidar_config(m), sc.lidar_noise(m), sc.seed, i, 0.0, p),
+                tracker: WaypointTracker::new(TrackerParams::for_drive(&m.drive, sc.waypoint_tolerance)),
+                node: (0, 0),
+                waypoint: (p.x, p.y),
+                waypoint_node: (0, 0),
+                approach: Default::default(),
+                decided_at: f64::NEG_INFINITY,
+                near_returns: Vec::new(),
+                mapped: (p, f64::NEG_INFINITY),
+                held: None,
+                hold_until: f64::NEG_INFINITY,
+                target,
+                done: false,
+                arrival: None,
+                odometry: 0.0,
+                last_pose: p,
+                decisions: 0,
+                prev_option: 0,
+                radius: m.footprint.bounding_radius(),
+                inscribed: match m.footprint {
+                    crate::robot::Footprint::Rect { size_x, size_y, .. } => 0.5 * size_x.min(size_y),
+                    crate::robot::Footprint::Circle { radius, .. } => radius,
+                },
+                given_up: None,
+                unreachable_since: None,
+                stall: (0.0, (p.x, p.y), (p.x, p.y)),
+            });
         }
-        let inscribed: Vec<f64> = scenario
-            .models
-            .iter()
-            .map(|m| match m.footprint {
-                crate::robot::Footprint::Rect { size_x, size_y, .. } => 0.5 * size_x.min(size_y),
-                crate::robot::Footprint::Circle { radius, .. } => radius,
-            })
-            .collect();
         let mapper = ScanMapper::new(&belief.maps, EvidenceParams::default(), inflation);
-        let starts: Vec<Pose2> = sc.robots.iter().map(|r| r.start).collect();
         let mut run = PhysicsEpisode {
             sim,
-            handles,
-            lidars,
-            trackers,
+            robots,
             belief,
             mapper,
-            nodes: vec![(0, 0); n],
-            waypoints: starts.iter().map(|p| (p.x, p.y)).collect(),
-            waypoint_nodes: vec![(0, 0); n],
-            approach: vec![Default::default(); n],
-            decided_at: vec![f64::NEG_INFINITY; n],
-            held: vec![None; n],
-            near_returns: vec![Vec::new(); n],
-            mapped: starts.iter().map(|&p| (p, f64::NEG_INFINITY)).collect(),
-            hold_until: vec![f64::NEG_INFINITY; n],
-            target_pos,
-            done: vec![false; n],
-            arrival: vec![None; n],
-            odometry: vec![0.0; n],
-            last_pose: starts.clone(),
-            decisions: vec![0; n],
-            prev_option: vec![0; n],
-            radii,
             conflicts: ConflictRules::default(),
             rounds: 0,
             give_ways: 0,
@@ -335,15 +339,13 @@ impl PhysicsEpisode {
             profile: None,
             pipeline_lidar: false,
             contacts: Vec::new(),
-            given_up: vec![None; n],
-            unreachable_since: vec![None; n],
-            stall: starts.iter().map(|p| (0.0, (p.x, p.y), (p.x, p.y))).collect(),
             next_reach_check: REACH_CHECK_EVERY,
-            inscribed,
             scenario,
         };
         run.update_nodes();
-        run.waypoint_nodes = run.nodes.clone();
+        for r in &mut run.robots {
+            r.waypoint_node = r.node;
+        }
         Ok(run)
     }
 
@@ -372,15 +374,20 @@ impl PhysicsEpisode {
         }
     }
 
+    /// Every robot's node, in robot order.
+    pub fn nodes(&self) -> Vec<NodeKey> {
+        self.robots.iter().map(|r| r.node).collect()
+    }
+
     pub fn n_robots(&self) -> usize {
-        self.handles.len()
+        self.robots.len()
     }
 
     /// Each robot's node: the nearest lattice node of the combined graph around it, preferring
     /// nodes observed free.
     fn update_nodes(&mut self) {
         for i in 0..self.n_robots() {
-            let p = self.sim.pose(self.handles[i]);
+            let p = self.sim.pose(self.robots[i].handle);
             let base = ((p.x / 4.0).round() as i32, (p.y / 4.0).round() as i32);
             let mut best: Option<(bool, f64, NodeKey)> = None;
             for dx in -1..=1 {
@@ -399,7 +406,7 @@ impl PhysicsEpisode {
                 }
             }
             if let Some((_, _, k)) = best {
-                self.nodes[i] = k;
+                self.robots[i].node = k;
             }
         }
     }
@@ -416,32 +423,32 @@ impl PhysicsEpisode {
         let mut claims: rustc_hash::FxHashMap<NodeKey, usize> = Default::default();
         let mut counted = false;
         for i in 0..self.n_robots() {
-            let Some((since, j)) = self.held[i] else { continue };
-            if t - since < GIVE_WAY_AFTER || t < self.hold_until[i] {
+            let Some((since, j)) = self.robots[i].held else { continue };
+            if t - since < GIVE_WAY_AFTER || t < self.robots[i].hold_until {
                 continue;
             }
-            let mutual = matches!(self.held[j], Some((_, k)) if k == i);
-            let (vj, _) = self.sim.velocity(self.handles[j]);
-            let still = self.done[j] || vj.abs() < 0.05;
+            let mutual = matches!(self.robots[j].held, Some((_, k)) if k == i);
+            let (vj, _) = self.sim.velocity(self.robots[j].handle);
+            let still = self.robots[j].done || vj.abs() < 0.05;
             if !((mutual && i > j) || (!mutual && still)) {
                 continue;
             }
             if !counted {
                 counted = true;
                 for k in 0..self.n_robots() {
-                    *claims.entry(self.nodes[k]).or_insert(0) += 1;
-                    *claims.entry(self.waypoint_nodes[k]).or_insert(0) += 1;
+                    *claims.entry(self.robots[k].node).or_insert(0) += 1;
+                    *claims.entry(self.robots[k].waypoint_node).or_insert(0) += 1;
                 }
             }
             let taken = |k: &NodeKey| {
-                let own = (self.nodes[i] == *k) as usize + (self.waypoint_nodes[i] == *k) as usize;
+                let own = (self.robots[i].node == *k) as usize + (self.robots[i].waypoint_node == *k) as usize;
                 claims.get(k).is_some_and(|&c| c > own)
             };
             let (px, py) = (poses[j].x, poses[j].y);
             let here = (poses[i].x, poses[i].y);
             let away = (here.0 - px, here.1 - py);
             let away_len = away.0.hypot(away.1).max(1e-9);
-            let keep = self.radii[i] + self.radii[j] + PATH_MARGIN;
+            let keep = self.robots[i].radius + self.robots[j].radius + PATH_MARGIN;
             let clearance = self.belief.combined.clearance();
             // Candidates: free neighbour nodes reachable in a straight line that passes the
             // other robot at a distance; the one most directly away from it wins.
@@ -454,7 +461,7 @@ impl PhysicsEpisode {
             let pick = self
                 .belief
                 .combined
-                .neighbors(self.nodes[i])
+                .neighbors(self.robots[i].node)
                 .unwrap_or(&[])
                 .iter()
                 .copied()
@@ -466,15 +473,15 @@ impl PhysicsEpisode {
                 })
                 .max_by(|&a, &b| score(a).total_cmp(&score(b)).then(b.cmp(&a)));
             if let Some(k) = pick {
-                if let Some(c) = claims.get_mut(&self.waypoint_nodes[i]) {
+                if let Some(c) = claims.get_mut(&self.robots[i].waypoint_node) {
                     *c -= 1;
                 }
                 *claims.entry(k).or_insert(0) += 1;
-                self.waypoint_nodes[i] = k;
-                self.waypoints[i] = self.belief.combined.pos(k);
-                self.decided_at[i] = t;
-                self.hold_until[i] = t + GIVE_WAY_HOLD;
-                self.held[i] = None;
+                self.robots[i].waypoint_node = k;
+                self.robots[i].waypoint = self.belief.combined.pos(k);
+                self.robots[i].decided_at = t;
+                self.robots[i].hold_until = t + GIVE_WAY_HOLD;
+                self.robots[i].held = None;
                 self.give_ways += 1;
             }
         }
@@ -483,15 +490,15 @@ impl PhysicsEpisode {
     /// Whether robot `i`'s scan ending at `t` goes into the map (see `MappingSettings`).
     fn map_due(&self, i: usize, t: f64) -> bool {
         let m = &self.scenario.scenario.mapping;
-        let (p0, t0) = self.mapped[i];
-        let p = self.sim.pose(self.handles[i]);
+        let (p0, t0) = self.robots[i].mapped;
+        let p = self.sim.pose(self.robots[i].handle);
         t - t0 >= m.max_interval
             || (p.x - p0.x).hypot(p.y - p0.y) >= m.min_travel
             || crate::world::wrap_angle(p.yaw - p0.yaw).abs() >= m.min_turn
     }
 
     fn all_done(&self) -> bool {
-        self.done.iter().all(|&d| d)
+        self.robots.iter().all(|r| r.done)
     }
 
     pub fn is_finished(&self) -> bool {
@@ -505,26 +512,27 @@ impl PhysicsEpisode {
         let t = self.sim.time();
         // The team as it stands during this step (nothing moves before `sim.step`).
         let traffic = Traffic::new(
-            self.handles.iter().map(|&h| self.sim.pose(h)).collect(),
-            self.handles.iter().map(|&h| self.sim.velocity(h).0).collect(),
-            self.radii.clone(),
+            self.robots.iter().map(|r| self.sim.pose(r.handle)).collect(),
+            self.robots.iter().map(|r| self.sim.velocity(r.handle).0).collect(),
+            self.robots.iter().map(|r| r.radius).collect(),
         );
         // Sensing: the due sweeps, then their map evidence. Sweeps and the conversion of scans
         // to beams run in parallel over robots (each sweep draws from its own robot's noise
         // stream); the evidence goes into the map one scan after the other, in robot order, so
         // results do not depend on the thread count.
         let mut scans = Vec::new();
-        if self.lidars.iter().any(|l| l.due(t)) {
+        if self.robots.iter().any(|r| r.lidar.due(t)) {
             let c = self.clock();
             self.sim.sync_queries();
-            let (sim, handles, pipeline) = (&self.sim, &self.handles, self.pipeline_lidar);
+            let (sim, pipeline) = (&self.sim, self.pipeline_lidar);
             scans = self
-                .lidars
+                .robots
                 .par_iter_mut()
                 .enumerate()
-                .filter(|(_, l)| l.due(t))
-                .map(|(i, l)| {
-                    let s = if pipeline { l.scan_with_pipeline(sim, handles[i]) } else { l.scan(sim, handles[i]) };
+                .filter(|(_, r)| r.lidar.due(t))
+                .map(|(i, r)| {
+                    let s =
+                        if pipeline { r.lidar.scan_with_pipeline(sim, r.handle) } else { r.lidar.scan(sim, r.handle) };
                     (i, s)
                 })
                 .collect();
@@ -544,10 +552,10 @@ impl PhysicsEpisode {
             for ((i, _), (beams, near)) in scans.iter().zip(evidence) {
                 if let Some(beams) = beams {
                     self.mapper.integrate(&mut self.belief.maps, &beams);
-                    self.mapped[*i] = (self.sim.pose(self.handles[*i]), t);
+                    self.robots[*i].mapped = (self.sim.pose(self.robots[*i].handle), t);
                     self.mapped_scans += 1;
                 }
-                self.near_returns[*i] = near;
+                self.robots[*i].near_returns = near;
             }
             self.charge(c, |p| &mut p.mapping);
         }
@@ -556,13 +564,13 @@ impl PhysicsEpisode {
         if !scans.is_empty() {
             let clearance = self.belief.combined.clearance();
             for i in 0..n {
-                if self.done[i] || t < self.hold_until[i] {
+                if self.robots[i].done || t < self.robots[i].hold_until {
                     continue;
                 }
-                let p = self.sim.pose(self.handles[i]);
+                let p = self.sim.pose(self.robots[i].handle);
                 let m = &self.belief.maps;
-                if !segment_clear(m, &m.current, (p.x, p.y), self.waypoints[i], Blocks::Occupied, clearance) {
-                    self.decided_at[i] = f64::NEG_INFINITY;
+                if !segment_clear(m, &m.current, (p.x, p.y), self.robots[i].waypoint, Blocks::Occupied, clearance) {
+                    self.robots[i].decided_at = f64::NEG_INFINITY;
                 }
             }
         }
@@ -570,21 +578,21 @@ impl PhysicsEpisode {
         let timeout = self.scenario.scenario.decision_timeout;
         let mut need = Vec::new();
         for i in 0..n {
-            if self.done[i] {
+            if self.robots[i].done {
                 continue;
             }
-            let p = self.sim.pose(self.handles[i]);
-            let reached = (p.x - self.waypoints[i].0).hypot(p.y - self.waypoints[i].1)
+            let p = self.sim.pose(self.robots[i].handle);
+            let reached = (p.x - self.robots[i].waypoint.0).hypot(p.y - self.robots[i].waypoint.1)
                 <= self.scenario.scenario.waypoint_tolerance;
-            let since = t - self.decided_at[i];
-            if t < self.hold_until[i] {
+            let since = t - self.robots[i].decided_at;
+            if t < self.robots[i].hold_until {
                 continue;
             }
             // On the last stretch to the target, the next waypoint needs no decision.
             if reached && since < timeout {
-                if let Some(next) = self.approach[i].pop_front() {
-                    self.waypoints[i] = next;
-                    self.decided_at[i] = t;
+                if let Some(next) = self.robots[i].approach.pop_front() {
+                    self.robots[i].waypoint = next;
+                    self.robots[i].decided_at = t;
                     continue;
                 }
             }
@@ -605,16 +613,20 @@ impl PhysicsEpisode {
         let poses = &traffic.poses;
         for i in 0..n {
             let pose = poses[i];
-            let cmd = if self.done[i] { None } else { Some(self.trackers[i].command(&pose, self.waypoints[i])) };
+            let cmd = if self.robots[i].done {
+                None
+            } else {
+                Some(self.robots[i].tracker.command(&pose, self.robots[i].waypoint))
+            };
             let (mut v, w) = cmd.map(|c| (c.v, c.omega)).unwrap_or((0.0, 0.0));
             let mut blocker = None;
             if v > 0.0 {
-                let decel = self.trackers[i].params.max_decel;
+                let decel = self.robots[i].tracker.params.max_decel;
                 let (free, by) = traffic.free_ahead(i, v, decel);
                 // Half the braking budget: the other robot may be closing in too.
                 let limit = (decel * (free - STOP_GAP).max(0.0)).sqrt();
                 // The safety field: returns of the robot's own latest scan in its path.
-                let seen = corridor_free(&pose, self.radii[i], &self.near_returns[i]);
+                let seen = corridor_free(&pose, self.robots[i].radius, &self.robots[i].near_returns);
                 v = v.min((2.0 * decel * (seen - STOP_GAP).max(0.0)).sqrt());
                 if limit < 0.05 {
                     blocker = by;
@@ -626,18 +638,18 @@ impl PhysicsEpisode {
                     blocker = Some(j);
                 }
             }
-            self.held[i] = match (blocker, self.held[i]) {
+            self.robots[i].held = match (blocker, self.robots[i].held) {
                 (Some(j), Some((since, k))) if k == j => Some((since, j)),
                 (Some(j), _) => Some((t, j)),
                 (None, _) => None,
             };
-            self.sim.set_command(self.handles[i], v, w);
+            self.sim.set_command(self.robots[i].handle, v, w);
         }
         self.give_way(t, poses);
         self.sim.step();
         let now = self.sim.time();
         for e in self.sim.drain_contact_events() {
-            let p = self.sim.pose(self.handles[e.robot]);
+            let p = self.sim.pose(self.robots[e.robot].handle);
             let with = match e.other {
                 ContactOther::Shelf(k) => format!("shelf {k}"),
                 ContactOther::Obstacle(k) => format!("obstacle {k}"),
@@ -647,13 +659,13 @@ impl PhysicsEpisode {
             self.contacts.push(ContactRecord { time: e.time, robot: e.robot, with, x: p.x, y: p.y });
         }
         for i in 0..n {
-            let p = self.sim.pose(self.handles[i]);
-            self.odometry[i] += (p.x - self.last_pose[i].x).hypot(p.y - self.last_pose[i].y);
-            self.last_pose[i] = p;
-            let (tx, ty) = self.target_pos[i];
-            if !self.done[i] && (p.x - tx).hypot(p.y - ty) <= self.scenario.scenario.waypoint_tolerance {
-                self.done[i] = true;
-                self.arrival[i] = Some(now);
+            let p = self.sim.pose(self.robots[i].handle);
+            self.robots[i].odometry += (p.x - self.robots[i].last_pose.x).hypot(p.y - self.robots[i].last_pose.y);
+            self.robots[i].last_pose = p;
+            let (tx, ty) = self.robots[i].target;
+            if !self.robots[i].done && (p.x - tx).hypot(p.y - ty) <= self.scenario.scenario.waypoint_tolerance {
+                self.robots[i].done = true;
+                self.robots[i].arrival = Some(now);
             }
         }
         if self.scenario.scenario.allow_unreachable && now >= self.next_reach_check {
@@ -671,31 +683,31 @@ impl PhysicsEpisode {
     fn check_give_up(&mut self, now: f64) {
         let mut passable: Vec<(f64, Vec<bool>)> = Vec::new();
         for i in 0..self.n_robots() {
-            if self.done[i] {
+            if self.robots[i].done {
                 continue;
             }
-            let r = self.inscribed[i];
+            let r = self.robots[i].inscribed;
             if !passable.iter().any(|(q, _)| *q == r) {
                 passable.push((r, crate::graph::optimistic_passable(&self.belief.maps, r)));
             }
             let pass = &passable.iter().find(|(q, _)| *q == r).expect("computed above").1;
-            let p = self.sim.pose(self.handles[i]);
-            if crate::graph::optimistically_reachable(&self.belief.maps, pass, (p.x, p.y), self.target_pos[i]) {
-                self.unreachable_since[i] = None;
+            let p = self.sim.pose(self.robots[i].handle);
+            if crate::graph::optimistically_reachable(&self.belief.maps, pass, (p.x, p.y), self.robots[i].target) {
+                self.robots[i].unreachable_since = None;
             } else {
-                let since = *self.unreachable_since[i].get_or_insert(now);
+                let since = *self.robots[i].unreachable_since.get_or_insert(now);
                 if now - since >= UNREACHABLE_FOR {
-                    self.given_up[i] = Some("proved unreachable");
-                    self.done[i] = true;
+                    self.robots[i].given_up = Some("proved unreachable");
+                    self.robots[i].done = true;
                     continue;
                 }
             }
-            let (since, at, wp) = self.stall[i];
-            if (p.x - at.0).hypot(p.y - at.1) > STALL_MOVE || wp != self.waypoints[i] {
-                self.stall[i] = (now, (p.x, p.y), self.waypoints[i]);
+            let (since, at, wp) = self.robots[i].stall;
+            if (p.x - at.0).hypot(p.y - at.1) > STALL_MOVE || wp != self.robots[i].waypoint {
+                self.robots[i].stall = (now, (p.x, p.y), self.robots[i].waypoint);
             } else if now - since >= STALL_AFTER {
-                self.given_up[i] = Some("stalled");
-                self.done[i] = true;
+                self.robots[i].given_up = Some("stalled");
+                self.robots[i].done = true;
             }
         }
     }
@@ -707,11 +719,11 @@ impl PhysicsEpisode {
         let c = self.clock();
         self.update_nodes();
         if planner.needs_observations() {
-            let cells: Vec<(i64, i64)> = self.nodes.iter().map(|&k| node_cell(&self.belief.maps, k)).collect();
+            let cells: Vec<(i64, i64)> = self.robots.iter().map(|r| node_cell(&self.belief.maps, r.node)).collect();
             self.belief.absorb_observations(&cells);
             self.charge(c, |p| &mut p.absorb);
             let c = self.clock();
-            self.belief.update_graphs(&self.nodes);
+            self.belief.update_graphs(&self.nodes());
             self.update_nodes();
             self.charge(c, |p| &mut p.graphs);
         } else {
@@ -721,65 +733,65 @@ impl PhysicsEpisode {
         let c = self.clock();
         self.belief.update_finding();
         let n = self.n_robots();
+        let nodes = self.nodes();
         let observations: Vec<Option<Observation>> = if planner.needs_observations() {
             (0..n)
-                .map(|a| need.contains(&a).then(|| self.belief.observe(&self.nodes, a, self.prev_option[a]).obs))
+                .map(|a| need.contains(&a).then(|| self.belief.observe(&nodes, a, self.robots[a].prev_option).obs))
                 .collect()
         } else {
             vec![None; n]
         };
         self.charge(c, |p| &mut p.observe);
-        let reached: Vec<bool> = self.done.clone();
+        let done: Vec<bool> = self.robots.iter().map(|r| r.done).collect();
         let view = TeamView {
             maps: &self.belief.maps,
             combined: &self.belief.combined,
             current: &self.belief.current,
-            positions: &self.nodes,
+            positions: &nodes,
             targets: &self.belief.targets,
-            reached: &reached,
-            done: &self.done,
+            reached: &done,
+            done: &done,
             observations: &observations,
         };
         let c = self.clock();
         let decisions = planner.decide(&view, need)?;
         self.charge(c, |p| &mut p.planner);
         // Requests: new decisions for `need`, committed waypoints for the others (first in order).
-        let mut requests: Vec<Request> = (0..n).map(|i| node_coords(self.waypoint_nodes[i])).collect();
+        let mut requests: Vec<Request> = (0..n).map(|i| node_coords(self.robots[i].waypoint_node)).collect();
         let mut dists = vec![0.0; n];
         for (&i, d) in need.iter().zip(&decisions) {
             requests[i] = node_coords(d.next);
             dists[i] = 1.0
-                + (node_coords(d.next).0 - node_coords(self.nodes[i]).0)
-                    .hypot(node_coords(d.next).1 - node_coords(self.nodes[i]).1);
+                + (node_coords(d.next).0 - node_coords(self.robots[i].node).0)
+                    .hypot(node_coords(d.next).1 - node_coords(self.robots[i].node).1);
         }
         for i in 0..n {
-            if self.done[i] {
-                requests[i] = node_coords(self.nodes[i]);
+            if self.robots[i].done {
+                requests[i] = node_coords(self.robots[i].node);
             }
         }
-        let order = self.belief.combined.ordered();
-        let (resolved, _) = resolve(&self.belief.combined, &order, &self.nodes, &requests, &dists, self.conflicts);
+        let resolved = resolve_to_nodes(&self.belief.combined, &nodes, &requests, &dists, self.conflicts).nodes;
         for &i in need {
-            let k = key_of_coords(resolved[i].0, resolved[i].1).unwrap_or(self.nodes[i]);
-            self.waypoint_nodes[i] = k;
+            let k = resolved[i];
+            self.robots[i].waypoint_node = k;
             // The target's node may stand metres from the target (a fitted node with a clear
             // final leg): the robot heads for the target itself only from that node, or when
             // the straight way there is clear on the belief.
             // From the target's node, a target no straight line reaches is approached along a
             // path on the belief grid.
-            self.approach[i].clear();
-            self.waypoints[i] = if k == self.belief.targets[i] {
-                let p = self.sim.pose(self.handles[i]);
+            self.robots[i].approach.clear();
+            self.robots[i].waypoint = if k == self.belief.targets[i] {
+                let p = self.sim.pose(self.robots[i].handle);
                 let m = &self.belief.maps;
                 let c = self.belief.combined.clearance();
-                let goal = self.target_pos[i];
+                let goal = self.robots[i].target;
                 if segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
                     goal
-                } else if self.nodes[i] == k {
+                } else if self.robots[i].node == k {
                     match crate::graph::grid_path(m, &m.combined, (p.x, p.y), goal, c) {
                         Some(path) => {
-                            self.approach[i] = path.into_iter().collect();
-                            self.approach[i].pop_front().unwrap_or(goal)
+                            self.robots[i].approach = path.into_iter().collect();
+                            self.robots[i].approach.pop_front().unwrap_or(goal)
                         }
                         None => goal,
                     }
@@ -789,11 +801,11 @@ impl PhysicsEpisode {
             } else {
                 self.belief.combined.pos(k)
             };
-            self.decided_at[i] = t;
-            self.decisions[i] += 1;
+            self.robots[i].decided_at = t;
+            self.robots[i].decisions += 1;
         }
         for (&i, d) in need.iter().zip(&decisions) {
-            self.prev_option[i] = d.option;
+            self.robots[i].prev_option = d.option;
         }
         Ok(())
     }
@@ -815,17 +827,17 @@ impl PhysicsEpisode {
         let sc = &self.scenario.scenario;
         let robots: Vec<RobotResult> = (0..self.n_robots())
             .map(|i| {
-                let c = self.sim.contact_stats(self.handles[i]);
+                let c = self.sim.contact_stats(self.robots[i].handle);
                 RobotResult {
                     name: sc.robots[i].name.clone(),
-                    odometry_distance: self.odometry[i],
-                    arrival_time: self.arrival[i],
-                    success: self.arrival[i].is_some(),
+                    odometry_distance: self.robots[i].odometry,
+                    arrival_time: self.robots[i].arrival,
+                    success: self.robots[i].arrival.is_some(),
                     shelf_contacts: c.static_contacts,
                     robot_contacts: c.robot_contacts,
-                    min_clearance: self.sim.min_clearance(self.handles[i]),
-                    decisions: self.decisions[i],
-                    given_up: self.given_up[i].map(str::to_owned),
+                    min_clearance: self.sim.min_clearance(self.robots[i].handle),
+                    decisions: self.robots[i].decisions,
+                    given_up: self.robots[i].given_up.map(str::to_owned),
                 }
             })
             .collect();

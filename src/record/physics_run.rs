@@ -118,9 +118,9 @@ impl PhysicsRecorder {
         self.rec.clock(t)?;
         let mut tfs = Vec::with_capacity(ep.n_robots());
         for i in 0..ep.n_robots() {
-            let pose = ep.sim.pose(ep.handles[i]);
+            let pose = ep.sim.pose(ep.robots[i].handle);
             let odom = relative(self.starts[i], pose);
-            let (vel, w) = ep.sim.velocity(ep.handles[i]);
+            let (vel, w) = ep.sim.velocity(ep.robots[i].handle);
             let sample = OdomSample { pose: odom, v: vel, w, pose_var: [1e-6, 1e-6, 1e-6], twist_var: [1e-6, 1e-6] };
             self.rec.odom(i, t, &sample)?;
             self.rec.ground_truth(i, t, pose)?;
@@ -132,14 +132,14 @@ impl PhysicsRecorder {
         }
         if v.decided {
             for i in 0..ep.n_robots() {
-                if ep.waypoints[i] != self.waypoints[i] {
-                    self.waypoints[i] = ep.waypoints[i];
-                    self.rec.way_point(i, t, ep.waypoints[i].0, ep.waypoints[i].1)?;
+                if ep.robots[i].waypoint != self.waypoints[i] {
+                    self.waypoints[i] = ep.robots[i].waypoint;
+                    self.rec.way_point(i, t, ep.robots[i].waypoint.0, ep.robots[i].waypoint.1)?;
                     let order = ep.belief.combined.ordered();
-                    let tree = dijkstra(&order, ep.nodes[i], |k| ep.belief.combined.neighbors(k));
-                    let mut pts: Vec<(f64, f64)> = vec![ep.waypoints[i]];
+                    let tree = dijkstra(&order, ep.robots[i].node, |k| ep.belief.combined.neighbors(k));
+                    let mut pts: Vec<(f64, f64)> = vec![ep.robots[i].waypoint];
                     pts.extend(tree.path_to(ep.belief.targets[i]).into_iter().map(node_coords));
-                    pts.push(ep.target_pos[i]);
+                    pts.push(ep.robots[i].target);
                     self.rec.plan(i, t, &pts)?;
                 }
             }

@@ -318,18 +318,18 @@ impl Monitor {
         let run = v.run;
         let t = run.sim.time();
         let names = &run.scenario.scenario.robots;
-        let n = run.handles.len();
+        let n = run.n_robots();
         let sample = t >= self.next_trace;
         if sample {
             self.next_trace = t + self.s.trace_every;
         }
         for i in 0..n {
-            let p = run.sim.pose(run.handles[i]);
-            if !self.arrived[i] && (sample || run.done[i]) {
+            let p = run.sim.pose(run.robots[i].handle);
+            if !self.arrived[i] && (sample || run.robots[i].done) {
                 self.traces[i].points.push((p.x, p.y));
-                self.arrived[i] = run.done[i];
+                self.arrived[i] = run.robots[i].done;
             }
-            let c = run.sim.min_clearance(run.handles[i]);
+            let c = run.sim.min_clearance(run.robots[i].handle);
             if c < self.clearance {
                 self.clearance = c;
                 self.clearance_event = Some(Event {
@@ -341,7 +341,7 @@ impl Monitor {
                     y: p.y,
                 });
             }
-            if run.done[i] {
+            if run.robots[i].done {
                 if !self.anchor[i].0.is_nan() {
                     self.close_stillness(i, t, &names[i].name);
                     self.anchor[i].0 = f64::NAN;
@@ -349,7 +349,7 @@ impl Monitor {
                 }
                 continue;
             }
-            let (tx, ty) = run.target_pos[i];
+            let (tx, ty) = run.robots[i].target;
             let dist = (p.x - tx).hypot(p.y - ty);
             if self.best[i].0.is_infinite() {
                 self.best[i] = (dist, t, p.x, p.y);
@@ -367,7 +367,9 @@ impl Monitor {
         }
         // Deadlock: two unarrived robots near each other, both still for deadlock_after.
         let still: Vec<usize> = (0..n)
-            .filter(|&i| !run.done[i] && !self.anchor[i].0.is_nan() && t - self.anchor[i].2 >= self.s.deadlock_after)
+            .filter(|&i| {
+                !run.robots[i].done && !self.anchor[i].0.is_nan() && t - self.anchor[i].2 >= self.s.deadlock_after
+            })
             .collect();
         let mut involved: Vec<usize> = Vec::new();
         for (a, &i) in still.iter().enumerate() {
