@@ -24,9 +24,14 @@ pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: 
 /// The greedy planner's move for one agent: the first node of the belief shortest path to
 /// `belief_goal`, or `from` (wait) when there is none.
 pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
-    let order = view.combined.ordered();
-    let tree = dijkstra(&order, from, |k| view.combined.neighbors(k));
-    let goal = belief_goal(&order, &tree, from, to);
+    greedy_step_in(view, &view.combined.ordered(), from, to)
+}
+
+/// [`greedy_step`] with the combined graph's node order already at hand (one per team
+/// decision instead of one per agent).
+pub fn greedy_step_in(view: &TeamView, order: &[NodeKey], from: NodeKey, to: NodeKey) -> NodeKey {
+    let tree = dijkstra(order, from, |k| view.combined.neighbors(k));
+    let goal = belief_goal(order, &tree, from, to);
     tree.path_to(goal).first().copied().unwrap_or(from)
 }
 
@@ -46,6 +51,10 @@ impl Planner for GreedyPlanner {
         StageRules::SingleStage
     }
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
-        Ok(agents.iter().map(|&a| Decision::goto(greedy_step(view, view.positions[a], view.targets[a]))).collect())
+        let order = view.combined.ordered();
+        Ok(agents
+            .iter()
+            .map(|&a| Decision::goto(greedy_step_in(view, &order, view.positions[a], view.targets[a])))
+            .collect())
     }
 }
