@@ -1,5 +1,5 @@
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::{dijkstra, node_coords, DijkstraResult, NodeKey, UNREACHED};
+use crate::graph::{dijkstra_until, node_coords, DijkstraResult, NodeKey, TieBreak, UNREACHED};
 
 /// The node a belief-graph planner aims for: the target when the combined graph reaches it,
 /// else the reachable node nearest (Euclidean) to the target. `tree` is a Dijkstra run from
@@ -30,7 +30,10 @@ pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
 /// [`greedy_step`] with the combined graph's node order already at hand (one per team
 /// decision instead of one per agent).
 pub fn greedy_step_in(view: &TeamView, order: &[NodeKey], from: NodeKey, to: NodeKey) -> NodeKey {
-    let tree = dijkstra(order, from, |k| view.combined.neighbors(k));
+    // The search may stop once it settles the target: the target's path is final then, and
+    // when the target is unreachable it runs to the end as a full search would.
+    let target: rustc_hash::FxHashSet<NodeKey> = [to].into_iter().collect();
+    let tree = dijkstra_until(order, from, &target, TieBreak::NodeOrder, |k| view.combined.neighbors(k));
     let goal = belief_goal(order, &tree, from, to);
     tree.path_to(goal).first().copied().unwrap_or(from)
 }
