@@ -30,8 +30,10 @@ impl PointGrid {
         }
         // At most ~4 cells per point: a sparse fleet on a huge floor does not allocate the floor.
         let mut cell = cell.max(1e-3);
-        let budget = 4 * points.len().max(1) + 16;
-        while (((hi.0 - lo.0) / cell) as usize + 1) * (((hi.1 - lo.1) / cell) as usize + 1) > budget {
+        // (Counted in f64: the extent of far-flung points may not fit a usize product.)
+        let budget = (4 * points.len().max(1) + 16) as f64;
+        let cells = |cell: f64| (((hi.0 - lo.0) / cell).floor() + 1.0) * (((hi.1 - lo.1) / cell).floor() + 1.0);
+        while cells(cell) > budget {
             cell *= 2.0;
         }
         let cols = ((hi.0 - lo.0) / cell) as usize + 1;
@@ -142,6 +144,10 @@ mod tests {
             }
         }
         assert!(PointGrid::new(&[], 2.0).within((0.0, 0.0), 10.0).is_empty());
+        // Points a world apart, and absurd query radii, neither overflow nor allocate the floor.
+        let far = PointGrid::new(&[(-1e300, 0.0), (1e300, 1e300), (3.0, 4.0)], 0.5);
+        assert_eq!(far.within((3.0, 4.0), 1.0), vec![2]);
+        assert_eq!(far.within((0.0, 0.0), f64::MAX).len(), 3);
         let g = PointGrid::new(&[(f64::NAN, 0.0), (1.0, 1.0)], 2.0);
         assert_eq!(g.within((1.0, 1.0), 0.5), vec![1]);
     }
