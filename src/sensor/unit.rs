@@ -48,7 +48,7 @@ impl LidarUnit {
 
     /// Casts the sweep that ends now (`sim.time()`) and schedules the next one. Call
     /// `sim.sync_queries()` once before scanning a batch of robots. The beams are cast into a
-    /// [`BinnedScene`] of the colliders in range, built for this sweep; the ranges are those
+    /// [`super::BinnedScene`] of the colliders in range, built for this sweep; the ranges are those
     /// the rapier query pipeline gives ([`Self::scan_with_pipeline`]), bit for bit.
     pub fn scan(&mut self, sim: &PhysicsSim, robot: RobotHandle) -> LaserScan {
         self.scan_impl(sim, robot, true)
