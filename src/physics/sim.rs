@@ -3,8 +3,8 @@
 use super::{actuate, ContactEvent, ContactOther, ContactStats, WheelState};
 use crate::robot::{DriveSpec, Footprint, RobotModel};
 use crate::world::{Pose2, Rect, World};
-use rapier2d::parry::bounding_volume::{Aabb, BoundingVolume};
-use rapier2d::parry::query;
+use parry2d::bounding_volume::{Aabb, BoundingVolume};
+use parry2d::query;
 use rapier2d::prelude::{
     ColliderBuilder, ColliderHandle, PhysicsWorld, Pose, QueryFilter, QueryPipeline, RigidBodyBuilder, RigidBodyHandle,
     Vector,

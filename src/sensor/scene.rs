@@ -2,8 +2,8 @@
 //! pre-sorted by bearing around the sensor for one sweep.
 
 use crate::physics::{box_of, PhysicsSim, RobotHandle, StaticIndex};
-use rapier2d::parry::query::RayCast;
-use rapier2d::parry::shape::{Ball, Cuboid};
+use parry2d::query::RayCast;
+use parry2d::shape::{Ball, Cuboid};
 use rapier2d::prelude::{Collider, ColliderSet, Pose, QueryPipeline, Ray};
 use std::f64::consts::{PI, TAU};
 
