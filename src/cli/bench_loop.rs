@@ -6,6 +6,8 @@ use crate::episode::{PhysicsEpisode, StepProfile};
 use crate::planner::PlannerSpec;
 use crate::scenario::{RobotSpec, Scenario};
 use crate::sensor::stream_rng;
+use crate::validate::{Monitor, MonitorSettings};
+use crate::viz::RunPicture;
 use crate::world::Pose2;
 use rand::seq::SliceRandom;
 use std::path::PathBuf;
@@ -39,6 +41,10 @@ pub struct LoopArgs {
     /// thread RTF is over the bench thread's CPU time, with more over the process's.
     #[arg(long, value_delimiter = ',', default_value = "1", value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Vec<u16>,
+    /// Draw the last measured run (.png or .svg): every robot's path, contacts, standstills and
+    /// deadlocks, as `run --plot` does. The run's timings then include the drawing's bookkeeping.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
 }
 
 struct Measured {
@@ -123,9 +129,10 @@ fn measure(
     seconds: f64,
     pipeline: bool,
     threads: usize,
+    plot: Option<&std::path::Path>,
 ) -> anyhow::Result<Measured> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
-    pool.install(|| measure_on_pool(l, seconds, pipeline, threads))
+    pool.install(|| measure_on_pool(l, seconds, pipeline, threads, plot))
 }
 
 fn measure_on_pool(
@@ -133,23 +140,34 @@ fn measure_on_pool(
     seconds: f64,
     pipeline: bool,
     threads: usize,
+    plot: Option<&std::path::Path>,
 ) -> anyhow::Result<Measured> {
     let cpu_time = if threads <= 1 { thread_cpu_time } else { process_cpu_time };
     let spec = PlannerSpec::new(&l.scenario.planner.name, l.scenario.planner.weights.as_deref())
         .map_err(|e| anyhow::anyhow!("planner: {}", e.message))?;
     let mut planner = spec.build();
     let mut ep = PhysicsEpisode::new(l)?;
+    let mut monitor = plot.map(|_| Monitor::new(MonitorSettings::default(), ep.n_robots()));
     ep.set_profiling(true);
     ep.set_pipeline_lidar(pipeline);
     let cpu0 = cpu_time();
     let t0 = Instant::now();
     while !ep.is_finished() && ep.sim.time() < seconds {
-        ep.step(planner.as_mut())?;
+        let (scans, decided) = ep.step(planner.as_mut())?;
+        if let Some(m) = monitor.as_mut() {
+            m.observe(&crate::episode::StepView { run: &ep, scans: &scans, decided });
+        }
     }
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_time().zip(cpu0).map(|(a, b)| a - b);
     let rss_mb = resident_mb();
     let r = ep.result(planner.name());
+    if let (Some(p), Some(m)) = (plot, monitor) {
+        let (k, traces) = m.finish(&r, seconds.min(ep.scenario.scenario.time_limit));
+        let title = format!("bench loop · {} robots · {} · seed {}", ep.n_robots(), r.planner, r.seed);
+        crate::viz::save(&RunPicture::of(&ep, title, traces, k.events), p)?;
+        eprintln!("drew {}", p.display());
+    }
     Ok(Measured {
         sim: ep.sim.time(),
         wall,
@@ -167,6 +185,10 @@ fn measure_on_pool(
 }
 
 pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
+    if let Some(p) = &args.plot {
+        crate::viz::check_image_path(p)?;
+        super::validate::check_output(p)?;
+    }
     let mut base = Scenario::load_all(&args.scenario)?;
     if let Some(w) = &args.world {
         base.world = crate::world::load_world(w)?;
@@ -207,10 +229,15 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         "giveway",
         "rss_MB"
     );
+    let runs = args.robots.len() * args.threads.len() * if args.pipeline_baseline { 2 } else { 1 };
+    let mut run_no = 0;
     for &n in &args.robots {
         let variants: &[bool] = if args.pipeline_baseline { &[true, false] } else { &[false] };
         for (&pipeline, threads) in variants.iter().flat_map(|p| args.threads.iter().map(move |&t| (p, t as usize))) {
-            let m = measure(scenario_with(&base, n, args.seed, args.world.is_some()), args.seconds, pipeline, threads)?;
+            run_no += 1;
+            let plot = args.plot.as_deref().filter(|_| run_no == runs);
+            let l = scenario_with(&base, n, args.seed, args.world.is_some());
+            let m = measure(l, args.seconds, pipeline, threads, plot)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
             println!(
