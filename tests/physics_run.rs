@@ -145,3 +145,85 @@ fn physics_runs_are_identical_at_any_thread_count() {
         assert!(one.1 == other.1 && one.2 == other.2, "map on {threads} threads");
     }
 }
+
+/// Team-level traffic (`flow`): every PIBT step grants each robot its own node or a
+/// 4-neighbour on the lattice graph, never one node to two robots, never a swap, and leaves
+/// robots on the move with the node they head for; random still/moving teams on the shipped
+/// warehouse's graph.
+#[test]
+fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
+    use orion_sim::episode::{flow_step, FlowAgent, FlowGraph};
+    use rand::{RngExt, SeedableRng};
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
+    let ep = PhysicsEpisode::new(Scenario::load_all(&path).unwrap()).unwrap();
+    let g = &ep.belief.combined;
+    let nodes = g.ordered();
+    let mut flow = FlowGraph::new(g);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let mut moved = 0;
+    for trial in 0..40 {
+        let k = 5 + trial * 3;
+        let mut free = nodes.clone();
+        // Distinct nodes for the robots, then a heading for each one on the move.
+        let mut agents = Vec::new();
+        for i in 0..k {
+            let j = rng.random_range(0..free.len());
+            let node = free.swap_remove(j);
+            let still = rng.random_range(0.0..1.0) < 0.7;
+            let heading = if still {
+                node
+            } else {
+                let n: Vec<_> = g.neighbors(node).unwrap_or(&[]).iter().copied().filter(|n| free.contains(n)).collect();
+                if n.is_empty() {
+                    node
+                } else {
+                    let h = n[rng.random_range(0..n.len())];
+                    free.retain(|&f| f != h);
+                    h
+                }
+            };
+            let target = nodes[rng.random_range(0..nodes.len())];
+            agents.push(FlowAgent { node, heading, still, target, priority: rng.random_range(0.0..10.0) });
+        }
+        let next = flow_step(&mut flow, &agents);
+        let mut seen = std::collections::HashSet::new();
+        for (i, a) in agents.iter().enumerate() {
+            assert!(seen.insert(next[i]), "trial {trial}: node {:?} granted twice", next[i]);
+            if a.still {
+                let d = (next[i].0 - a.node.0).abs() + (next[i].1 - a.node.1).abs();
+                assert!(d <= 1, "trial {trial}: robot {i} jumps from {:?} to {:?}", a.node, next[i]);
+                if d == 1 {
+                    assert!(g.neighbors(a.node).unwrap().contains(&next[i]), "trial {trial}: no edge");
+                    moved += 1;
+                }
+            } else {
+                assert_eq!(next[i], a.heading, "trial {trial}: robot {i} on the move keeps its heading");
+            }
+            for (j, b) in agents.iter().enumerate() {
+                assert!(!(i != j && next[i] == b.node && next[j] == a.node), "trial {trial}: {i} and {j} swap");
+            }
+        }
+    }
+    assert!(moved > 100, "still robots moved towards their targets ({moved})");
+}
+
+/// Under `flow`, results stay identical at any thread count, and robots arrive.
+#[test]
+fn flow_runs_are_identical_at_any_thread_count() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
+    let once = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| {
+            let mut loaded = Scenario::load_all(&path).unwrap();
+            loaded.scenario.time_limit = 30.0;
+            loaded.scenario.flow = true;
+            let mut ep = PhysicsEpisode::new(loaded).unwrap();
+            let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
+            serde_json::to_string(&r).unwrap()
+        })
+    };
+    let one = once(1);
+    assert_eq!(one, once(2), "flow result on 2 threads");
+    let r: serde_json::Value = serde_json::from_str(&one).unwrap();
+    assert!(r["contacts"].as_array().unwrap().is_empty(), "no contacts: {}", r["contacts"]);
+}

@@ -45,6 +45,11 @@ pub struct LoopArgs {
     /// deadlocks, as `run --plot` does. The run's timings then include the drawing's bookkeeping.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Team-level traffic: robots that stand still take their next node from one PIBT step per
+    /// decision round (priority inheritance on the belief's lattice graph) instead of from the
+    /// planner, so that dense fleets flow.
+    #[arg(long)]
+    pub flow: bool,
 }
 
 struct Measured {
@@ -130,9 +135,10 @@ fn measure(
     pipeline: bool,
     threads: usize,
     plot: Option<&std::path::Path>,
+    flow: bool,
 ) -> anyhow::Result<Measured> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
-    pool.install(|| measure_on_pool(l, seconds, pipeline, threads, plot))
+    pool.install(|| measure_on_pool(l, seconds, pipeline, threads, plot, flow))
 }
 
 fn measure_on_pool(
@@ -141,6 +147,7 @@ fn measure_on_pool(
     pipeline: bool,
     threads: usize,
     plot: Option<&std::path::Path>,
+    flow: bool,
 ) -> anyhow::Result<Measured> {
     let cpu_time = if threads <= 1 { thread_cpu_time } else { process_cpu_time };
     let spec = PlannerSpec::new(&l.scenario.planner.name, l.scenario.planner.weights.as_deref())
@@ -149,6 +156,9 @@ fn measure_on_pool(
     let mut ep = PhysicsEpisode::new(l)?;
     let mut monitor = plot.map(|_| Monitor::new(MonitorSettings::default(), ep.n_robots()));
     ep.set_profiling(true);
+    if flow {
+        ep.set_flow(true);
+    }
     ep.set_pipeline_lidar(pipeline);
     let cpu0 = cpu_time();
     let t0 = Instant::now();
@@ -162,6 +172,9 @@ fn measure_on_pool(
     let cpu = cpu_time().zip(cpu0).map(|(a, b)| a - b);
     let rss_mb = resident_mb();
     let r = ep.result(planner.name());
+    if std::env::var("CROWD_DEBUG").is_ok() {
+        ep.debug_dump();
+    }
     if let (Some(p), Some(m)) = (plot, monitor) {
         let (k, traces) = m.finish(&r, seconds.min(ep.scenario.scenario.time_limit));
         let title = format!("bench loop · {} robots · {} · seed {}", ep.n_robots(), r.planner, r.seed);
@@ -237,7 +250,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
             run_no += 1;
             let plot = args.plot.as_deref().filter(|_| run_no == runs);
             let l = scenario_with(&base, n, args.seed, args.world.is_some());
-            let m = measure(l, args.seconds, pipeline, threads, plot)?;
+            let m = measure(l, args.seconds, pipeline, threads, plot, args.flow)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
             println!(

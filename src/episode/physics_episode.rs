@@ -148,6 +148,8 @@ pub struct PhysicsEpisode {
     pipeline_lidar: bool,
     contacts: Vec<ContactRecord>,
     next_reach_check: f64,
+    /// Team-level traffic (see [`Self::set_flow`]): the lattice graph the PIBT steps run on.
+    flow: Option<super::flow::FlowGraph>,
 }
 
 /// What a physics run keeps per robot.
@@ -340,12 +342,15 @@ impl PhysicsEpisode {
             pipeline_lidar: false,
             contacts: Vec::new(),
             next_reach_check: REACH_CHECK_EVERY,
+            flow: None,
             scenario,
         };
         run.update_nodes();
         for r in &mut run.robots {
             r.waypoint_node = r.node;
         }
+        let flow = run.scenario.scenario.flow;
+        run.set_flow(flow);
         Ok(run)
     }
 
@@ -358,6 +363,14 @@ impl PhysicsEpisode {
     /// (identical ranges, slower: the benchmark baseline).
     pub fn set_pipeline_lidar(&mut self, on: bool) {
         self.pipeline_lidar = on;
+    }
+
+    /// Team-level traffic for dense fleets: the robots that stand still are given their next
+    /// node by one PIBT step per decision round on the 4-neighbour lattice graph of the belief
+    /// (see [`super::flow`]) instead of by the planner; robots parked on their targets may be
+    /// pushed aside and come back (their first arrival counts).
+    pub fn set_flow(&mut self, on: bool) {
+        self.flow = on.then(|| super::flow::FlowGraph::new(&self.belief.combined));
     }
 
     pub fn profile(&self) -> Option<StepProfile> {
@@ -487,6 +500,16 @@ impl PhysicsEpisode {
         }
     }
 
+    pub fn debug_dump(&self) {
+        for (i, r) in self.robots.iter().enumerate() {
+            if r.done { continue; }
+            let p = self.sim.pose(r.handle);
+            let v = self.sim.velocity(r.handle).0;
+            eprintln!("r{i} at ({:.1},{:.1}) v {:.2} node {:?} wpnode {:?} wp ({:.1},{:.1}) target ({:.1},{:.1}) tnode {:?} held {:?} hold_until {:.1} decided {:.1} dec {} arr {:?}",
+                p.x, p.y, v, r.node, r.waypoint_node, r.waypoint.0, r.waypoint.1, r.target.0, r.target.1, self.belief.targets[i], r.held, r.hold_until, r.decided_at, r.decisions, r.arrival);
+        }
+    }
+
     /// Whether robot `i`'s scan ending at `t` goes into the map (see `MappingSettings`).
     fn map_due(&self, i: usize, t: f64) -> bool {
         let m = &self.scenario.scenario.mapping;
@@ -602,7 +625,11 @@ impl PhysicsEpisode {
         }
         let decided = !need.is_empty();
         if decided {
-            self.decide(planner, &need, t)?;
+            if self.flow.is_some() {
+                self.decide_flow(&need, t);
+            } else {
+                self.decide(planner, &need, t)?;
+            }
         }
         self.charge(c, |p| &mut p.decide);
         let c = self.clock();
@@ -665,7 +692,7 @@ impl PhysicsEpisode {
             let (tx, ty) = self.robots[i].target;
             if !self.robots[i].done && (p.x - tx).hypot(p.y - ty) <= self.scenario.scenario.waypoint_tolerance {
                 self.robots[i].done = true;
-                self.robots[i].arrival = Some(now);
+                self.robots[i].arrival.get_or_insert(now);
             }
         }
         if self.scenario.scenario.allow_unreachable && now >= self.next_reach_check {
@@ -772,7 +799,68 @@ impl PhysicsEpisode {
         }
         let resolved = resolve_to_nodes(&self.belief.combined, &nodes, &requests, &dists, self.conflicts).nodes;
         for &i in need {
-            let k = resolved[i];
+            self.commit(i, resolved[i], t);
+        }
+        for (&i, d) in need.iter().zip(&decisions) {
+            self.robots[i].prev_option = d.option;
+        }
+        Ok(())
+    }
+
+    /// Decision round under team-level traffic: one PIBT step for the robots that stand still
+    /// (deciding, waiting on their node, or parked).
+    fn decide_flow(&mut self, need: &[usize], t: f64) {
+        self.rounds += 1;
+        let c = self.clock();
+        self.update_nodes();
+        self.belief.refresh_structure();
+        self.charge(c, |p| &mut p.absorb);
+        let c = self.clock();
+        let mut flow = self.flow.take().expect("flow mode");
+        flow.refresh(&self.belief.combined);
+        let tol = self.scenario.scenario.waypoint_tolerance;
+        let mut agents = Vec::with_capacity(self.n_robots());
+        for i in 0..self.n_robots() {
+            let r = &self.robots[i];
+            let p = self.sim.pose(r.handle);
+            let target = self.belief.targets[i];
+            let waiting = r.waypoint_node == r.node
+                && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol
+                && t >= r.hold_until;
+            let still = need.contains(&i) || r.done || waiting;
+            // PIBT's priority: time since the robot last arrived (since the start when it has
+            // not), so the order among robots under way stays fixed and the first of them is
+            // sure to get through; a fixed fraction per robot breaks ties. Parked robots last.
+            let tie = (i as f64 * 0.618_033_988_749_895).fract();
+            let priority = if r.done { -1.0 } else { t - r.arrival.unwrap_or(0.0) + tie };
+            agents.push(super::flow::FlowAgent { node: r.node, heading: r.waypoint_node, still, target, priority });
+        }
+        let next = super::flow::flow_step(&mut flow, &agents);
+        self.flow = Some(flow);
+        for i in 0..self.n_robots() {
+            if !agents[i].still {
+                continue;
+            }
+            let k = next[i];
+            if self.robots[i].done {
+                if k == self.robots[i].node {
+                    continue;
+                }
+                // Pushed aside: it comes back when the way is free.
+                self.robots[i].done = false;
+            }
+            if k == self.robots[i].node && self.robots[i].waypoint_node == k && !need.contains(&i) {
+                continue;
+            }
+            self.commit(i, k, t);
+        }
+        self.charge(c, |p| &mut p.planner);
+    }
+
+    /// Commits robot `i` to node `k` at time `t`: its waypoint (the node, or on the last stretch
+    /// the target itself or the way there).
+    fn commit(&mut self, i: usize, k: NodeKey, t: f64) {
+        {
             self.robots[i].waypoint_node = k;
             // The target's node may stand metres from the target (a fitted node with a clear
             // final leg): the robot heads for the target itself only from that node, or when
@@ -804,10 +892,6 @@ impl PhysicsEpisode {
             self.robots[i].decided_at = t;
             self.robots[i].decisions += 1;
         }
-        for (&i, d) in need.iter().zip(&decisions) {
-            self.robots[i].prev_option = d.option;
-        }
-        Ok(())
     }
 
     /// Runs to the end; `on_step` sees the state after every physics step.

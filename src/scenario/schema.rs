@@ -10,6 +10,7 @@
 //! decision_timeout = 20.0                     # s: replan when a waypoint takes longer
 //! start_jitter = [0.2, 0.1]                   # optional: seeded start perturbation (m, rad)
 //! allow_unreachable = false                   # optional: run although a target is unreachable
+//! flow = false                                # optional: team-level traffic for dense fleets
 //! [planner]
 //! name = "greedy"                             # one of KNOWN_PLANNERS
 //! weights = "../weights/orion.safetensors"    # optional; "orion" defaults to the shipped weights
@@ -68,6 +69,7 @@ struct ScenarioFile {
     decision_timeout: Option<f64>,
     start_jitter: Option<[f64; 2]>,
     allow_unreachable: Option<bool>,
+    flow: Option<bool>,
     planner: PlannerFile,
     rates: Option<RatesFile>,
     lidar: Option<LidarFile>,
@@ -242,6 +244,10 @@ pub struct Scenario {
     pub start_jitter: (f64, f64),
     /// Run even when a target cannot be reached in the ground truth (default: refused at load).
     pub allow_unreachable: bool,
+    /// Team-level traffic in physics mode (default off): robots that stand still take their
+    /// next node from one PIBT step per decision round on the belief's lattice graph instead of
+    /// from the planner (see `PhysicsEpisode::set_flow`), so that dense fleets do not gridlock.
+    pub flow: bool,
     pub planner: PlannerSpec,
     /// Physics rate (Hz). Default 50, at least 50.
     pub physics_hz: f64,
@@ -570,6 +576,7 @@ impl Scenario {
             decision_timeout,
             start_jitter,
             allow_unreachable: f.allow_unreachable.unwrap_or(false),
+            flow: f.flow.unwrap_or(false),
             planner: PlannerSpec { name: f.planner.name.clone(), weights },
             physics_hz,
             lidar,

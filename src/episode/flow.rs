@@ -1,0 +1,224 @@
+//! Team-level traffic for dense fleets in physics mode: one PIBT step (priority inheritance
+//! with backtracking, Okumura et al. 2019) over the robots that stand still, on the
+//! 4-neighbour lattice graph of the team's belief, each decision round.
+//!
+//! Robots on the move keep their node and the node they head for; the others (standing on
+//! their node: deciding, waiting, or parked on their target) each take the free neighbour (or
+//! their own node) nearest to their target, in priority order; one that wants a node where a
+//! still robot of lower priority stands hands its priority on, so that robot moves out of the
+//! way first, and tries its next choice when it cannot. No two robots are granted one node,
+//! none swaps nodes with another, and a robot in the way is pushed aside rather than waited
+//! for: the head-on meetings and chains that jam the per-robot rules flow.
+
+use crate::graph::{CombinedGraph, NodeKey};
+use rustc_hash::FxHashMap;
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+
+const NONE: usize = usize::MAX;
+
+/// The 4-neighbour lattice graph of a combined graph (edges between nodes one lattice step
+/// apart along x or y that the combined graph connects), indexed by node order, with cached
+/// distance fields to targets.
+pub struct FlowGraph {
+    nodes: Vec<NodeKey>,
+    index: FxHashMap<NodeKey, usize>,
+    pos: Vec<(f64, f64)>,
+    adj: Vec<Vec<usize>>,
+    /// (node count, edge count) of the combined graph the fields were computed on.
+    signature: (usize, usize),
+    fields: FxHashMap<NodeKey, Vec<f64>>,
+}
+
+impl FlowGraph {
+    pub fn new(g: &CombinedGraph) -> Self {
+        let nodes = g.ordered();
+        let index: FxHashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+        let pos = nodes.iter().map(|&k| g.pos(k)).collect();
+        let adj = nodes
+            .iter()
+            .map(|&k| {
+                let mut v: Vec<usize> = g
+                    .neighbors(k)
+                    .unwrap_or(&[])
+                    .iter()
+                    .filter(|n| (n.0 - k.0).abs() + (n.1 - k.1).abs() == 1)
+                    .filter_map(|n| index.get(n).copied())
+                    .collect();
+                v.sort_unstable();
+                v
+            })
+            .collect();
+        FlowGraph { nodes, index, pos, adj, signature: (g.len(), g.edge_count()), fields: Default::default() }
+    }
+
+    /// Rebuilds when the combined graph changed (nodes deleted, edges cut).
+    pub fn refresh(&mut self, g: &CombinedGraph) {
+        if self.signature != (g.len(), g.edge_count()) {
+            *self = FlowGraph::new(g);
+        }
+    }
+
+    /// Path length (m) from `node` to `target` on this graph (∞ where unreached).
+    pub fn distance(&mut self, target: NodeKey, node: NodeKey) -> f64 {
+        match self.index.get(&node).copied() {
+            Some(i) => self.field(target)[i],
+            None => f64::INFINITY,
+        }
+    }
+
+    /// Path length (m) from every node to `target` on this graph (∞ where unreached).
+    fn field(&mut self, target: NodeKey) -> &[f64] {
+        if !self.fields.contains_key(&target) {
+            let n = self.nodes.len();
+            let mut dist = vec![f64::INFINITY; n];
+            if let Some(&t) = self.index.get(&target) {
+                dist[t] = 0.0;
+                let mut heap = BinaryHeap::new();
+                heap.push(Reverse((Ord64(0.0), t)));
+                while let Some(Reverse((Ord64(d), u))) = heap.pop() {
+                    if d > dist[u] {
+                        continue;
+                    }
+                    for &v in &self.adj[u] {
+                        let (a, b) = (self.pos[u], self.pos[v]);
+                        let alt = d + (a.0 - b.0).hypot(a.1 - b.1);
+                        if alt < dist[v] {
+                            dist[v] = alt;
+                            heap.push(Reverse((Ord64(alt), v)));
+                        }
+                    }
+                }
+            }
+            self.fields.insert(target, dist);
+        }
+        &self.fields[&target]
+    }
+}
+
+#[derive(Clone, Copy, PartialEq, PartialOrd)]
+struct Ord64(f64);
+impl Eq for Ord64 {}
+impl Ord for Ord64 {
+    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
+        self.0.total_cmp(&o.0)
+    }
+}
+
+/// One robot as the flow step sees it.
+#[derive(Clone, Copy, Debug)]
+pub struct FlowAgent {
+    /// The node it stands on.
+    pub node: NodeKey,
+    /// The node it heads for (its own when it stands still).
+    pub heading: NodeKey,
+    /// Whether it stands still on its node and may be given a new one.
+    pub still: bool,
+    /// The node of its target.
+    pub target: NodeKey,
+    /// Higher goes first; ties by robot order.
+    pub priority: f64,
+}
+
+/// One PIBT step: the node every still robot heads for next (its own to stay); robots on the
+/// move keep `heading`. Robots whose node is not on the graph stay where they are.
+pub fn flow_step(graph: &mut FlowGraph, agents: &[FlowAgent]) -> Vec<NodeKey> {
+    let n = graph.nodes.len();
+    let k = agents.len();
+    let at: Vec<usize> = agents.iter().map(|a| graph.index.get(&a.node).copied().unwrap_or(NONE)).collect();
+    // Nodes granted for the step (by agent), and who stands on each node.
+    let mut granted = vec![NONE; n];
+    let mut occupant = vec![NONE; n];
+    let mut next = vec![NONE; k];
+    for (i, a) in agents.iter().enumerate() {
+        if at[i] == NONE {
+            continue;
+        }
+        occupant[at[i]] = i;
+        if !a.still {
+            // On the move: its node and the node it heads for stay taken.
+            granted[at[i]] = i;
+            if let Some(&h) = graph.index.get(&a.heading) {
+                granted[h] = i;
+                next[i] = h;
+            } else {
+                next[i] = at[i];
+            }
+        }
+    }
+    let fields: Vec<Vec<f64>> = {
+        let mut targets: Vec<NodeKey> = agents.iter().filter(|a| a.still).map(|a| a.target).collect();
+        targets.sort_unstable();
+        targets.dedup();
+        let mut by: FxHashMap<NodeKey, Vec<f64>> = Default::default();
+        for t in targets {
+            by.insert(t, graph.field(t).to_vec());
+        }
+        agents.iter().map(|a| if a.still { by[&a.target].clone() } else { Vec::new() }).collect()
+    };
+    let mut order: Vec<usize> = (0..k).filter(|&i| agents[i].still && at[i] != NONE).collect();
+    order.sort_by(|&a, &b| agents[b].priority.total_cmp(&agents[a].priority).then(a.cmp(&b)));
+    let mut st = Step { graph, at: &at, granted: &mut granted, occupant: &occupant, next: &mut next, fields: &fields };
+    for &i in &order {
+        if st.next[i] == NONE {
+            st.decide(i, NONE);
+        }
+    }
+    (0..k)
+        .map(|i| match next[i] {
+            NONE => agents[i].node,
+            v => graph.nodes[v],
+        })
+        .collect()
+}
+
+struct Step<'a> {
+    graph: &'a FlowGraph,
+    at: &'a [usize],
+    granted: &'a mut [usize],
+    occupant: &'a [usize],
+    next: &'a mut [usize],
+    fields: &'a [Vec<f64>],
+}
+
+impl Step<'_> {
+    /// PIBT's `decide` for agent `i`, asked by `parent` (whose node `i` must not take).
+    fn decide(&mut self, i: usize, parent: usize) -> bool {
+        let here = self.at[i];
+        let field = &self.fields[i];
+        let mut cands: Vec<usize> = self.graph.adj[here].clone();
+        cands.push(here);
+        // Nearest to the target first; the own node before a neighbour as far; then node order.
+        cands.sort_by(|&a, &b| field[a].total_cmp(&field[b]).then((b == here).cmp(&(a == here))).then(a.cmp(&b)));
+        for v in cands {
+            if self.granted[v] != NONE {
+                continue;
+            }
+            if parent != NONE && v == self.at[parent] {
+                continue;
+            }
+            let o = self.occupant[v];
+            // No swap with a robot already granted our node.
+            if o != NONE && o != i && self.next[o] == here {
+                continue;
+            }
+            self.granted[v] = i;
+            self.next[i] = v;
+            if o != NONE && o != i && self.next[o] == NONE && !self.decide(o, i) {
+                // The robot there could not move out of the way: it keeps its node; try the
+                // next choice.
+                self.granted[v] = o;
+                self.next[i] = NONE;
+                continue;
+            }
+            return true;
+        }
+        // Nowhere to go: stay. (When a robot that wanted this node asked, it hands the node
+        // back on our failure.)
+        self.next[i] = here;
+        if self.granted[here] == NONE {
+            self.granted[here] = i;
+        }
+        false
+    }
+}
