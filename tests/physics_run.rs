@@ -146,34 +146,37 @@ fn physics_runs_are_identical_at_any_thread_count() {
     }
 }
 
-/// Team-level traffic (`flow`): every PIBT step grants each robot its own node or a
-/// 4-neighbour on the lattice graph, never one node to two robots, never a swap, and leaves
-/// robots on the move with the node they head for; random still/moving teams on the shipped
-/// warehouse's graph.
+/// Team-level traffic (`flow`): every PIBT step grants each robot its own node or a lane
+/// neighbour, never one node to two robots, never a swap, and leaves robots on the move with
+/// the node they head for; random still/moving teams on the lane lattice of the shipped
+/// warehouse's belief. The lattice holds two lanes in the 4 m aisles.
 #[test]
 fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
-    use orion_sim::episode::{flow_step, FlowAgent, FlowGraph};
+    use orion_sim::episode::{flow_step, lane_pos, FlowAgent, FlowGraph};
     use rand::{RngExt, SeedableRng};
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
     let ep = PhysicsEpisode::new(Scenario::load_all(&path).unwrap()).unwrap();
-    let g = &ep.belief.combined;
-    let nodes = g.ordered();
-    let mut flow = FlowGraph::new(g);
+    let mut flow = FlowGraph::lanes(&ep.belief.maps, ep.belief.combined.clearance());
+    let nodes = flow.nodes().to_vec();
+    // The aisle centred on y = 24 between the shelf blocks holds lanes at y = 23 and y = 25
+    // (lane rows j = 11, 12), not on the shelves' rows beside it (y = 21, 27).
+    let lane = |x: f64, y: f64| nodes.iter().any(|&k| lane_pos(k) == (x, y));
+    assert!(lane(33.0, 23.0) && lane(33.0, 25.0), "two lanes in the aisle");
+    assert!(!lane(33.0, 21.0) && !lane(33.0, 27.0), "no lane on the shelves");
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     let mut moved = 0;
     for trial in 0..40 {
-        let k = 5 + trial * 3;
+        let k = 5 + trial * 5;
         let mut free = nodes.clone();
-        // Distinct nodes for the robots, then a heading for each one on the move.
         let mut agents = Vec::new();
-        for i in 0..k {
+        for _ in 0..k {
             let j = rng.random_range(0..free.len());
             let node = free.swap_remove(j);
             let still = rng.random_range(0.0..1.0) < 0.7;
             let heading = if still {
                 node
             } else {
-                let n: Vec<_> = g.neighbors(node).unwrap_or(&[]).iter().copied().filter(|n| free.contains(n)).collect();
+                let n: Vec<_> = flow.neighbours(node).into_iter().filter(|n| free.contains(n)).collect();
                 if n.is_empty() {
                     node
                 } else {
@@ -190,10 +193,8 @@ fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
         for (i, a) in agents.iter().enumerate() {
             assert!(seen.insert(next[i]), "trial {trial}: node {:?} granted twice", next[i]);
             if a.still {
-                let d = (next[i].0 - a.node.0).abs() + (next[i].1 - a.node.1).abs();
-                assert!(d <= 1, "trial {trial}: robot {i} jumps from {:?} to {:?}", a.node, next[i]);
-                if d == 1 {
-                    assert!(g.neighbors(a.node).unwrap().contains(&next[i]), "trial {trial}: no edge");
+                if next[i] != a.node {
+                    assert!(flow.neighbours(a.node).contains(&next[i]), "trial {trial}: {:?} → {:?}", a.node, next[i]);
                     moved += 1;
                 }
             } else {

@@ -172,9 +172,6 @@ fn measure_on_pool(
     let cpu = cpu_time().zip(cpu0).map(|(a, b)| a - b);
     let rss_mb = resident_mb();
     let r = ep.result(planner.name());
-    if std::env::var("CROWD_DEBUG").is_ok() {
-        ep.debug_dump();
-    }
     if let (Some(p), Some(m)) = (plot, monitor) {
         let (k, traces) = m.finish(&r, seconds.min(ep.scenario.scenario.time_limit));
         let title = format!("bench loop · {} robots · {} · seed {}", ep.n_robots(), r.planner, r.seed);

@@ -63,6 +63,8 @@ pub struct Traffic {
     grid: PointGrid,
     max_radius: f64,
     max_speed: f64,
+    /// [`PASS_MARGIN`], or more (see [`Self::with_pass_margin`]).
+    pass_margin: f64,
 }
 
 impl Traffic {
@@ -72,7 +74,14 @@ impl Traffic {
         let max_speed = speeds.iter().map(|s| s.abs()).fold(0.0, f64::max);
         // Cells about the size of the widest query around a robot's footprint.
         let grid = PointGrid::new(&centres, (4.0 * max_radius).max(2.0));
-        Traffic { poses, speeds, radii, grid, max_radius, max_speed }
+        Traffic { poses, speeds, radii, grid, max_radius, max_speed, pass_margin: PASS_MARGIN }
+    }
+
+    /// Counts robots passing closer than `margin` (m) beyond the two footprints as in the path
+    /// (at least [`PASS_MARGIN`]).
+    pub fn with_pass_margin(mut self, margin: f64) -> Self {
+        self.pass_margin = margin.max(PASS_MARGIN);
+        self
     }
 
     pub fn len(&self) -> usize {
@@ -102,8 +111,11 @@ impl Traffic {
         let (c, s) = (p.yaw.cos(), p.yaw.sin());
         let reach_max = self.radii[i] + self.max_radius;
         // free ≥ distance − reach − PASS_MARGIN, and free ≥ STOP_GAP + v²/decel cannot bind.
-        let horizon =
-            if decel > 0.0 { reach_max + PASS_MARGIN + STOP_GAP + v * v / decel + QUERY_SLACK } else { f64::INFINITY };
+        let horizon = if decel > 0.0 {
+            reach_max + self.pass_margin + STOP_GAP + v * v / decel + QUERY_SLACK
+        } else {
+            f64::INFINITY
+        };
         let candidates: Box<dyn Iterator<Item = usize>> = if horizon.is_finite() {
             Box::new(self.grid.within((p.x, p.y), horizon).into_iter())
         } else {
@@ -116,7 +128,7 @@ impl Traffic {
             }
             let q = &self.poses[j];
             let reach = self.radii[i] + self.radii[j];
-            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + PASS_MARGIN) {
+            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + self.pass_margin) {
                 if d < free.0 {
                     free = (d, Some(j));
                 }

@@ -1,6 +1,7 @@
 //! Team-level traffic for dense fleets in physics mode: one PIBT step (priority inheritance
-//! with backtracking, Okumura et al. 2019) over the robots that stand still, on the
-//! 4-neighbour lattice graph of the team's belief, each decision round.
+//! with backtracking, Okumura et al. 2019) over the robots that stand still, on a lane lattice
+//! of the team's belief (2 m spacing, so a 4 m aisle holds a lane each way), each decision
+//! round.
 //!
 //! Robots on the move keep their node and the node they head for; the others (standing on
 //! their node: deciding, waiting, or parked on their target) each take the free neighbour (or
@@ -10,53 +11,104 @@
 //! none swaps nodes with another, and a robot in the way is pushed aside rather than waited
 //! for: the head-on meetings and chains that jam the per-robot rules flow.
 
-use crate::graph::{CombinedGraph, NodeKey};
+use crate::graph::{disc_free, segment_clear, Blocks, NodeKey};
+use crate::mapping::BeliefMaps;
 use rustc_hash::FxHashMap;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
 const NONE: usize = usize::MAX;
 
-/// The 4-neighbour lattice graph of a combined graph (edges between nodes one lattice step
-/// apart along x or y that the combined graph connects), indexed by node order, with cached
-/// distance fields to targets.
+/// Spacing (m) of the lane lattice ([`FlowGraph::lanes`]).
+pub const LANE_SPACING: f64 = 2.0;
+
+/// Where lane node `k` stands (m).
+pub fn lane_pos(k: NodeKey) -> (f64, f64) {
+    (LANE_SPACING * k.0 as f64 + 1.0, LANE_SPACING * k.1 as f64 + 1.0)
+}
+
+/// The lane lattice the flow steps run on ([`FlowGraph::lanes`]), with cached distance fields
+/// to targets.
 pub struct FlowGraph {
     nodes: Vec<NodeKey>,
     index: FxHashMap<NodeKey, usize>,
     pos: Vec<(f64, f64)>,
     adj: Vec<Vec<usize>>,
-    /// (node count, edge count) of the combined graph the fields were computed on.
-    signature: (usize, usize),
     fields: FxHashMap<NodeKey, Vec<f64>>,
 }
 
 impl FlowGraph {
-    pub fn new(g: &CombinedGraph) -> Self {
-        let nodes = g.ordered();
+    /// The lane lattice of the belief: nodes every [`LANE_SPACING`] m at odd metre coordinates
+    /// (1 m either side of the 4 m lattice lines the aisles are centred on, so an aisle 4 m wide
+    /// holds two lanes) where the belief's combined map keeps `clearance` free all round; edges
+    /// to the four neighbours the straight way to which is clear for `clearance`. Keys are lane
+    /// indices: node (i, j) stands at (2i + 1, 2j + 1).
+    pub fn lanes(maps: &BeliefMaps, clearance: f64) -> Self {
+        let grid = &maps.combined;
+        let x_max = maps.origin_x + grid.width as f64 * maps.cell_size;
+        let y_max = maps.origin_y + grid.height as f64 * maps.cell_size;
+        let lo = |v: f64| ((v - 1.0) / LANE_SPACING).ceil() as i32;
+        let hi = |v: f64| ((v - 1.0) / LANE_SPACING).floor() as i32;
+        let clear = |a: (f64, f64), b: (f64, f64)| segment_clear(maps, grid, a, b, Blocks::OccupiedFalseNegative, clearance);
+        let mut nodes = Vec::new();
+        for i in lo(maps.origin_x)..=hi(x_max) {
+            for j in lo(maps.origin_y)..=hi(y_max) {
+                let p = lane_pos((i, j));
+                let c = clearance;
+                if disc_free(maps, grid, p, c) && clear((p.0 - c, p.1), (p.0 + c, p.1)) && clear((p.0, p.1 - c), (p.0, p.1 + c)) {
+                    nodes.push((i, j));
+                }
+            }
+        }
         let index: FxHashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
-        let pos = nodes.iter().map(|&k| g.pos(k)).collect();
+        let pos: Vec<(f64, f64)> = nodes.iter().map(|&k| lane_pos(k)).collect();
         let adj = nodes
             .iter()
             .map(|&k| {
-                let mut v: Vec<usize> = g
-                    .neighbors(k)
-                    .unwrap_or(&[])
+                let mut v: Vec<usize> = [(1, 0), (-1, 0), (0, 1), (0, -1)]
                     .iter()
-                    .filter(|n| (n.0 - k.0).abs() + (n.1 - k.1).abs() == 1)
-                    .filter_map(|n| index.get(n).copied())
+                    .filter_map(|d| index.get(&(k.0 + d.0, k.1 + d.1)).copied())
+                    .filter(|&j| clear(lane_pos(k), pos[j]))
                     .collect();
                 v.sort_unstable();
                 v
             })
             .collect();
-        FlowGraph { nodes, index, pos, adj, signature: (g.len(), g.edge_count()), fields: Default::default() }
+        FlowGraph { nodes, index, pos, adj, fields: Default::default() }
     }
 
-    /// Rebuilds when the combined graph changed (nodes deleted, edges cut).
-    pub fn refresh(&mut self, g: &CombinedGraph) {
-        if self.signature != (g.len(), g.edge_count()) {
-            *self = FlowGraph::new(g);
+    /// The lane node nearest to `p` (None when no node is within a lane spacing).
+    pub fn nearest(&self, p: (f64, f64)) -> Option<NodeKey> {
+        let base = (((p.0 - 1.0) / LANE_SPACING).round() as i32, ((p.1 - 1.0) / LANE_SPACING).round() as i32);
+        let mut best: Option<(f64, NodeKey)> = None;
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                let k = (base.0 + di, base.1 + dj);
+                if self.index.contains_key(&k) {
+                    let q = lane_pos(k);
+                    let d = (q.0 - p.0).hypot(q.1 - p.1);
+                    if best.is_none_or(|b| (d, k) < b) {
+                        best = Some((d, k));
+                    }
+                }
+            }
         }
+        best.map(|b| b.1)
+    }
+
+    /// Where node `k` stands (m).
+    pub fn pos(&self, k: NodeKey) -> Option<(f64, f64)> {
+        self.index.get(&k).map(|&i| self.pos[i])
+    }
+
+    /// The nodes joined to `k` by an edge.
+    pub fn neighbours(&self, k: NodeKey) -> Vec<NodeKey> {
+        self.index.get(&k).map(|&i| self.adj[i].iter().map(|&j| self.nodes[j]).collect()).unwrap_or_default()
+    }
+
+    /// Every node, in key order.
+    pub fn nodes(&self) -> &[NodeKey] {
+        &self.nodes
     }
 
     /// Path length (m) from `node` to `target` on this graph (∞ where unreached).

@@ -21,6 +21,11 @@ use serde::Serialize;
 /// 0.4 m rasterisation of shelf faces and the tracker's deviation from the straight line.
 const CLEARANCE_MARGIN: f64 = 0.3;
 
+/// Under team-level traffic, robots passing closer than this (m) beyond the two footprints
+/// count as in the path (the lanes leave 2 m between robots; a parked robot stands 1 m from
+/// the lanes beside it).
+const FLOW_PASS_MARGIN: f64 = 0.2;
+
 /// Obstacle inflation radius of the physics-mode belief maps (m).
 const INFLATION_M: f64 = 0.0;
 /// A robot that reached its waypoint asks again at most this often (s), so that a planner
@@ -148,8 +153,10 @@ pub struct PhysicsEpisode {
     pipeline_lidar: bool,
     contacts: Vec<ContactRecord>,
     next_reach_check: f64,
-    /// Team-level traffic (see [`Self::set_flow`]): the lattice graph the PIBT steps run on.
+    /// Team-level traffic (see [`Self::set_flow`]): the lane lattice the PIBT steps run on,
+    /// and the combined graph's (node, edge) count it was built for.
     flow: Option<super::flow::FlowGraph>,
+    flow_built_for: (usize, usize),
 }
 
 /// What a physics run keeps per robot.
@@ -170,6 +177,8 @@ pub struct RobotState {
     near_returns: Vec<(f64, f64)>,
     /// Pose and time of its last scan that went into the map.
     mapped: (Pose2, f64),
+    /// Team-level traffic: its lane node, the lane node it heads for, its target's lane node.
+    lane: (NodeKey, NodeKey, NodeKey),
     /// Since when, and by whom, it has been held up (see [`GIVE_WAY_AFTER`]).
     held: Option<(f64, usize)>,
     /// No planner decision before this time (it is giving way).
@@ -309,6 +318,7 @@ impl PhysicsEpisode {
                 decided_at: f64::NEG_INFINITY,
                 near_returns: Vec::new(),
                 mapped: (p, f64::NEG_INFINITY),
+                lane: ((0, 0), (0, 0), (0, 0)),
                 held: None,
                 hold_until: f64::NEG_INFINITY,
                 target,
@@ -343,6 +353,7 @@ impl PhysicsEpisode {
             contacts: Vec::new(),
             next_reach_check: REACH_CHECK_EVERY,
             flow: None,
+            flow_built_for: (0, 0),
             scenario,
         };
         run.update_nodes();
@@ -370,7 +381,24 @@ impl PhysicsEpisode {
     /// (see [`super::flow`]) instead of by the planner; robots parked on their targets may be
     /// pushed aside and come back (their first arrival counts).
     pub fn set_flow(&mut self, on: bool) {
-        self.flow = on.then(|| super::flow::FlowGraph::new(&self.belief.combined));
+        self.flow = None;
+        if on {
+            self.rebuild_lanes();
+            for i in 0..self.n_robots() {
+                let p = self.sim.pose(self.robots[i].handle);
+                let flow = self.flow.as_ref().expect("built");
+                let here = flow.nearest((p.x, p.y)).unwrap_or((i32::MIN, i32::MIN));
+                let t = self.robots[i].target;
+                let target = flow.nearest(t).unwrap_or(here);
+                self.robots[i].lane = (here, here, target);
+            }
+        }
+    }
+
+    fn rebuild_lanes(&mut self) {
+        let g = &self.belief.combined;
+        self.flow_built_for = (g.len(), g.edge_count());
+        self.flow = Some(super::flow::FlowGraph::lanes(&self.belief.maps, g.clearance()));
     }
 
     pub fn profile(&self) -> Option<StepProfile> {
@@ -500,16 +528,6 @@ impl PhysicsEpisode {
         }
     }
 
-    pub fn debug_dump(&self) {
-        for (i, r) in self.robots.iter().enumerate() {
-            if r.done { continue; }
-            let p = self.sim.pose(r.handle);
-            let v = self.sim.velocity(r.handle).0;
-            eprintln!("r{i} at ({:.1},{:.1}) v {:.2} node {:?} wpnode {:?} wp ({:.1},{:.1}) target ({:.1},{:.1}) tnode {:?} held {:?} hold_until {:.1} decided {:.1} dec {} arr {:?}",
-                p.x, p.y, v, r.node, r.waypoint_node, r.waypoint.0, r.waypoint.1, r.target.0, r.target.1, self.belief.targets[i], r.held, r.hold_until, r.decided_at, r.decisions, r.arrival);
-        }
-    }
-
     /// Whether robot `i`'s scan ending at `t` goes into the map (see `MappingSettings`).
     fn map_due(&self, i: usize, t: f64) -> bool {
         let m = &self.scenario.scenario.mapping;
@@ -538,7 +556,8 @@ impl PhysicsEpisode {
             self.robots.iter().map(|r| self.sim.pose(r.handle)).collect(),
             self.robots.iter().map(|r| self.sim.velocity(r.handle).0).collect(),
             self.robots.iter().map(|r| r.radius).collect(),
-        );
+        )
+        .with_pass_margin(if self.flow.is_some() { FLOW_PASS_MARGIN } else { 0.0 });
         // Sensing: the due sweeps, then their map evidence. Sweeps and the conversion of scans
         // to beams run in parallel over robots (each sweep draws from its own robot's noise
         // stream); the evidence goes into the map one scan after the other, in robot order, so
@@ -672,7 +691,10 @@ impl PhysicsEpisode {
             };
             self.sim.set_command(self.robots[i].handle, v, w);
         }
-        self.give_way(t, poses);
+        // Under team-level traffic the PIBT steps move robots out of each other's way.
+        if self.flow.is_none() {
+            self.give_way(t, poses);
+        }
         self.sim.step();
         let now = self.sim.time();
         for e in self.sim.drain_contact_events() {
@@ -816,44 +838,67 @@ impl PhysicsEpisode {
         self.belief.refresh_structure();
         self.charge(c, |p| &mut p.absorb);
         let c = self.clock();
+        let g = &self.belief.combined;
+        if self.flow_built_for != (g.len(), g.edge_count()) {
+            // The belief changed: the lanes follow.
+            self.rebuild_lanes();
+        }
         let mut flow = self.flow.take().expect("flow mode");
-        flow.refresh(&self.belief.combined);
         let tol = self.scenario.scenario.waypoint_tolerance;
         let mut agents = Vec::with_capacity(self.n_robots());
         for i in 0..self.n_robots() {
+            let p = self.sim.pose(self.robots[i].handle);
+            if let Some(k) = flow.nearest((p.x, p.y)) {
+                self.robots[i].lane.0 = k;
+            }
             let r = &self.robots[i];
-            let p = self.sim.pose(r.handle);
-            let target = self.belief.targets[i];
-            let waiting = r.waypoint_node == r.node
-                && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol
-                && t >= r.hold_until;
+            let (node, heading, target) = r.lane;
+            let waiting =
+                heading == node && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol && t >= r.hold_until;
             let still = need.contains(&i) || r.done || waiting;
             // PIBT's priority: time since the robot last arrived (since the start when it has
             // not), so the order among robots under way stays fixed and the first of them is
             // sure to get through; a fixed fraction per robot breaks ties. Parked robots last.
             let tie = (i as f64 * 0.618_033_988_749_895).fract();
             let priority = if r.done { -1.0 } else { t - r.arrival.unwrap_or(0.0) + tie };
-            agents.push(super::flow::FlowAgent { node: r.node, heading: r.waypoint_node, still, target, priority });
+            agents.push(super::flow::FlowAgent { node, heading, still, target, priority });
         }
         let next = super::flow::flow_step(&mut flow, &agents);
-        self.flow = Some(flow);
         for i in 0..self.n_robots() {
             if !agents[i].still {
                 continue;
             }
             let k = next[i];
+            let (node, heading, target) = self.robots[i].lane;
             if self.robots[i].done {
-                if k == self.robots[i].node {
+                if k == node {
                     continue;
                 }
                 // Pushed aside: it comes back when the way is free.
                 self.robots[i].done = false;
             }
-            if k == self.robots[i].node && self.robots[i].waypoint_node == k && !need.contains(&i) {
+            if k == node && heading == k && !need.contains(&i) {
                 continue;
             }
-            self.commit(i, k, t);
+            self.robots[i].lane.1 = k;
+            self.robots[i].approach.clear();
+            let p = self.sim.pose(self.robots[i].handle);
+            let goal = self.robots[i].target;
+            let m = &self.belief.maps;
+            let c = self.belief.combined.clearance();
+            // On its target's lane node (or heading there), a robot heads for the target itself
+            // when the straight way is clear.
+            self.robots[i].waypoint = if k == target
+                && segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c)
+            {
+                goal
+            } else {
+                flow.pos(k).unwrap_or((p.x, p.y))
+            };
+            self.robots[i].decided_at = t;
+            self.robots[i].decisions += 1;
         }
+        self.flow = Some(flow);
         self.charge(c, |p| &mut p.planner);
     }
 
