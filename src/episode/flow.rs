@@ -198,19 +198,15 @@ pub fn flow_step(graph: &mut FlowGraph, agents: &[FlowAgent]) -> Vec<NodeKey> {
             }
         }
     }
-    let fields: Vec<Vec<f64>> = {
-        let mut targets: Vec<NodeKey> = agents.iter().filter(|a| a.still).map(|a| a.target).collect();
-        targets.sort_unstable();
-        targets.dedup();
-        let mut by: FxHashMap<NodeKey, Vec<f64>> = Default::default();
-        for t in targets {
-            by.insert(t, graph.field(t).to_vec());
-        }
-        agents.iter().map(|a| if a.still { by[&a.target].clone() } else { Vec::new() }).collect()
-    };
+    // The still robots' distance fields, computed once per target and kept.
+    for a in agents.iter().filter(|a| a.still) {
+        graph.field(a.target);
+    }
+    let graph: &FlowGraph = graph;
+    let targets: Vec<NodeKey> = agents.iter().map(|a| a.target).collect();
     let mut order: Vec<usize> = (0..k).filter(|&i| agents[i].still && at[i] != NONE).collect();
     order.sort_by(|&a, &b| agents[b].priority.total_cmp(&agents[a].priority).then(a.cmp(&b)));
-    let mut st = Step { graph, at: &at, granted: &mut granted, occupant: &occupant, next: &mut next, fields: &fields };
+    let mut st = Step { graph, at: &at, granted: &mut granted, occupant: &occupant, next: &mut next, targets: &targets };
     for &i in &order {
         if st.next[i] == NONE {
             st.decide(i, NONE);
@@ -230,14 +226,14 @@ struct Step<'a> {
     granted: &'a mut [usize],
     occupant: &'a [usize],
     next: &'a mut [usize],
-    fields: &'a [Vec<f64>],
+    targets: &'a [NodeKey],
 }
 
 impl Step<'_> {
     /// PIBT's `decide` for agent `i`, asked by `parent` (whose node `i` must not take).
     fn decide(&mut self, i: usize, parent: usize) -> bool {
         let here = self.at[i];
-        let field = &self.fields[i];
+        let field = &self.graph.fields[&self.targets[i]];
         let mut cands: Vec<usize> = self.graph.adj[here].clone();
         cands.push(here);
         // Nearest to the target first; the own node before a neighbour as far; then node order.

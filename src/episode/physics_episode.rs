@@ -845,6 +845,10 @@ impl PhysicsEpisode {
         }
         let mut flow = self.flow.take().expect("flow mode");
         let tol = self.scenario.scenario.waypoint_tolerance;
+        let mut deciding = vec![false; self.n_robots()];
+        for &i in need {
+            deciding[i] = true;
+        }
         let mut agents = Vec::with_capacity(self.n_robots());
         for i in 0..self.n_robots() {
             let p = self.sim.pose(self.robots[i].handle);
@@ -855,7 +859,7 @@ impl PhysicsEpisode {
             let (node, heading, target) = r.lane;
             let waiting =
                 heading == node && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol && t >= r.hold_until;
-            let still = need.contains(&i) || r.done || waiting;
+            let still = deciding[i] || r.done || waiting;
             // PIBT's priority: time since the robot last arrived (since the start when it has
             // not), so the order among robots under way stays fixed and the first of them is
             // sure to get through; a fixed fraction per robot breaks ties. Parked robots last.
@@ -877,7 +881,7 @@ impl PhysicsEpisode {
                 // Pushed aside: it comes back when the way is free.
                 self.robots[i].done = false;
             }
-            if k == node && heading == k && !need.contains(&i) {
+            if k == node && heading == k && !deciding[i] {
                 continue;
             }
             self.robots[i].lane.1 = k;
