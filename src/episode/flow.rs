@@ -14,8 +14,6 @@
 use crate::graph::{disc_free, segment_clear, Blocks, NodeKey};
 use crate::mapping::BeliefMaps;
 use rustc_hash::FxHashMap;
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 
 const NONE: usize = usize::MAX;
 
@@ -124,20 +122,16 @@ impl FlowGraph {
         if !self.fields.contains_key(&target) {
             let n = self.nodes.len();
             let mut dist = vec![f64::INFINITY; n];
+            // Every edge is one lane spacing long: a breadth-first search gives the shortest
+            // paths (in whole spacings, so the sums are exact).
             if let Some(&t) = self.index.get(&target) {
                 dist[t] = 0.0;
-                let mut heap = BinaryHeap::new();
-                heap.push(Reverse((Ord64(0.0), t)));
-                while let Some(Reverse((Ord64(d), u))) = heap.pop() {
-                    if d > dist[u] {
-                        continue;
-                    }
+                let mut queue = std::collections::VecDeque::from([t]);
+                while let Some(u) = queue.pop_front() {
                     for &v in &self.adj[u] {
-                        let (a, b) = (self.pos[u], self.pos[v]);
-                        let alt = d + (a.0 - b.0).hypot(a.1 - b.1);
-                        if alt < dist[v] {
-                            dist[v] = alt;
-                            heap.push(Reverse((Ord64(alt), v)));
+                        if dist[v] == f64::INFINITY {
+                            dist[v] = dist[u] + LANE_SPACING;
+                            queue.push_back(v);
                         }
                     }
                 }
@@ -145,15 +139,6 @@ impl FlowGraph {
             self.fields.insert(target, dist);
         }
         &self.fields[&target]
-    }
-}
-
-#[derive(Clone, Copy, PartialEq, PartialOrd)]
-struct Ord64(f64);
-impl Eq for Ord64 {}
-impl Ord for Ord64 {
-    fn cmp(&self, o: &Self) -> std::cmp::Ordering {
-        self.0.total_cmp(&o.0)
     }
 }
 
