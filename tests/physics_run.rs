@@ -227,4 +227,8 @@ fn flow_runs_are_identical_at_any_thread_count() {
     assert_eq!(one, once(2), "flow result on 2 threads");
     let r: serde_json::Value = serde_json::from_str(&one).unwrap();
     assert!(r["contacts"].as_array().unwrap().is_empty(), "no contacts: {}", r["contacts"]);
+    // The lane moves drove the team: every robot left its dock.
+    for robot in r["robots"].as_array().unwrap() {
+        assert!(robot["odometry_distance"].as_f64().unwrap() > 10.0, "{robot}");
+    }
 }

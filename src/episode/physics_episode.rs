@@ -113,7 +113,8 @@ pub struct StepProfile {
     pub graphs: f64,
     /// Part of `decide`: building the observations of the deciding agents.
     pub observe: f64,
-    /// Part of `decide`: the planner call (the network forward for ORION).
+    /// Part of `decide`: the planner call (the network forward for ORION), or under `flow` the
+    /// PIBT step.
     pub planner: f64,
     /// Trackers, yielding and the rapier step with contact and clearance bookkeeping.
     pub physics: f64,
