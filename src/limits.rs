@@ -29,6 +29,9 @@ pub const MAX_ABS_YAW: f64 = 100.0;
 /// LiDAR Gaussian range noise σ (m).
 pub const MAX_GAUSSIAN_SIGMA: f64 = 100.0;
 
+/// Lane nodes × robots of a `flow` run: the distance fields of its PIBT steps (8 bytes each).
+pub const MAX_FLOW_FIELD_ENTRIES: f64 = 2.5e8;
+
 // Maps and worlds.
 /// Cells of any grid: belief maps, map_server images, MovingAI maps, rasterised worlds.
 pub const MAX_GRID_CELLS: usize = 100_000_000;
@@ -90,6 +93,11 @@ pub fn table() -> Vec<Limit> {
             "scenario",
         ),
         l("waypoint_tolerance", format!("0 < d ≤ {} m", num(MAX_WAYPOINT_TOLERANCE)), "scenario"),
+        l(
+            "flow",
+            format!("lane nodes (one per 4 m² of the world) × robots ≤ {}", num(MAX_FLOW_FIELD_ENTRIES)),
+            "scenario with flow = true, bench loop --flow",
+        ),
         l("robots[i].start yaw", format!("|yaw| ≤ {} rad", num(MAX_ABS_YAW)), "scenario"),
         l(
             "grid cells",

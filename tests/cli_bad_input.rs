@@ -340,3 +340,26 @@ fn record_into_an_empty_folder_a_new_path_or_an_earlier_recording_works() {
         assert!(target.join(format!("{name}_0.mcap")).is_file());
     }
 }
+
+/// Team-level traffic on a world whose lane lattice and distance fields would not fit is
+/// refused before anything runs: exit 2, naming the scenario and `flow`.
+#[test]
+fn flow_on_a_huge_world_is_refused() {
+    let d = tmp("huge-flow");
+    std::fs::write(d.join("world.toml"), "name = \"huge\"\nwalls = true\n[bounds]\nmin = [0.0, 0.0]\nmax = [20000.0, 20000.0]\n")
+        .unwrap();
+    let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/amr.urdf");
+    let mut sc = String::from(
+        "name = \"huge_flow\"\nworld = \"world.toml\"\nseed = 1\ntime_limit = 10.0\nmap_resolution = 10.0\nwaypoint_tolerance = 5.0\nflow = true\n[planner]\nname = \"greedy\"\n",
+    );
+    for y in [100.0, 300.0, 500.0] {
+        sc += &format!("[[robots]]\nurdf = \"{}\"\nstart = [100.0, {y}, 0.0]\ntarget = [200.0, {y}]\n", urdf.display());
+    }
+    let path = d.join("s.toml");
+    std::fs::write(&path, sc).unwrap();
+    let out = bin().arg("run").arg(&path).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "stderr: {err}");
+    let last = err.trim().lines().last().unwrap();
+    assert!(last.contains("s.toml") && last.contains("flow:") && last.contains("lane nodes"), "{err}");
+}

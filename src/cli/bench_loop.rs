@@ -157,6 +157,7 @@ fn measure_on_pool(
     let mut monitor = plot.map(|_| Monitor::new(MonitorSettings::default(), ep.n_robots()));
     ep.set_profiling(true);
     if flow {
+        ep.check_flow_size()?;
         ep.set_flow(true);
     }
     ep.set_pipeline_lidar(pipeline);

@@ -228,6 +228,23 @@ fn node_reaching(
     cands.into_iter().map(|(_, j)| order[j]).find(|&k| reaches(truth, g.pos(k)))
 }
 
+/// `flow` for `robots` robots on belief maps like `m` stays within
+/// [`crate::limits::MAX_FLOW_FIELD_ENTRIES`] (lane nodes × robots), else the error naming `path`.
+fn flow_size_ok(path: &std::path::Path, m: &crate::mapping::BeliefMaps, robots: usize) -> InputResult<()> {
+    let side = |cells: usize| cells as f64 * m.cell_size / super::flow::LANE_SPACING + 1.0;
+    let lanes = side(m.width()) * side(m.height());
+    if lanes * robots as f64 > crate::limits::MAX_FLOW_FIELD_ENTRIES {
+        return Err(InputError::new(
+            path,
+            format!(
+                "flow: up to {lanes:.0} lane nodes × {robots} robots is above the limit of {:.0} (lane nodes × robots)",
+                crate::limits::MAX_FLOW_FIELD_ENTRIES
+            ),
+        ));
+    }
+    Ok(())
+}
+
 /// The nearest node whose straight leg to `t` is clear for the graph's clearance.
 fn target_node(
     g: &crate::graph::CombinedGraph,
@@ -268,6 +285,9 @@ impl PhysicsEpisode {
         // cells by their centres.
         let maps = TeamMaps::new(truth.grid, prior.grid, truth.origin_x + res / 2.0, truth.origin_y + res / 2.0, res);
         let n = sc.robots.len();
+        if sc.flow {
+            flow_size_ok(&sc.path, &maps, n)?;
+        }
         let range = scenario.models.iter().map(|m| sc.lidar_config(m).range_max).fold(0.0, f64::max);
         let range_cells = (range / res).round().max(1.0) as i64;
         let nearest_key = |x: f64, y: f64| ((x / 4.0).round() as i32, (y / 4.0).round() as i32);
@@ -361,8 +381,9 @@ impl PhysicsEpisode {
         for r in &mut run.robots {
             r.waypoint_node = r.node;
         }
-        let flow = run.scenario.scenario.flow;
-        run.set_flow(flow);
+        if run.scenario.scenario.flow {
+            run.set_flow(true);
+        }
         Ok(run)
     }
 
@@ -378,9 +399,10 @@ impl PhysicsEpisode {
     }
 
     /// Team-level traffic for dense fleets: the robots that stand still are given their next
-    /// node by one PIBT step per decision round on the 4-neighbour lattice graph of the belief
-    /// (see [`super::flow`]) instead of by the planner; robots parked on their targets may be
-    /// pushed aside and come back (their first arrival counts).
+    /// lane node by one PIBT step per decision round on the belief's lane lattice (see
+    /// [`super::flow`]) instead of by the planner; robots parked on their targets may be pushed
+    /// aside and come back (their first arrival counts). Call [`Self::check_flow_size`] first
+    /// for input of unknown size.
     pub fn set_flow(&mut self, on: bool) {
         self.flow = None;
         if on {
@@ -394,6 +416,12 @@ impl PhysicsEpisode {
                 self.robots[i].lane = (here, here, target);
             }
         }
+    }
+
+    /// Refuses `flow` where its lane lattice and distance fields would not fit
+    /// ([`crate::limits::MAX_FLOW_FIELD_ENTRIES`]).
+    pub fn check_flow_size(&self) -> InputResult<()> {
+        flow_size_ok(&self.scenario.scenario.path, &self.belief.maps, self.n_robots())
     }
 
     fn rebuild_lanes(&mut self) {
