@@ -46,7 +46,7 @@ pub struct LoopArgs {
     #[arg(long)]
     pub plot: Option<PathBuf>,
     /// Team-level traffic: robots that stand still take their next node from one PIBT step per
-    /// decision round (priority inheritance on the belief's lattice graph) instead of from the
+    /// decision round (priority inheritance on the belief's 2 m lane lattice) instead of from the
     /// planner, so that dense fleets flow.
     #[arg(long)]
     pub flow: bool,
