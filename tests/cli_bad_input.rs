@@ -346,8 +346,11 @@ fn record_into_an_empty_folder_a_new_path_or_an_earlier_recording_works() {
 #[test]
 fn flow_on_a_huge_world_is_refused() {
     let d = tmp("huge-flow");
-    std::fs::write(d.join("world.toml"), "name = \"huge\"\nwalls = true\n[bounds]\nmin = [0.0, 0.0]\nmax = [20000.0, 20000.0]\n")
-        .unwrap();
+    std::fs::write(
+        d.join("world.toml"),
+        "name = \"huge\"\nwalls = true\n[bounds]\nmin = [0.0, 0.0]\nmax = [20000.0, 20000.0]\n",
+    )
+    .unwrap();
     let urdf = Path::new(env!("CARGO_MANIFEST_DIR")).join("robots/amr.urdf");
     let mut sc = String::from(
         "name = \"huge_flow\"\nworld = \"world.toml\"\nseed = 1\ntime_limit = 10.0\nmap_resolution = 10.0\nwaypoint_tolerance = 5.0\nflow = true\n[planner]\nname = \"greedy\"\n",

@@ -47,13 +47,17 @@ impl FlowGraph {
         let y_max = maps.origin_y + grid.height as f64 * maps.cell_size;
         let lo = |v: f64| ((v - 1.0) / LANE_SPACING).ceil() as i32;
         let hi = |v: f64| ((v - 1.0) / LANE_SPACING).floor() as i32;
-        let clear = |a: (f64, f64), b: (f64, f64)| segment_clear(maps, grid, a, b, Blocks::OccupiedFalseNegative, clearance);
+        let clear =
+            |a: (f64, f64), b: (f64, f64)| segment_clear(maps, grid, a, b, Blocks::OccupiedFalseNegative, clearance);
         let mut nodes = Vec::new();
         for i in lo(maps.origin_x)..=hi(x_max) {
             for j in lo(maps.origin_y)..=hi(y_max) {
                 let p = lane_pos((i, j));
                 let c = clearance;
-                if disc_free(maps, grid, p, c) && clear((p.0 - c, p.1), (p.0 + c, p.1)) && clear((p.0, p.1 - c), (p.0, p.1 + c)) {
+                if disc_free(maps, grid, p, c)
+                    && clear((p.0 - c, p.1), (p.0 + c, p.1))
+                    && clear((p.0, p.1 - c), (p.0, p.1 + c))
+                {
                     nodes.push((i, j));
                 }
             }
@@ -191,7 +195,8 @@ pub fn flow_step(graph: &mut FlowGraph, agents: &[FlowAgent]) -> Vec<NodeKey> {
     let targets: Vec<NodeKey> = agents.iter().map(|a| a.target).collect();
     let mut order: Vec<usize> = (0..k).filter(|&i| agents[i].still && at[i] != NONE).collect();
     order.sort_by(|&a, &b| agents[b].priority.total_cmp(&agents[a].priority).then(a.cmp(&b)));
-    let mut st = Step { graph, at: &at, granted: &mut granted, occupant: &occupant, next: &mut next, targets: &targets };
+    let mut st =
+        Step { graph, at: &at, granted: &mut granted, occupant: &occupant, next: &mut next, targets: &targets };
     for &i in &order {
         if st.next[i] == NONE {
             st.decide(i, NONE);

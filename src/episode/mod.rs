@@ -9,7 +9,7 @@ mod graph_episode;
 mod physics_episode;
 
 pub use belief::{approximate_target, collaboration_lists, TeamBelief};
-pub use flow::{flow_step, lane_pos, FlowAgent, FlowGraph, LANE_SPACING};
 pub use conflicts::{resolve, resolve_to_nodes, ConflictRules, Request, Resolved};
+pub use flow::{flow_step, lane_pos, FlowAgent, FlowGraph, LANE_SPACING};
 pub use graph_episode::{DecisionKind, EpisodeConfig, EpisodeResult, GraphEpisode, StepRecord};
 pub use physics_episode::{ContactRecord, PhysicsEpisode, PhysicsResult, RobotResult, StepProfile, StepView};

@@ -886,8 +886,7 @@ impl PhysicsEpisode {
             }
             let r = &self.robots[i];
             let (node, heading, target) = r.lane;
-            let waiting =
-                heading == node && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol && t >= r.hold_until;
+            let waiting = heading == node && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol && t >= r.hold_until;
             let still = deciding[i] || r.done || waiting;
             // PIBT's priority: time since the robot last arrived (since the start when it has
             // not), so the order among robots under way stays fixed and the first of them is
@@ -921,13 +920,12 @@ impl PhysicsEpisode {
             let c = self.belief.combined.clearance();
             // On its target's lane node (or heading there), a robot heads for the target itself
             // when the straight way is clear.
-            self.robots[i].waypoint = if k == target
-                && segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c)
-            {
-                goal
-            } else {
-                flow.pos(k).unwrap_or((p.x, p.y))
-            };
+            self.robots[i].waypoint =
+                if k == target && segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
+                    goal
+                } else {
+                    flow.pos(k).unwrap_or((p.x, p.y))
+                };
             self.robots[i].decided_at = t;
             self.robots[i].decisions += 1;
         }
