@@ -6,6 +6,11 @@ use orion_sim::planner::GreedyPlanner;
 use orion_sim::scenario::Scenario;
 use std::path::Path;
 
+/// `f` on a pool of `threads` threads.
+fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
+}
+
 fn run(seed: u64, secs: f64) -> (String, PhysicsEpisode) {
     run_with(seed, secs, false)
 }
@@ -128,8 +133,7 @@ fn ten_robots_share_the_aisles_without_contact() {
 fn physics_runs_are_identical_at_any_thread_count() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
     let once = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mut loaded = Scenario::load_all(&path).unwrap();
             loaded.scenario.time_limit = 12.0;
             let mut ep = PhysicsEpisode::new(loaded).unwrap();
@@ -213,8 +217,7 @@ fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
 fn flow_runs_are_identical_at_any_thread_count() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
     let once = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| {
+        on_threads(threads, || {
             let mut loaded = Scenario::load_all(&path).unwrap();
             loaded.scenario.time_limit = 30.0;
             loaded.scenario.flow = true;

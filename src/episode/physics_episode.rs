@@ -936,38 +936,36 @@ impl PhysicsEpisode {
     /// Commits robot `i` to node `k` at time `t`: its waypoint (the node, or on the last stretch
     /// the target itself or the way there).
     fn commit(&mut self, i: usize, k: NodeKey, t: f64) {
-        {
-            self.robots[i].waypoint_node = k;
-            // The target's node may stand metres from the target (a fitted node with a clear
-            // final leg): the robot heads for the target itself only from that node, or when
-            // the straight way there is clear on the belief.
-            // From the target's node, a target no straight line reaches is approached along a
-            // path on the belief grid.
-            self.robots[i].approach.clear();
-            self.robots[i].waypoint = if k == self.belief.targets[i] {
-                let p = self.sim.pose(self.robots[i].handle);
-                let m = &self.belief.maps;
-                let c = self.belief.combined.clearance();
-                let goal = self.robots[i].target;
-                if segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
-                    goal
-                } else if self.robots[i].node == k {
-                    match crate::graph::grid_path(m, &m.combined, (p.x, p.y), goal, c) {
-                        Some(path) => {
-                            self.robots[i].approach = path.into_iter().collect();
-                            self.robots[i].approach.pop_front().unwrap_or(goal)
-                        }
-                        None => goal,
+        self.robots[i].waypoint_node = k;
+        // The target's node may stand metres from the target (a fitted node with a clear
+        // final leg): the robot heads for the target itself only from that node, or when
+        // the straight way there is clear on the belief.
+        // From the target's node, a target no straight line reaches is approached along a
+        // path on the belief grid.
+        self.robots[i].approach.clear();
+        self.robots[i].waypoint = if k == self.belief.targets[i] {
+            let p = self.sim.pose(self.robots[i].handle);
+            let m = &self.belief.maps;
+            let c = self.belief.combined.clearance();
+            let goal = self.robots[i].target;
+            if segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
+                goal
+            } else if self.robots[i].node == k {
+                match crate::graph::grid_path(m, &m.combined, (p.x, p.y), goal, c) {
+                    Some(path) => {
+                        self.robots[i].approach = path.into_iter().collect();
+                        self.robots[i].approach.pop_front().unwrap_or(goal)
                     }
-                } else {
-                    self.belief.combined.pos(k)
+                    None => goal,
                 }
             } else {
                 self.belief.combined.pos(k)
-            };
-            self.robots[i].decided_at = t;
-            self.robots[i].decisions += 1;
-        }
+            }
+        } else {
+            self.belief.combined.pos(k)
+        };
+        self.robots[i].decided_at = t;
+        self.robots[i].decisions += 1;
     }
 
     /// Runs to the end; `on_step` sees the state after every physics step.
