@@ -1,4 +1,4 @@
-//! The per-sweep binned scene gives exactly the ranges of the rapier query pipeline.
+//! The per-sweep polar z-buffer scene gives exactly the ranges of the rapier query pipeline.
 
 use orion_sim::control::{TrackerParams, WaypointTracker};
 use orion_sim::physics::{PhysicsConfig, PhysicsSim};
@@ -38,11 +38,20 @@ fn binned_scene_ranges_equal_the_query_pipeline_bit_for_bit() {
             motion_distortion: true,
             ..LidarNoise::none()
         },
+        // The shipped scenarios' kind: motion distortion and range noise, no angular jitter
+        // (the scene then casts index ranges of beams instead of bearing bins).
+        LidarNoise {
+            gaussian_sigma: 0.01,
+            dropout: 0.005,
+            no_hit: NoHit::Inf,
+            motion_distortion: true,
+            ..LidarNoise::none()
+        },
     ];
     let mut binned: Vec<LidarUnit> = Vec::new();
     let mut piped: Vec<LidarUnit> = Vec::new();
     for (i, p) in poses.iter().enumerate() {
-        let noise = noises[i % 2];
+        let noise = noises[i % noises.len()];
         binned.push(LidarUnit::new(cfg.clone(), noise, 3, i, 0.0, *p));
         piped.push(LidarUnit::new(cfg.clone(), noise, 3, i, 0.0, *p));
     }

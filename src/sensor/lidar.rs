@@ -120,7 +120,11 @@ pub fn scan<S: RayScene + ?Sized>(
     let (step_sin, step_cos) = step.sin_cos();
     let mut dir = (0.0, 1.0);
     let inv_resolution = if noise.resolution > 0.0 { 1.0 / noise.resolution } else { 0.0 };
-    let mut ranges = Vec::with_capacity(n);
+    // Pass 1: every beam's draws (the order per beam is fixed) and ray. Pass 2: the whole
+    // sweep is cast at once. Pass 3: the noise models applied to the true ranges.
+    let mut draws = Vec::with_capacity(n);
+    let mut rays = Vec::with_capacity(n);
+    let mut bearings = Vec::with_capacity(n);
     for i in 0..n {
         let (ox, oy, oyaw) = if noise.motion_distortion {
             let t = (i + 1) as f64 / n as f64;
@@ -142,8 +146,15 @@ pub fn scan<S: RayScene + ?Sized>(
             (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
         };
         dir = (sin, cos);
-        let ray = Ray::new(Vector::new(ox as f32, oy as f32), Vector::new(cos as f32, sin as f32));
-        let truth = query.cast(&ray, bearing, cfg.range_max as f32).map(|toi| toi as f64);
+        rays.push(Ray::new(Vector::new(ox as f32, oy as f32), Vector::new(cos as f32, sin as f32)));
+        bearings.push(bearing);
+        draws.push((u_drop, u_spur, u_spur_r, z_rng));
+    }
+    let max = cfg.range_max as f32;
+    let hits = query.cast_sweep(&rays, &bearings, max);
+    let mut ranges = Vec::with_capacity(n);
+    for (&toi, &(u_drop, u_spur, u_spur_r, z_rng)) in hits.iter().zip(&draws) {
+        let truth = (toi < max).then_some(toi as f64);
         let mut r = if u_drop < noise.dropout { None } else { truth };
         if u_spur < noise.spurious {
             let hi = r.unwrap_or(cfg.range_max);

@@ -7,53 +7,101 @@ use parry2d::shape::{Ball, Cuboid};
 use rapier2d::prelude::{Collider, ColliderSet, Pose, QueryPipeline, Ray};
 use std::f64::consts::{PI, TAU};
 
-/// A scene that answers "how far along this ray is the first surface, if closer than `max`".
-/// Both implementations run parry's ray cast of each collider's own shape at its own pose, so
-/// they return the same value for the same ray.
+/// A scene that answers, for every beam of a sweep, "how far along this ray is the first
+/// surface, if closer than `max`". Both implementations run parry's ray cast of each
+/// collider's own shape at its own pose (or, for boxes at rotation exactly zero, the same
+/// arithmetic on the same values), so they return the same value for the same ray.
 pub trait RayScene {
-    /// `bearing`: the ray's direction as an angle (rad, any branch), which the caller knows.
-    fn cast(&self, ray: &Ray, bearing: f64, max: f32) -> Option<f32>;
+    /// `rays[i]` with direction angle `bearings[i]` (rad, any branch), which the caller
+    /// knows. Returns per beam the distance of the first hit, or `max` where nothing is hit
+    /// closer than `max`.
+    fn cast_sweep(&self, rays: &[Ray], bearings: &[f64], max: f32) -> Vec<f32>;
 }
 
 /// The rapier query pipeline: its bounding-volume tree is walked for every ray.
 impl RayScene for QueryPipeline<'_> {
-    fn cast(&self, ray: &Ray, _bearing: f64, max: f32) -> Option<f32> {
-        self.cast_ray(ray, max, true).map(|(_, toi)| toi)
+    fn cast_sweep(&self, rays: &[Ray], _bearings: &[f64], max: f32) -> Vec<f32> {
+        rays.iter().map(|ray| self.cast_ray(ray, max, true).map_or(max, |(_, toi)| toi.min(max))).collect()
     }
 }
 
-/// The colliders around one sensor position, binned by the bearings they cover as seen from
+/// The colliders around one sensor position, each with the bearings it covers as seen from
 /// anywhere within `pad` of that position (a sweep's beams start on the short path the sensor
-/// travels during the sweep). A ray looks only at the colliders of its bearing bin, nearest
-/// first, and stops once the next one cannot be closer than its best hit. Built once per
-/// sweep ([`BinnedScene::for_robot`]: the fixed colliders and every robot but the scanning
-/// one); exact, not approximate: every collider whose shape a ray can hit within
-/// range is in that ray's bin.
+/// travels during the sweep), nearest first. A sweep is cast as a polar z-buffer
+/// ([`RayScene::cast_sweep`]): the beams are binned by bearing, and each collider, nearest
+/// first, is cast only along the beams of its bearing bins whose best hit so far is farther
+/// than the collider's nearest point, so occluded shapes cost one comparison per beam. Built
+/// once per sweep ([`BinnedScene::for_robot`]: the fixed colliders and every robot but the
+/// scanning one); exact, not approximate: every collider whose shape a ray can hit within
+/// range covers that ray's bin.
 pub struct BinnedScene<'a> {
-    colliders: Vec<(Part<'a>, f32)>,
-    /// CSR: the colliders of bin `b` are `items[start[b]..start[b + 1]]`, nearest first.
-    start: Vec<u32>,
-    items: Vec<u32>,
+    /// Nearest first: the shape, a lower bound on its distance from any beam origin, and the
+    /// bearings it may cover (`None`: any).
+    colliders: Vec<(Part<'a>, f32, Option<(f64, f64)>)>,
     bins: usize,
 }
 
-/// A collider's shape at its pose; boxes and discs (shelves, walls, robots) are cast without
-/// dynamic dispatch (the same parry functions the dispatch would reach).
+/// A collider's shape at its pose, copied into the scene (contiguous, no pointer chasing into
+/// the collider set). Boxes at rotation exactly zero (shelves, walls) are cast by the slab
+/// test parry runs for them, on the same values; other boxes and discs (robots) by parry's
+/// functions without dynamic dispatch; anything else through the collider's shape.
 enum Part<'a> {
-    Cuboid(&'a Cuboid, &'a Pose),
-    Ball(&'a Ball, &'a Pose),
+    Aligned { center: [f32; 2], half: [f32; 2] },
+    Cuboid(Cuboid, Pose),
+    Ball(Ball, Pose),
     Other(&'a Collider),
+}
+
+/// One beam of a sweep as the slab test reads it: origin, direction and the direction's
+/// reciprocals (`1.0 / d`, as parry computes them per cast).
+#[derive(Clone, Copy)]
+struct Beam {
+    o: [f32; 2],
+    d: [f32; 2],
+    inv: [f32; 2],
 }
 
 impl Part<'_> {
     #[inline]
-    fn cast(&self, ray: &Ray, max: f32) -> Option<f32> {
+    fn cast(&self, ray: &Ray, beam: &Beam, max: f32) -> Option<f32> {
         match self {
+            Part::Aligned { center, half } => aligned_cast(center, half, beam, max),
             Part::Cuboid(c, pose) => c.cast_ray(pose, ray, max, true),
             Part::Ball(b, pose) => b.cast_ray(pose, ray, max, true),
             Part::Other(co) => co.shape().cast_ray(co.position(), ray, max, true),
         }
     }
+}
+
+/// Parry's solid ray cast of a cuboid at a pose of zero rotation, step for step: the ray in
+/// the box frame is `(o − center, d)` (the identity rotation changes no bit of a non-zero
+/// coordinate, and a zero one only in sign, which no step below reads), then the slab test
+/// of `Aabb::cast_local_ray` over `[−half, half]`.
+#[inline]
+fn aligned_cast(center: &[f32; 2], half: &[f32; 2], beam: &Beam, max: f32) -> Option<f32> {
+    let mut tmin: f32 = 0.0;
+    let mut tmax: f32 = max;
+    for i in 0..2 {
+        let o = beam.o[i] - center[i];
+        let (lo, hi) = (-half[i], half[i]);
+        if beam.d[i] == 0.0 {
+            if o < lo || o > hi {
+                return None;
+            }
+        } else {
+            let mut near = (lo - o) * beam.inv[i];
+            let mut far = (hi - o) * beam.inv[i];
+            if near > far {
+                std::mem::swap(&mut near, &mut far);
+            }
+            tmin = tmin.max(near);
+            tmax = tmax.min(far);
+            if tmin > tmax {
+                return None;
+            }
+        }
+    }
+    Some(tmin)
 }
 
 /// A collider in range: the collider, a lower bound on its distance from any beam origin of the
@@ -155,56 +203,28 @@ impl<'a> BinnedScene<'a> {
             found.push((co, dmin.max(0.0), span));
         }
         found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
-        let bin_of = |a: f64| bin_index(a, bins);
-        let bin_range = |span: Option<(f64, f64)>| -> (usize, usize) {
-            match span {
-                None => (0, bins),
-                Some((lo, hi)) => {
-                    let b0 = bin_of(lo);
-                    let n = ((hi - lo) / TAU * bins as f64).ceil() as usize + 2;
-                    (b0, n.min(bins))
-                }
-            }
-        };
-        // A span as at most two runs of bins, split where it wraps past the last bin.
-        let runs = |span: Option<(f64, f64)>| {
-            let (b0, n) = bin_range(span);
-            let first = b0..(b0 + n).min(bins);
-            let second = 0..(b0 + n).saturating_sub(bins);
-            first.chain(second)
-        };
-        let mut count = vec![0u32; bins + 1];
-        for &(_, _, span) in &found {
-            for b in runs(span) {
-                count[b] += 1;
-            }
-        }
-        let mut start = vec![0u32; bins + 1];
-        for b in 0..bins {
-            start[b + 1] = start[b] + count[b];
-        }
-        let mut fill = start.clone();
-        let mut items = vec![0u32; start[bins] as usize];
-        for (i, &(_, _, span)) in found.iter().enumerate() {
-            for b in runs(span) {
-                items[fill[b] as usize] = i as u32;
-                fill[b] += 1;
-            }
-        }
         let colliders = found
             .into_iter()
-            .map(|(co, d, _)| {
+            .map(|(co, d, span)| {
                 let part = if let Some(c) = co.shape().as_cuboid() {
-                    Part::Cuboid(c, co.position())
+                    let pose = co.position();
+                    if pose.rotation.re == 1.0 && pose.rotation.im == 0.0 {
+                        Part::Aligned {
+                            center: [pose.translation.x, pose.translation.y],
+                            half: [c.half_extents.x, c.half_extents.y],
+                        }
+                    } else {
+                        Part::Cuboid(*c, *pose)
+                    }
                 } else if let Some(b) = co.shape().as_ball() {
-                    Part::Ball(b, co.position())
+                    Part::Ball(*b, *co.position())
                 } else {
                     Part::Other(co)
                 };
-                (part, d as f32)
+                (part, d as f32, span)
             })
             .collect();
-        BinnedScene { colliders, start, items, bins }
+        BinnedScene { colliders, bins }
     }
 }
 
@@ -230,18 +250,92 @@ fn wrap(a: f64) -> f64 {
 }
 
 impl RayScene for BinnedScene<'_> {
-    fn cast(&self, ray: &Ray, bearing: f64, max: f32) -> Option<f32> {
-        let b = bin_index(bearing, self.bins);
-        let mut best = max;
-        for &i in &self.items[self.start[b] as usize..self.start[b + 1] as usize] {
-            let (part, dmin) = &self.colliders[i as usize];
-            if *dmin >= best {
-                break;
+    fn cast_sweep(&self, rays: &[Ray], bearings: &[f64], max: f32) -> Vec<f32> {
+        let n = rays.len();
+        let beams: Vec<Beam> = rays
+            .iter()
+            .map(|r| Beam { o: [r.origin.x, r.origin.y], d: [r.dir.x, r.dir.y], inv: [1.0 / r.dir.x, 1.0 / r.dir.y] })
+            .collect();
+        let mut best = vec![max; n];
+        let mut cast = |part: &Part, dmin: f32, i: usize| {
+            if dmin < best[i] {
+                if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
+                    best[i] = best[i].min(toi);
+                }
             }
-            if let Some(toi) = part.cast(ray, best) {
-                best = best.min(toi);
+        };
+        if let Some((b0, step)) = linear_bearings(bearings) {
+            // Bearings b0 + i·step (no angular jitter): a collider's beams are index ranges,
+            // one per turn of the circle its bearing interval can be shifted by into the
+            // sweep, widened by two beams against rounding.
+            let b_end = b0 + (n - 1) as f64 * step;
+            for (part, dmin, span) in &self.colliders {
+                let Some((lo, hi)) = *span else {
+                    (0..n).for_each(|i| cast(part, *dmin, i));
+                    continue;
+                };
+                let k0 = ((b0 - hi) / TAU).ceil() as i64 - 1;
+                let k1 = ((b_end - lo) / TAU).floor() as i64 + 1;
+                for k in k0..=k1 {
+                    let shift = k as f64 * TAU;
+                    let first = ((lo + shift - b0) / step).floor() - 2.0;
+                    let last = ((hi + shift - b0) / step).ceil() + 2.0;
+                    if last < 0.0 || first > (n - 1) as f64 {
+                        continue;
+                    }
+                    let (first, last) = (first.max(0.0) as usize, (last as usize).min(n - 1));
+                    (first..=last).for_each(|i| cast(part, *dmin, i));
+                }
+            }
+            return best;
+        }
+        // Jittered bearings: the beams by bearing bin (CSR: bin `b` holds
+        // `order[start[b]..start[b + 1]]`), each collider cast along the bins its interval
+        // covers.
+        let bins = self.bins;
+        let bin_of: Vec<u32> = bearings.iter().map(|&a| bin_index(a, bins) as u32).collect();
+        let mut start = vec![0u32; bins + 1];
+        for &b in &bin_of {
+            start[b as usize + 1] += 1;
+        }
+        for b in 0..bins {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut order = vec![0u32; n];
+        for (i, &b) in bin_of.iter().enumerate() {
+            order[fill[b as usize] as usize] = i as u32;
+            fill[b as usize] += 1;
+        }
+        for (part, dmin, span) in &self.colliders {
+            let (b0, count) = match *span {
+                None => (0, bins),
+                Some((lo, hi)) => {
+                    let count = ((hi - lo) / TAU * bins as f64).ceil() as usize + 2;
+                    (bin_index(lo, bins), count.min(bins))
+                }
+            };
+            let first = b0..(b0 + count).min(bins);
+            let second = 0..(b0 + count).saturating_sub(bins);
+            for b in first.chain(second) {
+                for &i in &order[start[b] as usize..start[b + 1] as usize] {
+                    cast(part, *dmin, i as usize);
+                }
             }
         }
-        (best < max).then_some(best)
+        best
     }
+}
+
+/// `(b0, step)` when bearing `i` is `b0 + i·step` within 1e-9 rad for every beam (a sweep
+/// without angular jitter, motion distortion included), with `step > 0`.
+fn linear_bearings(bearings: &[f64]) -> Option<(f64, f64)> {
+    let n = bearings.len();
+    if n < 2 {
+        return None;
+    }
+    let b0 = bearings[0];
+    let step = (bearings[n - 1] - b0) / (n - 1) as f64;
+    let linear = step > 1e-6 && bearings.iter().enumerate().all(|(i, &a)| (a - (b0 + i as f64 * step)).abs() < 1e-9);
+    linear.then_some((b0, step))
 }
