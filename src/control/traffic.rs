@@ -102,6 +102,21 @@ impl Traffic {
         })
     }
 
+    /// [`Self::on_teammate`] for the points of one scan, all within `reach` (m) of `centre`
+    /// (the sweep's sensor positions plus its range): the teammates that such a point can lie
+    /// on are gathered once, so each point checks a short list instead of the grid. Exact: a
+    /// point farther out, or a crowd of more than [`TeammateView::LIST_MAX`] teammates,
+    /// asks the grid.
+    pub fn teammates_seen(&self, robot: usize, centre: (f64, f64), reach: f64) -> TeammateView<'_> {
+        let near: Vec<usize> = self
+            .grid
+            .within(centre, reach + self.max_radius + TEAMMATE_MARGIN + 1e-6)
+            .into_iter()
+            .filter(|&j| j != robot)
+            .collect();
+        TeammateView { traffic: self, robot, centre, reach, near }
+    }
+
     /// Free distance (m) along robot `i`'s heading before its footprint would touch another
     /// robot in its path, and that robot; only robots that can limit a speed of `v` with
     /// deceleration `decel` (m/s²) to a stop [`STOP_GAP`] short of them are looked at, so a
@@ -174,6 +189,39 @@ mod tests {
     use rand::{RngExt, SeedableRng};
 
     #[test]
+    fn a_scans_teammate_view_answers_as_the_grid_does() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut agree, mut on) = (0, 0);
+        // Sparse teams (the short list answers) and crowds (the grid answers).
+        for n in [3usize, 12, 40, 200] {
+            let poses: Vec<Pose2> =
+                (0..n).map(|_| Pose2::new(rng.random_range(0.0..60.0), rng.random_range(0.0..40.0), 0.0)).collect();
+            let radii: Vec<f64> = (0..n).map(|_| rng.random_range(0.2..0.5)).collect();
+            let t = Traffic::new(poses.clone(), vec![1.0; n], radii);
+            for robot in 0..n.min(10) {
+                let centre = (poses[robot].x, poses[robot].y);
+                let view = t.teammates_seen(robot, centre, 8.0);
+                for _ in 0..400 {
+                    // Points in reach, beyond it, and on teammates' rims.
+                    let p = if rng.random_range(0.0..1.0) < 0.5 {
+                        let q = poses[rng.random_range(0..n)];
+                        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                        let d = rng.random_range(0.0..0.7);
+                        (q.x + d * a.cos(), q.y + d * a.sin())
+                    } else {
+                        (centre.0 + rng.random_range(-12.0..12.0), centre.1 + rng.random_range(-12.0..12.0))
+                    };
+                    let want = t.on_teammate(robot, p);
+                    assert_eq!(view.holds(p), want, "n {n} robot {robot} at {p:?}");
+                    agree += 1;
+                    on += want as usize;
+                }
+            }
+        }
+        assert!(on > agree / 10, "only {on} of {agree} points on teammates");
+    }
+
+    #[test]
     fn safety_field_sees_returns_in_the_path_only() {
         let pose = Pose2::new(0.0, 0.0, 0.0);
         // A return 2 m straight ahead: the 0.4 m disc (+5 cm) touches it after 1.55 m.
@@ -236,5 +284,33 @@ mod tests {
                 assert_eq!(t.on_teammate(i, p), on);
             }
         }
+    }
+}
+
+/// One scan's view of the teammates its returns may lie on ([`Traffic::teammates_seen`]).
+pub struct TeammateView<'a> {
+    traffic: &'a Traffic,
+    robot: usize,
+    centre: (f64, f64),
+    reach: f64,
+    near: Vec<usize>,
+}
+
+impl TeammateView<'_> {
+    /// Above this many teammates in reach the grid answers (it looks at fewer per point).
+    pub const LIST_MAX: usize = 16;
+
+    /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.
+    pub fn holds(&self, p: (f64, f64)) -> bool {
+        let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+        if far || self.near.len() > Self::LIST_MAX {
+            return self.traffic.on_teammate(self.robot, p);
+        }
+        let t = self.traffic;
+        self.near.iter().any(|&j| {
+            let q = &t.poses[j];
+            let r = t.radii[j] + TEAMMATE_MARGIN;
+            (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
+        })
     }
 }

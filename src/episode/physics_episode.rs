@@ -616,7 +616,12 @@ impl PhysicsEpisode {
                 .par_iter()
                 .zip(due)
                 .map(|((i, s), due)| {
-                    let on_teammate = |p| traffic.on_teammate(*i, p);
+                    // Every point of the scan lies within its range (+ 2 cm) of the sensor's
+                    // path during the sweep.
+                    let end = (s.sensor_pose_end.x, s.sensor_pose_end.y);
+                    let pad = (s.sensor_pose.x - end.0).hypot(s.sensor_pose.y - end.1);
+                    let view = traffic.teammates_seen(*i, end, s.range_max + 0.05 + pad);
+                    let on_teammate = |p| view.holds(p);
                     (due.then(|| scan_beams(s, on_teammate, thin, cell)), near_returns(s, SAFETY_RANGE, on_teammate))
                 })
                 .collect();
