@@ -19,6 +19,13 @@ fn ray_directions() -> &'static [(f64, f64)] {
     })
 }
 
+/// The fan of the reference rays of `range_cells` for a pass from `cell`, where it walks the
+/// same rays as [`RayWalk`]s from there would.
+fn fan_at(range_cells: i64, cell: (i64, i64)) -> Option<&'static crate::map::RayFan> {
+    let fan = crate::map::ray_fan("reference-720", ray_directions(), range_cells)?;
+    fan.valid_at(ray_directions(), range_cells, cell.0, cell.1).then_some(fan)
+}
+
 /// The team's belief ("perfect communication"): the prior, the current and combined maps, the
 /// belief mask, their geometry, and the bookkeeping of which cells changed since the graphs last
 /// looked (the reference's "increase mask"). Holds no ground truth: this is what planners
@@ -99,6 +106,40 @@ impl BeliefMaps {
 
     /// Belief-mask rays from `cell` over the current map (§3.3).
     fn mask_rays(&mut self, cell: (i64, i64), range_cells: i64) {
+        let (w, h) = (self.width(), self.height());
+        let (x0, y0) = cell;
+        if let Some(fan) = fan_at(range_cells, cell) {
+            // The walks below over the fan's tree: a ray stops where unknown follows free,
+            // and writes every cell it goes on past. `kinds[d]`: the cell kind at depth d on
+            // the current root path.
+            let mut kinds: Vec<u8> = vec![0; range_cells.max(0) as usize * 2 + 2];
+            let mut i = 0;
+            while i < fan.len() {
+                let (x, y) = (x0 + fan.dx[i] as i64, y0 + fan.dy[i] as i64);
+                if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                    i = fan.skip[i] as usize;
+                    continue;
+                }
+                let idx = y as usize * w + x as usize;
+                let k = self.current.data[idx];
+                let d = fan.depth[i] as usize;
+                if d > 0 && kinds[d - 1] == codes::FREE && k == codes::UNKNOWN {
+                    i = fan.skip[i] as usize;
+                    continue;
+                }
+                if fan.through[i] {
+                    self.mask.data[idx] = if k == codes::UNKNOWN { 1 } else { 255 };
+                }
+                kinds[d] = k;
+                i += 1;
+            }
+            return;
+        }
+        self.mask_rays_walks(cell, range_cells);
+    }
+
+    /// [`Self::mask_rays`] ray by ray.
+    fn mask_rays_walks(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
         let (x0, y0) = cell;
         for &(c, s) in ray_directions() {
@@ -241,6 +282,32 @@ impl TeamMaps {
     pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
         let (x0, y0) = cell;
+        if let Some(fan) = fan_at(range_cells, cell) {
+            // The same cells as the walks below, each tree node once: a cell is observed when
+            // some ray goes on past it, and nothing beyond the first obstacle is walked.
+            let mut i = 0;
+            while i < fan.len() {
+                let (x, y) = (x0 + fan.dx[i] as i64, y0 + fan.dy[i] as i64);
+                if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                    i = fan.skip[i] as usize;
+                    continue;
+                }
+                let idx = y as usize * w + x as usize;
+                let k = self.truth.data[idx];
+                if fan.through[i] {
+                    self.belief.observe_cell(idx, k);
+                }
+                i = if k == codes::OCCUPIED { fan.skip[i] as usize } else { i + 1 };
+            }
+            return;
+        }
+        self.sense_reference_walks(cell, range_cells);
+    }
+
+    /// [`Self::sense_reference`] ray by ray.
+    fn sense_reference_walks(&mut self, cell: (i64, i64), range_cells: i64) {
+        let (w, h) = (self.width(), self.height());
+        let (x0, y0) = cell;
         for &(c, s) in ray_directions() {
             let x1 = round_half_even(x0 as f64 + c * range_cells as f64) as i64;
             let y1 = round_half_even(y0 as f64 + s * range_cells as f64) as i64;
@@ -295,6 +362,50 @@ impl TeamMaps {
 mod tests {
     use super::*;
     use crate::map::Grid;
+
+    /// Random shelves: rectangles of OCCUPIED on FREE.
+    fn shelves(w: usize, h: usize, rng: &mut impl rand::Rng) -> Grid {
+        use rand::RngExt;
+        let mut g = Grid::filled(w, h, codes::FREE);
+        for _ in 0..(w * h / 400) {
+            let (x, y) = (rng.random_range(0..w), rng.random_range(0..h));
+            let (sw, sh) = (rng.random_range(1..12), rng.random_range(1..4));
+            for yy in y..(y + sh).min(h) {
+                for xx in x..(x + sw).min(w) {
+                    g.set(xx, yy, codes::OCCUPIED);
+                }
+            }
+        }
+        g
+    }
+
+    #[test]
+    fn fan_passes_touch_exactly_the_cells_of_the_ray_walks() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for (w, h, range) in [(160usize, 120usize, 50i64), (90, 200, 17), (60, 60, 100)] {
+            let truth = shelves(w, h, &mut rng);
+            let prior = shelves(w, h, &mut rng);
+            let mut fan = TeamMaps::new(truth.clone(), prior.clone(), 0.0, 0.0, 0.4);
+            let mut walks = TeamMaps::new(truth, prior, 0.0, 0.0, 0.4);
+            for step in 0..40 {
+                // Anywhere, borders included (rays leave the map there).
+                let cell = (rng.random_range(0..w as i64), rng.random_range(0..h as i64));
+                fan.sense_reference(cell, range);
+                walks.sense_reference_walks(cell, range);
+                assert_eq!(fan.current.data, walks.current.data, "{w}x{h} range {range} step {step}");
+                assert_eq!(fan.change_count(), walks.change_count());
+                let (mut a, mut b) = (fan.belief.take_changed(), walks.belief.take_changed());
+                a.sort_unstable();
+                b.sort_unstable();
+                assert_eq!(a, b);
+                fan.belief.mask_rays(cell, range);
+                walks.belief.mask_rays_walks(cell, range);
+                assert_eq!(fan.mask.data, walks.mask.data, "mask {w}x{h} range {range} step {step}");
+            }
+            assert!(fan.current.count(codes::FREE) > w * h / 4, "the rays saw too little");
+        }
+    }
 
     #[test]
     fn observed_free_fraction_counts_only_truly_free_cells() {
