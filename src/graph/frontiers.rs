@@ -68,17 +68,39 @@ pub fn window_frontiers(maps: &BeliefMaps, w: &Window) -> (FrontierSet, Frontier
     let mut cur_cells = Vec::new();
     let mut prior_cells = Vec::new();
     // Scan row-major (cache order), then sort into the reference's x-major order, which the
-    // down-sampling's first-wins tie rule depends on.
+    // down-sampling's first-wins tie rule depends on. UNKNOWN 8-neighbours inside the window
+    // are counted from column sums of the three rows around each row (`vsum`, rolled along
+    // the rows), so a cell costs three additions instead of eight probes.
+    let ww = (w.c1 - w.c0 + 1).max(0) as usize;
+    let unknown_row = |r: i64, out: &mut Vec<u8>| {
+        out.clear();
+        if r < w.r0 || r > w.r1 {
+            out.resize(ww, 0);
+        } else {
+            let base = r as usize * width + w.c0 as usize;
+            out.extend(cur[base..base + ww].iter().map(|&k| (k == codes::UNKNOWN) as u8));
+        }
+    };
+    let (mut above, mut here, mut below) = (Vec::with_capacity(ww), Vec::with_capacity(ww), Vec::with_capacity(ww));
+    unknown_row(w.r0 - 1, &mut above);
+    unknown_row(w.r0, &mut here);
+    let mut vsum = vec![0u8; ww + 2];
     for r in w.r0..=w.r1 {
-        for c in w.c0..=w.c1 {
-            let idx = r as usize * width + c as usize;
-            if cur[idx] != codes::FREE {
+        unknown_row(r + 1, &mut below);
+        for j in 0..ww {
+            vsum[j + 1] = above[j] + here[j] + below[j];
+        }
+        let row = r as usize * width + w.c0 as usize;
+        for j in 0..ww {
+            if cur[row + j] != codes::FREE {
                 continue;
             }
-            let n = count_neighbours(cur, width, w, c, r, |k| k == codes::UNKNOWN);
+            // The centre is FREE, so it adds nothing to its own column sum.
+            let n = vsum[j] + vsum[j + 1] + vsum[j + 2];
             if n > 1 && n < 8 {
+                let c = w.c0 + j as i64;
                 cur_cells.push((c, r));
-                if comb[idx] == codes::FREE {
+                if comb[row + j] == codes::FREE {
                     let n = count_neighbours(comb, width, w, c, r, |k| {
                         k == codes::FALSE_POSITIVE || k == codes::FALSE_NEGATIVE
                     });
@@ -88,6 +110,8 @@ pub fn window_frontiers(maps: &BeliefMaps, w: &Window) -> (FrontierSet, Frontier
                 }
             }
         }
+        std::mem::swap(&mut above, &mut here);
+        std::mem::swap(&mut here, &mut below);
     }
     cur_cells.sort_unstable();
     prior_cells.sort_unstable();
@@ -97,4 +121,75 @@ pub fn window_frontiers(maps: &BeliefMaps, w: &Window) -> (FrontierSet, Frontier
 /// Frontiers over the whole maps, used to prune stale remembered frontiers.
 pub fn global_frontiers(maps: &BeliefMaps) -> (FrontierSet, FrontierSet) {
     window_frontiers(maps, &Window::full(maps))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::map::Grid;
+    use rand::{RngExt, SeedableRng};
+
+    /// The frontier cells by probing each cell's 8 neighbours (the definition).
+    fn probed(maps: &BeliefMaps, w: &Window) -> (Vec<(i64, i64)>, Vec<(i64, i64)>) {
+        let width = maps.width();
+        let (cur, comb) = (&maps.current.data, &maps.combined.data);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for r in w.r0..=w.r1 {
+            for c in w.c0..=w.c1 {
+                let idx = r as usize * width + c as usize;
+                if cur[idx] != codes::FREE {
+                    continue;
+                }
+                let n = count_neighbours(cur, width, w, c, r, |k| k == codes::UNKNOWN);
+                if n > 1 && n < 8 {
+                    a.push((c, r));
+                    let m = count_neighbours(comb, width, w, c, r, |k| {
+                        k == codes::FALSE_POSITIVE || k == codes::FALSE_NEGATIVE
+                    });
+                    if comb[idx] == codes::FREE && m > 1 && m < 8 {
+                        b.push((c, r));
+                    }
+                }
+            }
+        }
+        a.sort_unstable();
+        b.sort_unstable();
+        (b, a)
+    }
+
+    #[test]
+    fn row_sums_find_the_frontiers_that_probing_finds() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (wd, ht) = (70usize, 50usize);
+        for round in 0..30 {
+            let mut prior = Grid::filled(wd, ht, codes::FREE);
+            for v in prior.data.iter_mut() {
+                *v = [codes::FREE, codes::OCCUPIED, codes::FALSE_POSITIVE, codes::FALSE_NEGATIVE]
+                    [rng.random_range(0..4)];
+            }
+            let mut maps = BeliefMaps::new(prior, 0.0, 0.0, 0.4);
+            // Patches of FREE in UNKNOWN, so that frontiers are common.
+            for v in maps.current.data.iter_mut() {
+                *v = if rng.random_range(0.0..1.0) < 0.6 { codes::FREE } else { codes::UNKNOWN };
+            }
+            let c0 = rng.random_range(0..wd as i64 - 2);
+            let r0 = rng.random_range(0..ht as i64 - 2);
+            let w = Window {
+                c0,
+                r0,
+                c1: rng.random_range(c0 + 1..wd as i64),
+                r1: rng.random_range(r0 + 1..ht as i64),
+                origin_x: 0.0,
+                origin_y: 0.0,
+            };
+            let windows = [w, Window::full(&maps)];
+            for w in &windows {
+                let (prior_fast, cur_fast) = window_frontiers(&maps, w);
+                let (prior_cells, cur_cells) = probed(&maps, w);
+                assert_eq!(cur_fast, down_sample(&maps, &cur_cells), "round {round}");
+                assert_eq!(prior_fast, down_sample(&maps, &prior_cells), "round {round}");
+                assert!(!cur_cells.is_empty());
+            }
+        }
+    }
 }
