@@ -3,7 +3,11 @@
 //! lower id, and the spatial index that keeps every one of these queries local (no work
 //! quadratic in the team size).
 
+use crate::robot::Footprint;
 use crate::world::{PointGrid, Pose2};
+use parry2d::query::{cast_shapes, ShapeCastOptions};
+use parry2d::shape::{Ball, Cuboid, Shape};
+use rapier2d::prelude::{Pose, Vector};
 
 /// Free distance (m) a robot keeps in front of another robot in its path.
 pub const STOP_GAP: f64 = 0.3;
@@ -24,6 +28,9 @@ pub const GIVE_WAY_HOLD: f64 = 3.0;
 pub const SAFETY_RANGE: f64 = 3.0;
 /// A return within this distance (m) of a teammate's footprint circle is on that teammate.
 pub const TEAMMATE_MARGIN: f64 = 0.15;
+/// Under the footprint rule a robot turns only where its bounding disc stays this far (m)
+/// from every other footprint.
+pub const TURN_MARGIN: f64 = 0.05;
 /// Extra radius (m) on every bounded query, so that rounding never decides what is left out.
 const QUERY_SLACK: f64 = 1.0;
 
@@ -43,6 +50,55 @@ fn free_along(pose: &Pose2, dir: (f64, f64), point: (f64, f64), reach: f64, incl
     let ahead = dx * dir.0 + dy * dir.1;
     let lateral = (dy * dir.0 - dx * dir.1).abs();
     (ahead > 0.0 && lateral < include).then(|| ahead - (reach * reach - lateral.min(reach).powi(2)).sqrt())
+}
+
+/// How far (m) footprint `fa` at `a` can move straight along its heading before it comes
+/// within `margin` of footprint `fb` standing at `b` (a parry shape cast), looked for up to
+/// `max`; when it is within `margin` already, how far before they touch. `None`: never.
+fn footprint_free(a: &Pose2, fa: &Footprint, b: &Pose2, fb: &Footprint, margin: f64, max: f64) -> Option<f64> {
+    let (pa, sa) = placed(a, fa);
+    let (pb, sb) = placed(b, fb);
+    let (ga, gb) = (as_shape(&sa), as_shape(&sb));
+    let dir = Vector::new(a.yaw.cos() as f32, a.yaw.sin() as f32);
+    let cast = |target: f64| {
+        let opts = ShapeCastOptions {
+            max_time_of_impact: max as f32,
+            target_distance: target as f32,
+            stop_at_penetration: false,
+            compute_impact_geometry_on_penetration: false,
+        };
+        cast_shapes(&pa, dir, ga, &pb, Vector::ZERO, gb, opts).ok().flatten().map(|h| h.time_of_impact as f64)
+    };
+    match cast(margin)? {
+        t if t > 0.0 => Some(t),
+        _ => cast(0.0),
+    }
+}
+
+/// Distance (m) between footprint `fa` at `a` and `fb` at `b` (0 when they overlap).
+fn footprint_distance(a: &Pose2, fa: &Footprint, b: &Pose2, fb: &Footprint) -> f64 {
+    let (pa, sa) = placed(a, fa);
+    let (pb, sb) = placed(b, fb);
+    parry2d::query::distance(&pa, as_shape(&sa), &pb, as_shape(&sb)).map_or(0.0, |d| d.distance as f64)
+}
+
+/// A footprint as a parry shape at a base_link pose.
+fn placed(p: &Pose2, f: &Footprint) -> (Pose, Result<Cuboid, Ball>) {
+    let (offset, shape) = match *f {
+        Footprint::Rect { offset, size_x, size_y } => {
+            (offset, Ok(Cuboid::new(Vector::new((size_x / 2.0) as f32, (size_y / 2.0) as f32))))
+        }
+        Footprint::Circle { offset, radius } => (offset, Err(Ball::new(radius as f32))),
+    };
+    let c = p.compose(&offset);
+    (Pose::new(Vector::new(c.x as f32, c.y as f32), c.yaw as f32), shape)
+}
+
+fn as_shape(s: &Result<Cuboid, Ball>) -> &dyn Shape {
+    match s {
+        Ok(c) => c,
+        Err(b) => b,
+    }
 }
 
 /// Distance (m) from `p` to the segment a–b.
@@ -65,6 +121,9 @@ pub struct Traffic {
     max_speed: f64,
     /// [`PASS_MARGIN`], or more (see [`Self::with_pass_margin`]).
     pass_margin: f64,
+    /// The footprints, when the path rule looks at them instead of their bounding discs
+    /// ([`Self::with_footprints`]).
+    footprints: Option<Vec<Footprint>>,
 }
 
 impl Traffic {
@@ -74,7 +133,20 @@ impl Traffic {
         let max_speed = speeds.iter().map(|s| s.abs()).fold(0.0, f64::max);
         // Cells about the size of the widest query around a robot's footprint.
         let grid = PointGrid::new(&centres, (4.0 * max_radius).max(2.0));
-        Traffic { poses, speeds, radii, grid, max_radius, max_speed, pass_margin: PASS_MARGIN }
+        Traffic { poses, speeds, radii, grid, max_radius, max_speed, pass_margin: PASS_MARGIN, footprints: None }
+    }
+
+    /// The path rule ([`Self::free_ahead`]) against the other robots' footprints (boxes at
+    /// their poses) instead of their bounding discs: a robot is in another's path when the
+    /// other's bounding disc, moved straight along its heading, would come within the pass
+    /// margin of its footprint. A robot on its lane then passes a parked one whose disc would
+    /// stop it (a 0.62 m × 0.52 m robot parked 1 m beside the lane, along the aisle: 0.33 m to
+    /// spare, their two discs 0.19 m). Turning on the spot is checked too
+    /// ([`Self::turn_blocked`]).
+    pub fn with_footprints(mut self, footprints: Vec<Footprint>) -> Self {
+        assert_eq!(footprints.len(), self.poses.len(), "one footprint per robot");
+        self.footprints = Some(footprints);
+        self
     }
 
     /// Counts robots passing closer than `margin` (m) beyond the two footprints as in the path
@@ -121,6 +193,10 @@ impl Traffic {
     /// robot in its path, and that robot; only robots that can limit a speed of `v` with
     /// deceleration `decel` (m/s²) to a stop [`STOP_GAP`] short of them are looked at, so a
     /// larger result than the true one (∞ instead of a far robot) never binds `v`.
+    ///
+    /// Under the footprint rule ([`Self::with_footprints`]) robot `i`'s own shape is its
+    /// bounding disc (what its box sweeps when it turns as it goes) and the others' are their
+    /// footprints.
     pub fn free_ahead(&self, i: usize, v: f64, decel: f64) -> (f64, Option<usize>) {
         let p = self.poses[i];
         let (c, s) = (p.yaw.cos(), p.yaw.sin());
@@ -143,13 +219,36 @@ impl Traffic {
             }
             let q = &self.poses[j];
             let reach = self.radii[i] + self.radii[j];
-            if let Some(d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + self.pass_margin) {
-                if d < free.0 {
-                    free = (d, Some(j));
+            // The discs bound the footprints: a robot out of the disc rule's path is out of
+            // the footprint rule's too.
+            let Some(mut d) = free_along(&p, (c, s), (q.x, q.y), reach, reach + self.pass_margin) else {
+                continue;
+            };
+            if let Some(fp) = &self.footprints {
+                let own = Footprint::Circle { offset: Pose2::default(), radius: self.radii[i] };
+                match footprint_free(&p, &own, q, &fp[j], self.pass_margin, horizon.min(1e3)) {
+                    Some(f) => d = f,
+                    None => continue,
                 }
+            }
+            if d < free.0 {
+                free = (d, Some(j));
             }
         }
         free
+    }
+
+    /// Under the footprint rule: a robot whose footprint lies within [`TURN_MARGIN`] of the
+    /// disc robot `i` sweeps when it turns on the spot (its bounding disc), if any.
+    pub fn turn_blocked(&self, i: usize) -> Option<usize> {
+        let fp = self.footprints.as_ref()?;
+        let p = self.poses[i];
+        let disc = Footprint::Circle { offset: Pose2::default(), radius: self.radii[i] };
+        let reach = self.radii[i] + self.max_radius + TURN_MARGIN;
+        self.grid.within((p.x, p.y), reach).into_iter().filter(|&j| j != i).find(|&j| {
+            let q = &self.poses[j];
+            footprint_distance(&p, &disc, q, &fp[j]) < TURN_MARGIN
+        })
     }
 
     /// A moving lower-id robot that, both moving straight on (robot `i` at speed `v`, the
@@ -187,6 +286,35 @@ impl Traffic {
 mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn the_footprint_rule_passes_a_parked_robot_the_disc_rule_stops_for() {
+        let amr = Footprint::Rect { offset: Pose2::default(), size_x: 0.62, size_y: 0.52 };
+        let r = amr.bounding_radius();
+        let team = |parked: Pose2| {
+            Traffic::new(vec![Pose2::new(0.0, 0.0, 0.0), parked], vec![1.0, 0.0], vec![r, r]).with_pass_margin(0.2)
+        };
+        // Parked along the aisle 1 m beside the lane, 3 m ahead.
+        let along = Pose2::new(3.0, 1.0, 0.0);
+        let (free, by) = team(along).free_ahead(0, 1.0, 1.0);
+        assert!((free - 3.0).abs() < 1e-9 && by == Some(1), "the discs (0.19 m apart) stop it abreast: {free}");
+        let (free, by) = team(along).with_footprints(vec![amr, amr]).free_ahead(0, 1.0, 1.0);
+        assert_eq!((free, by), (f64::INFINITY, None), "disc beside box: 1 − 0.405 − 0.26 = 0.335 m > 0.2 m");
+        // Parked across the aisle corner-first (45°): 1 − 0.405 − 0.403 < 0.2, in the path.
+        let skew = Pose2::new(3.0, 1.0, std::f64::consts::FRAC_PI_4);
+        let (free, by) = team(skew).with_footprints(vec![amr, amr]).free_ahead(0, 1.0, 1.0);
+        assert!(free < 3.0 && by == Some(1), "{free}");
+        // Head-on: it stops where the disc comes within the margin of the box (3 − 0.31 − 0.405 − 0.2).
+        let ahead = Pose2::new(3.0, 0.0, 0.0);
+        let (free, _) = team(ahead).with_footprints(vec![amr, amr]).free_ahead(0, 1.0, 1.0);
+        assert!((free - (3.0 - 0.31 - r - 0.2)).abs() < 1e-3, "{free}");
+        // Turning on the spot: blocked with a robot 0.7 m away, free with one 1.5 m away.
+        let near = team(Pose2::new(0.0, 0.7, 0.0)).with_footprints(vec![amr, amr]);
+        assert_eq!(near.turn_blocked(0), Some(1));
+        let far = team(Pose2::new(0.0, 1.5, 0.0)).with_footprints(vec![amr, amr]);
+        assert_eq!(far.turn_blocked(0), None);
+        assert_eq!(team(Pose2::new(0.0, 0.7, 0.0)).turn_blocked(0), None, "only under the footprint rule");
+    }
 
     #[test]
     fn a_scans_teammate_view_answers_as_the_grid_does() {

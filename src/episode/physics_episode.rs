@@ -26,6 +26,9 @@ const CLEARANCE_MARGIN: f64 = 0.3;
 /// the lanes beside it).
 const FLOW_PASS_MARGIN: f64 = 0.2;
 
+/// Under the footprint rule a robot turning faster than this (rad/s) must clear the robots
+/// around it by its bounding disc ([`Traffic::turn_blocked`]).
+const TURNING_RATE: f64 = 0.05;
 /// Obstacle inflation radius of the physics-mode belief maps (m).
 const INFLATION_M: f64 = 0.0;
 /// A robot that reached its waypoint asks again at most this often (s), so that a planner
@@ -587,6 +590,11 @@ impl PhysicsEpisode {
             self.robots.iter().map(|r| r.radius).collect(),
         )
         .with_pass_margin(if self.flow.is_some() { FLOW_PASS_MARGIN } else { 0.0 });
+        let traffic = if self.flow.is_some() {
+            traffic.with_footprints(self.scenario.models.iter().map(|m| m.footprint).collect())
+        } else {
+            traffic
+        };
         // Sensing: the due sweeps, then their map evidence. Sweeps and the conversion of scans
         // to beams run in parallel over robots (each sweep draws from its own robot's noise
         // stream); the evidence goes into the map one scan after the other, in robot order, so
@@ -698,8 +706,16 @@ impl PhysicsEpisode {
             } else {
                 Some(self.robots[i].tracker.command(&pose, self.robots[i].waypoint))
             };
-            let (mut v, w) = cmd.map(|c| (c.v, c.omega)).unwrap_or((0.0, 0.0));
+            let (mut v, mut w) = cmd.map(|c| (c.v, c.omega)).unwrap_or((0.0, 0.0));
             let mut blocker = None;
+            // Under the footprint rule (flow) a robot turns only where its corners clear the
+            // robots around it.
+            if w.abs() > TURNING_RATE {
+                if let Some(j) = traffic.turn_blocked(i) {
+                    (v, w) = (0.0, 0.0);
+                    blocker = Some(j);
+                }
+            }
             if v > 0.0 {
                 let decel = self.robots[i].tracker.params.max_decel;
                 let (free, by) = traffic.free_ahead(i, v, decel);

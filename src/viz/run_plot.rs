@@ -10,6 +10,9 @@ use crate::world::{Bounds, Pose2, Rect};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
+/// Teams up to this size get a legend line per robot.
+const LEGEND_ROBOTS_MAX: usize = 12;
+
 /// Everything the picture shows, copied out of a finished run.
 pub struct RunPicture {
     pub title: String,
@@ -121,15 +124,26 @@ impl RunPicture {
             .map_err(perr)?
             .label("in the prior only")
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], red.stroke_width(1)));
+        // A legend line per robot up to a dozen; a fleet gets one line (it would cover the map).
+        let per_robot = self.robots.len() <= LEGEND_ROBOTS_MAX;
+        if !per_robot {
+            let c = palette(0);
+            chart
+                .draw_series(std::iter::empty::<PathElement<(f64, f64)>>())
+                .map_err(perr)?
+                .label(format!("{} robots: paths, one colour per robot (dot: start, cross: target)", self.robots.len()))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c.stroke_width(2)));
+        }
         for (i, ((name, start, target), tr)) in self.robots.iter().zip(&self.traces).enumerate() {
             let c = palette(i);
             let mut pts = vec![(start.x, start.y)];
             pts.extend(tr.points.iter().copied());
-            chart
-                .draw_series(std::iter::once(PathElement::new(pts, c.stroke_width(2))))
-                .map_err(perr)?
-                .label(name.as_str())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c.stroke_width(2)));
+            let series = chart.draw_series(std::iter::once(PathElement::new(pts, c.stroke_width(2)))).map_err(perr)?;
+            if per_robot {
+                series
+                    .label(name.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 14, y)], c.stroke_width(2)));
+            }
             chart.draw_series(std::iter::once(Circle::new((start.x, start.y), 5, c.filled()))).map_err(perr)?;
             if let Some((tx, ty)) = target {
                 chart.draw_series(std::iter::once(Cross::new((*tx, *ty), 7, c.stroke_width(3)))).map_err(perr)?;
