@@ -198,8 +198,15 @@ impl Traffic {
     /// bounding disc (what its box sweeps when it turns as it goes) and the others' are their
     /// footprints.
     pub fn free_ahead(&self, i: usize, v: f64, decel: f64) -> (f64, Option<usize>) {
-        let p = self.poses[i];
-        let (c, s) = (p.yaw.cos(), p.yaw.sin());
+        self.free_ahead_turning(i, v, decel, 0.0)
+    }
+
+    /// [`Self::free_ahead`] for a robot that turns by `turn` (rad) over the next moments:
+    /// under the footprint rule the way along the heading it turns to is looked at too, and
+    /// the nearer limit binds (a robot turning at a junction moves on an arc that its
+    /// present heading alone does not cover).
+    pub fn free_ahead_turning(&self, i: usize, v: f64, decel: f64, turn: f64) -> (f64, Option<usize>) {
+        let yaw = self.poses[i].yaw;
         let reach_max = self.radii[i] + self.max_radius;
         // free ≥ distance − reach − PASS_MARGIN, and free ≥ STOP_GAP + v²/decel cannot bind.
         let horizon = if decel > 0.0 {
@@ -207,6 +214,21 @@ impl Traffic {
         } else {
             f64::INFINITY
         };
+        let straight = self.free_along_heading(i, yaw, horizon);
+        if self.footprints.is_none() || turn.abs() < 1e-3 {
+            return straight;
+        }
+        let turned = self.free_along_heading(i, yaw + turn, horizon);
+        if turned.0 < straight.0 {
+            turned
+        } else {
+            straight
+        }
+    }
+
+    fn free_along_heading(&self, i: usize, yaw: f64, horizon: f64) -> (f64, Option<usize>) {
+        let p = Pose2 { yaw, ..self.poses[i] };
+        let (c, s) = (yaw.cos(), yaw.sin());
         let candidates: Box<dyn Iterator<Item = usize>> = if horizon.is_finite() {
             Box::new(self.grid.within((p.x, p.y), horizon).into_iter())
         } else {
@@ -308,6 +330,19 @@ mod tests {
         let ahead = Pose2::new(3.0, 0.0, 0.0);
         let (free, _) = team(ahead).with_footprints(vec![amr, amr]).free_ahead(0, 1.0, 1.0);
         assert!((free - (3.0 - 0.31 - r - 0.2)).abs() < 1e-3, "{free}");
+        // Turning left at a junction with a robot standing 2 m up the lane it turns into: its
+        // present heading is clear, the heading it turns to (0.5 s at 2 rad/s: 1 rad) is not.
+        let up = Pose2::new(1.0, 2.0, std::f64::consts::FRAC_PI_2);
+        let turning = team(up).with_footprints(vec![amr, amr]);
+        assert_eq!(turning.free_ahead(0, 1.0, 1.0).0, f64::INFINITY);
+        let (free, by) = turning.free_ahead_turning(0, 1.0, 1.0, 1.0);
+        assert!(free < 2.0 && by == Some(1), "{free}");
+        let discs = team(up);
+        assert_eq!(
+            discs.free_ahead_turning(0, 1.0, 1.0, 1.0),
+            discs.free_ahead(0, 1.0, 1.0),
+            "only under the footprint rule"
+        );
         // Turning on the spot: blocked with a robot 0.7 m away, free with one 1.5 m away.
         let near = team(Pose2::new(0.0, 0.7, 0.0)).with_footprints(vec![amr, amr]);
         assert_eq!(near.turn_blocked(0), Some(1));

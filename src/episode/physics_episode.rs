@@ -21,14 +21,18 @@ use serde::Serialize;
 /// 0.4 m rasterisation of shelf faces and the tracker's deviation from the straight line.
 const CLEARANCE_MARGIN: f64 = 0.3;
 
-/// Under team-level traffic, robots passing closer than this (m) beyond the two footprints
-/// count as in the path (the lanes leave 2 m between robots; a parked robot stands 1 m from
+/// Under team-level traffic a robot counts another as in its path when its bounding disc,
+/// moved along its heading (or the heading it turns to), would pass closer than this (m) to
+/// the other's footprint (the lanes leave 2 m between robots; a parked robot stands 1 m from
 /// the lanes beside it).
-const FLOW_PASS_MARGIN: f64 = 0.2;
+const FLOW_PASS_MARGIN: f64 = 0.15;
 
 /// Under the footprint rule a robot turning faster than this (rad/s) must clear the robots
 /// around it by its bounding disc ([`Traffic::turn_blocked`]).
 const TURNING_RATE: f64 = 0.05;
+/// Under the footprint rule the path rule also looks along the heading a turning robot reaches
+/// this many seconds on (s).
+const TURN_LOOKAHEAD: f64 = 0.5;
 /// Obstacle inflation radius of the physics-mode belief maps (m).
 const INFLATION_M: f64 = 0.0;
 /// A robot that reached its waypoint asks again at most this often (s), so that a planner
@@ -718,7 +722,7 @@ impl PhysicsEpisode {
             }
             if v > 0.0 {
                 let decel = self.robots[i].tracker.params.max_decel;
-                let (free, by) = traffic.free_ahead(i, v, decel);
+                let (free, by) = traffic.free_ahead_turning(i, v, decel, w * TURN_LOOKAHEAD);
                 // Half the braking budget: the other robot may be closing in too.
                 let limit = (decel * (free - STOP_GAP).max(0.0)).sqrt();
                 // The safety field: returns of the robot's own latest scan in its path.
