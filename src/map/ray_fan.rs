@@ -98,6 +98,20 @@ impl RayFan {
         fan
     }
 
+    /// A pass from `(x0, y0)` over a `width` × `height` grid: every node whose cell is on the
+    /// grid, in preorder, as `visit(node, cell index)`; `visit` returns whether the rays go on
+    /// past the cell (false: its subtree is skipped). A cell off the grid ends its rays, as it
+    /// ends a [`RayWalk`].
+    pub fn pass(&self, (x0, y0): (i64, i64), width: usize, height: usize, mut visit: impl FnMut(usize, usize) -> bool) {
+        let (w, h) = (width as i64, height as i64);
+        let mut i = 0;
+        while i < self.len() {
+            let (x, y) = (x0 + self.dx[i] as i64, y0 + self.dy[i] as i64);
+            let on = x >= 0 && y >= 0 && x < w && y < h;
+            i = if on && visit(i, y as usize * width + x as usize) { i + 1 } else { self.skip[i] as usize };
+        }
+    }
+
     /// Number of tree nodes (cells a pass visits at most).
     pub fn len(&self) -> usize {
         self.dx.len()

@@ -107,32 +107,23 @@ impl BeliefMaps {
     /// Belief-mask rays from `cell` over the current map (§3.3).
     fn mask_rays(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
-        let (x0, y0) = cell;
         if let Some(fan) = fan_at(range_cells, cell) {
             // The walks below over the fan's tree: a ray stops where unknown follows free,
             // and writes every cell it goes on past. `kinds[d]`: the cell kind at depth d on
             // the current root path.
             let mut kinds: Vec<u8> = vec![0; range_cells.max(0) as usize * 2 + 2];
-            let mut i = 0;
-            while i < fan.len() {
-                let (x, y) = (x0 + fan.dx[i] as i64, y0 + fan.dy[i] as i64);
-                if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                    i = fan.skip[i] as usize;
-                    continue;
-                }
-                let idx = y as usize * w + x as usize;
+            fan.pass(cell, w, h, |i, idx| {
                 let k = self.current.data[idx];
                 let d = fan.depth[i] as usize;
                 if d > 0 && kinds[d - 1] == codes::FREE && k == codes::UNKNOWN {
-                    i = fan.skip[i] as usize;
-                    continue;
+                    return false;
                 }
                 if fan.through[i] {
                     self.mask.data[idx] = if k == codes::UNKNOWN { 1 } else { 255 };
                 }
                 kinds[d] = k;
-                i += 1;
-            }
+                true
+            });
             return;
         }
         self.mask_rays_walks(cell, range_cells);
@@ -281,24 +272,16 @@ impl TeamMaps {
     /// the first obstacle from the ground truth, never the exact end cell (§3.2).
     pub fn sense_reference(&mut self, cell: (i64, i64), range_cells: i64) {
         let (w, h) = (self.width(), self.height());
-        let (x0, y0) = cell;
         if let Some(fan) = fan_at(range_cells, cell) {
             // The same cells as the walks below, each tree node once: a cell is observed when
             // some ray goes on past it, and nothing beyond the first obstacle is walked.
-            let mut i = 0;
-            while i < fan.len() {
-                let (x, y) = (x0 + fan.dx[i] as i64, y0 + fan.dy[i] as i64);
-                if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
-                    i = fan.skip[i] as usize;
-                    continue;
-                }
-                let idx = y as usize * w + x as usize;
+            fan.pass(cell, w, h, |i, idx| {
                 let k = self.truth.data[idx];
                 if fan.through[i] {
                     self.belief.observe_cell(idx, k);
                 }
-                i = if k == codes::OCCUPIED { fan.skip[i] as usize } else { i + 1 };
-            }
+                k != codes::OCCUPIED
+            });
             return;
         }
         self.sense_reference_walks(cell, range_cells);
