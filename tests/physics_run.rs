@@ -11,6 +11,20 @@ fn on_threads<T: Send>(threads: usize, f: impl FnOnce() -> T + Send) -> T {
     rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap().install(f)
 }
 
+/// `warehouse_10robots` cut to `secs`, with or without `flow`, on a pool of `threads`: the
+/// result as JSON, the scans mapped and the final current map.
+fn ten_robots_on(threads: usize, secs: f64, flow: bool) -> (String, usize, Vec<u8>) {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
+    on_threads(threads, || {
+        let mut loaded = Scenario::load_all(&path).unwrap();
+        loaded.scenario.time_limit = secs;
+        loaded.scenario.flow = flow;
+        let mut ep = PhysicsEpisode::new(loaded).unwrap();
+        let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
+        (serde_json::to_string(&r).unwrap(), ep.mapped_scans, ep.belief.maps.current.data.clone())
+    })
+}
+
 fn run(seed: u64, secs: f64) -> (String, PhysicsEpisode) {
     run_with(seed, secs, false)
 }
@@ -131,16 +145,7 @@ fn ten_robots_share_the_aisles_without_contact() {
 /// result, bit for bit, on pools of one, two and three threads.
 #[test]
 fn physics_runs_are_identical_at_any_thread_count() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
-    let once = |threads: usize| {
-        on_threads(threads, || {
-            let mut loaded = Scenario::load_all(&path).unwrap();
-            loaded.scenario.time_limit = 12.0;
-            let mut ep = PhysicsEpisode::new(loaded).unwrap();
-            let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
-            (serde_json::to_string(&r).unwrap(), ep.mapped_scans, ep.belief.maps.current.data.clone())
-        })
-    };
+    let once = |threads: usize| ten_robots_on(threads, 12.0, false);
     let one = once(1);
     assert!(one.1 > 100, "the robots mapped their scans ({})", one.1);
     for threads in [2, 3] {
@@ -215,17 +220,7 @@ fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
 /// Under `flow`, results stay identical at any thread count, and robots arrive.
 #[test]
 fn flow_runs_are_identical_at_any_thread_count() {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
-    let once = |threads: usize| {
-        on_threads(threads, || {
-            let mut loaded = Scenario::load_all(&path).unwrap();
-            loaded.scenario.time_limit = 30.0;
-            loaded.scenario.flow = true;
-            let mut ep = PhysicsEpisode::new(loaded).unwrap();
-            let r = ep.run(&mut GreedyPlanner, |_| Ok(())).unwrap();
-            serde_json::to_string(&r).unwrap()
-        })
-    };
+    let once = |threads: usize| ten_robots_on(threads, 30.0, true).0;
     let one = once(1);
     assert_eq!(one, once(2), "flow result on 2 threads");
     let r: serde_json::Value = serde_json::from_str(&one).unwrap();

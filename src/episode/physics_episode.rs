@@ -592,10 +592,12 @@ impl PhysicsEpisode {
             self.robots.iter().map(|r| self.sim.pose(r.handle)).collect(),
             self.robots.iter().map(|r| self.sim.velocity(r.handle).0).collect(),
             self.robots.iter().map(|r| r.radius).collect(),
-        )
-        .with_pass_margin(if self.flow.is_some() { FLOW_PASS_MARGIN } else { 0.0 });
+        );
+        // Under team-level traffic: the footprint rule with its wider pass margin.
         let traffic = if self.flow.is_some() {
-            traffic.with_footprints(self.scenario.models.iter().map(|m| m.footprint).collect())
+            traffic
+                .with_pass_margin(FLOW_PASS_MARGIN)
+                .with_footprints(self.scenario.models.iter().map(|m| m.footprint).collect())
         } else {
             traffic
         };
