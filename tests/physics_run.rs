@@ -156,8 +156,8 @@ fn physics_runs_are_identical_at_any_thread_count() {
 }
 
 /// Team-level traffic (`flow`): every PIBT step grants each robot its own node or a lane
-/// neighbour, never one node to two robots, never a swap, and leaves robots on the move with
-/// the node they head for; random still/moving teams on the lane lattice of the shipped
+/// neighbour, never one node to two robots, never a swap, never a node a robot on the move
+/// holds, and leaves robots on the move with the node they head for; random still/moving teams on the lane lattice of the shipped
 /// warehouse's belief. The lattice holds two lanes in the 4 m aisles.
 #[test]
 fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
@@ -195,7 +195,14 @@ fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
                 }
             };
             let target = nodes[rng.random_range(0..nodes.len())];
-            agents.push(FlowAgent { node, heading, still, target, priority: rng.random_range(0.0..10.0) });
+            // Some robots on the move keep others off nodes around them (a robot between its
+            // target's node and the target).
+            let holds = if !still && heading == node && rng.random_range(0.0..1.0) < 0.5 {
+                flow.neighbours(node)
+            } else {
+                Vec::new()
+            };
+            agents.push(FlowAgent { node, heading, still, target, priority: rng.random_range(0.0..10.0), holds });
         }
         let next = flow_step(&mut flow, &agents);
         let mut seen = std::collections::HashSet::new();
@@ -204,6 +211,8 @@ fn flow_steps_grant_distinct_adjacent_nodes_without_swaps() {
             if a.still {
                 if next[i] != a.node {
                     assert!(flow.neighbours(a.node).contains(&next[i]), "trial {trial}: {:?} → {:?}", a.node, next[i]);
+                    let held = agents.iter().any(|b| b.holds.contains(&next[i]));
+                    assert!(!held, "trial {trial}: robot {i} granted {:?}, which a robot holds", next[i]);
                     moved += 1;
                 }
             } else {

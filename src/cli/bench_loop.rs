@@ -81,7 +81,10 @@ fn resident_mb() -> Option<f64> {
     Some(kb / 1024.0)
 }
 
-fn scenario_with(
+/// `base` with `n` robots of its first model (the scenario as written when `n` is its own
+/// count and `own_world` is false): starts and targets on free 4 m lattice points of its world,
+/// shuffled by `seed`, no robot's target its own start.
+pub fn scenario_with(
     base: &crate::scenario::LoadedScenario,
     n: usize,
     seed: u64,

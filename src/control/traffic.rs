@@ -124,6 +124,14 @@ pub struct Traffic {
     /// The footprints, when the path rule looks at them instead of their bounding discs
     /// ([`Self::with_footprints`]).
     footprints: Option<Vec<Footprint>>,
+    /// Robots that count as their bounding disc in the others' path rule
+    /// ([`Self::with_turning`]).
+    turning: Option<Vec<bool>>,
+}
+
+/// A footprint's bounding disc, centred on base_link.
+fn disc(radius: f64) -> Footprint {
+    Footprint::Circle { offset: Pose2::default(), radius }
 }
 
 impl Traffic {
@@ -133,7 +141,17 @@ impl Traffic {
         let max_speed = speeds.iter().map(|s| s.abs()).fold(0.0, f64::max);
         // Cells about the size of the widest query around a robot's footprint.
         let grid = PointGrid::new(&centres, (4.0 * max_radius).max(2.0));
-        Traffic { poses, speeds, radii, grid, max_radius, max_speed, pass_margin: PASS_MARGIN, footprints: None }
+        Traffic {
+            poses,
+            speeds,
+            radii,
+            grid,
+            max_radius,
+            max_speed,
+            pass_margin: PASS_MARGIN,
+            footprints: None,
+            turning: None,
+        }
     }
 
     /// The path rule ([`Self::free_ahead`]) against the other robots' footprints (boxes at
@@ -146,6 +164,16 @@ impl Traffic {
     pub fn with_footprints(mut self, footprints: Vec<Footprint>) -> Self {
         assert_eq!(footprints.len(), self.poses.len(), "one footprint per robot");
         self.footprints = Some(footprints);
+        self
+    }
+
+    /// Under the footprint rule: the robots for which `turning` holds (on their way between
+    /// two nodes, so they may turn on the spot where they arrive) count in the others' path
+    /// rule as their bounding disc, not their box: a robot following one into a node stops
+    /// where the other can still turn out of it.
+    pub fn with_turning(mut self, turning: &[bool]) -> Self {
+        assert_eq!(turning.len(), self.poses.len(), "one flag per robot");
+        self.turning = Some(turning.to_vec());
         self
     }
 
@@ -247,8 +275,10 @@ impl Traffic {
                 continue;
             };
             if let Some(fp) = &self.footprints {
-                let own = Footprint::Circle { offset: Pose2::default(), radius: self.radii[i] };
-                match footprint_free(&p, &own, q, &fp[j], self.pass_margin, horizon.min(1e3)) {
+                let own = disc(self.radii[i]);
+                let turning = self.turning.as_ref().is_some_and(|t| t[j]);
+                let other = if turning { disc(self.radii[j]) } else { fp[j] };
+                match footprint_free(&p, &own, q, &other, self.pass_margin, horizon.min(1e3)) {
                     Some(f) => d = f,
                     None => continue,
                 }
@@ -265,11 +295,11 @@ impl Traffic {
     pub fn turn_blocked(&self, i: usize) -> Option<usize> {
         let fp = self.footprints.as_ref()?;
         let p = self.poses[i];
-        let disc = Footprint::Circle { offset: Pose2::default(), radius: self.radii[i] };
+        let own = disc(self.radii[i]);
         let reach = self.radii[i] + self.max_radius + TURN_MARGIN;
         self.grid.within((p.x, p.y), reach).into_iter().filter(|&j| j != i).find(|&j| {
             let q = &self.poses[j];
-            footprint_distance(&p, &disc, q, &fp[j]) < TURN_MARGIN
+            footprint_distance(&p, &own, q, &fp[j]) < TURN_MARGIN
         })
     }
 

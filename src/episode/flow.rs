@@ -98,6 +98,43 @@ impl FlowGraph {
         best.map(|b| b.1)
     }
 
+    /// The lane node nearest to `p` that is not in `taken` (ties by key), looked for within
+    /// two lane spacings, then anywhere.
+    pub fn nearest_free(&self, p: (f64, f64), taken: &rustc_hash::FxHashSet<NodeKey>) -> Option<NodeKey> {
+        let d = |k: NodeKey| {
+            let q = lane_pos(k);
+            (q.0 - p.0).hypot(q.1 - p.1)
+        };
+        let base = (((p.0 - 1.0) / LANE_SPACING).round() as i32, ((p.1 - 1.0) / LANE_SPACING).round() as i32);
+        let near = (-2..=2)
+            .flat_map(|di| (-2..=2).map(move |dj| (base.0 + di, base.1 + dj)))
+            .filter(|k| self.index.contains_key(k) && !taken.contains(k))
+            .min_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)));
+        near.or_else(|| {
+            self.nodes
+                .iter()
+                .copied()
+                .filter(|k| !taken.contains(k))
+                .min_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)))
+        })
+    }
+
+    /// The nodes within `r` (m) of `p`.
+    pub fn nodes_within(&self, p: (f64, f64), r: f64) -> Vec<NodeKey> {
+        let lo = |v: f64| ((v - r - 1.0) / LANE_SPACING).ceil() as i32;
+        let hi = |v: f64| ((v + r - 1.0) / LANE_SPACING).floor() as i32;
+        let mut out = Vec::new();
+        for i in lo(p.0)..=hi(p.0) {
+            for j in lo(p.1)..=hi(p.1) {
+                let q = lane_pos((i, j));
+                if self.index.contains_key(&(i, j)) && (q.0 - p.0).hypot(q.1 - p.1) <= r {
+                    out.push((i, j));
+                }
+            }
+        }
+        out
+    }
+
     /// Where node `k` stands (m).
     pub fn pos(&self, k: NodeKey) -> Option<(f64, f64)> {
         self.index.get(&k).map(|&i| self.pos[i])
@@ -147,7 +184,7 @@ impl FlowGraph {
 }
 
 /// One robot as the flow step sees it.
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct FlowAgent {
     /// The node it stands on.
     pub node: NodeKey,
@@ -159,6 +196,9 @@ pub struct FlowAgent {
     pub target: NodeKey,
     /// Higher goes first; ties by robot order.
     pub priority: f64,
+    /// Nodes it keeps others off while it moves (around its target, on the way there from
+    /// its target's node and back).
+    pub holds: Vec<NodeKey>,
 }
 
 /// One PIBT step: the node every still robot heads for next (its own to stay); robots on the
@@ -184,6 +224,19 @@ pub fn flow_step(graph: &mut FlowGraph, agents: &[FlowAgent]) -> Vec<NodeKey> {
                 next[i] = h;
             } else {
                 next[i] = at[i];
+            }
+        }
+    }
+    // Held nodes no robot on the move has taken.
+    for (i, a) in agents.iter().enumerate() {
+        if a.still || at[i] == NONE {
+            continue;
+        }
+        for k in &a.holds {
+            if let Some(&h) = graph.index.get(k) {
+                if granted[h] == NONE {
+                    granted[h] = i;
+                }
             }
         }
     }

@@ -33,6 +33,9 @@ const TURNING_RATE: f64 = 0.05;
 /// Under the footprint rule the path rule also looks along the heading a turning robot reaches
 /// this many seconds on (s).
 const TURN_LOOKAHEAD: f64 = 0.5;
+/// Under team-level traffic a robot held up this long (s) on its way between two lane nodes
+/// turns back to the node it came from.
+const FLOW_REVERSE_AFTER: f64 = 5.0;
 /// Obstacle inflation radius of the physics-mode belief maps (m).
 const INFLATION_M: f64 = 0.0;
 /// A robot that reached its waypoint asks again at most this often (s), so that a planner
@@ -414,13 +417,18 @@ impl PhysicsEpisode {
         self.flow = None;
         if on {
             self.rebuild_lanes();
+            // Each robot starts by driving to a lane node of its own: the nearest one no robot
+            // before it took.
+            let mut taken = rustc_hash::FxHashSet::default();
             for i in 0..self.n_robots() {
                 let p = self.sim.pose(self.robots[i].handle);
                 let flow = self.flow.as_ref().expect("built");
-                let here = flow.nearest((p.x, p.y)).unwrap_or((i32::MIN, i32::MIN));
+                let here = flow.nearest_free((p.x, p.y), &taken).unwrap_or((i32::MIN, i32::MIN));
+                taken.insert(here);
                 let t = self.robots[i].target;
                 let target = flow.nearest(t).unwrap_or(here);
                 self.robots[i].lane = (here, here, target);
+                self.robots[i].waypoint = flow.pos(here).unwrap_or((p.x, p.y));
             }
         }
     }
@@ -575,7 +583,9 @@ impl PhysicsEpisode {
     }
 
     fn all_done(&self) -> bool {
-        self.robots.iter().all(|r| r.done)
+        // Under team-level traffic a robot that arrived may still be on its way to park.
+        let flow = self.flow.is_some();
+        self.robots.iter().all(|r| r.done || (flow && r.arrival.is_some()))
     }
 
     pub fn is_finished(&self) -> bool {
@@ -595,9 +605,20 @@ impl PhysicsEpisode {
         );
         // Under team-level traffic: the footprint rule with its wider pass margin.
         let traffic = if self.flow.is_some() {
+            // Robots between two lane nodes, or between their target's node and the target
+            // (or on their way to that node first).
+            let transit: Vec<bool> = self
+                .robots
+                .iter()
+                .map(|r| {
+                    let (from, to, target) = r.lane;
+                    from != to || (from == target && !r.done)
+                })
+                .collect();
             traffic
                 .with_pass_margin(FLOW_PASS_MARGIN)
                 .with_footprints(self.scenario.models.iter().map(|m| m.footprint).collect())
+                .with_turning(&transit)
         } else {
             traffic
         };
@@ -693,7 +714,7 @@ impl PhysicsEpisode {
         let decided = !need.is_empty();
         if decided {
             if self.flow.is_some() {
-                self.decide_flow(&need, t);
+                self.decide_flow(t);
             } else {
                 self.decide(planner, &need, t)?;
             }
@@ -769,8 +790,14 @@ impl PhysicsEpisode {
             self.robots[i].last_pose = p;
             let (tx, ty) = self.robots[i].target;
             if !self.robots[i].done && (p.x - tx).hypot(p.y - ty) <= self.scenario.scenario.waypoint_tolerance {
-                self.robots[i].done = true;
-                self.robots[i].arrival.get_or_insert(now);
+                if self.flow.is_none() {
+                    self.robots[i].done = true;
+                    self.robots[i].arrival.get_or_insert(now);
+                } else if self.robots[i].arrival.is_none() {
+                    // Under team-level traffic it parks on its target's lane node next.
+                    self.robots[i].arrival = Some(now);
+                    self.robots[i].decided_at = f64::NEG_INFINITY;
+                }
             }
         }
         if self.scenario.scenario.allow_unreachable && now >= self.next_reach_check {
@@ -885,9 +912,18 @@ impl PhysicsEpisode {
         Ok(())
     }
 
-    /// Decision round under team-level traffic: one PIBT step for the robots that stand still
-    /// (deciding, waiting on their node, or parked).
-    fn decide_flow(&mut self, need: &[usize], t: f64) {
+    /// Decision round under team-level traffic: one PIBT step for the robots that stand on
+    /// their lane node (waiting, or parked on their target's).
+    ///
+    /// A robot's lane state is `(from, to, target)`. It holds `from` and `to` until it stands
+    /// on `to` (within the waypoint tolerance), when `from` becomes `to`: no robot is granted a
+    /// node another robot holds, except the node a pushed robot leaves (PIBT's chains), which
+    /// its follower enters behind it. A robot standing on its target's node drives to the
+    /// target itself and back to park on the node, holding the nodes around the target
+    /// meanwhile. One held up for [`FLOW_REVERSE_AFTER`] on its way between two nodes turns
+    /// back to `from` (of two that hold each other up, the one of lower priority). Robots that
+    /// gave up (`allow_unreachable`) keep their node and are not moved.
+    fn decide_flow(&mut self, t: f64) {
         self.rounds += 1;
         let c = self.clock();
         self.update_nodes();
@@ -896,64 +932,145 @@ impl PhysicsEpisode {
         let c = self.clock();
         let g = &self.belief.combined;
         if self.flow_built_for != (g.len(), g.edge_count()) {
-            // The belief changed: the lanes follow.
+            // The belief changed: the lanes follow, and robots whose nodes are gone take the
+            // nearest ones.
             self.rebuild_lanes();
+            let flow = self.flow.as_ref().expect("built");
+            let mut taken: rustc_hash::FxHashSet<NodeKey> = Default::default();
+            for r in &self.robots {
+                taken.extend([r.lane.0, r.lane.1].into_iter().filter(|&k| flow.pos(k).is_some()));
+            }
+            for i in 0..self.n_robots() {
+                let (from, to, target) = self.robots[i].lane;
+                let target = flow.nearest(self.robots[i].target).unwrap_or(target);
+                if flow.pos(from).is_some() && flow.pos(to).is_some() {
+                    self.robots[i].lane.2 = target;
+                    continue;
+                }
+                let p = self.sim.pose(self.robots[i].handle);
+                let here = flow.nearest_free((p.x, p.y), &taken).unwrap_or(from);
+                taken.insert(here);
+                self.robots[i].lane = (here, here, target);
+                self.robots[i].waypoint = flow.pos(here).unwrap_or((p.x, p.y));
+                self.robots[i].approach.clear();
+            }
         }
         let mut flow = self.flow.take().expect("flow mode");
         let tol = self.scenario.scenario.waypoint_tolerance;
-        let mut deciding = vec![false; self.n_robots()];
-        for &i in need {
-            deciding[i] = true;
-        }
-        let mut agents = Vec::with_capacity(self.n_robots());
-        for i in 0..self.n_robots() {
+        let n = self.n_robots();
+        // PIBT's priority: time since the start for robots that have not arrived (so their
+        // order stays fixed and the first of them is sure to get through; a fixed fraction per
+        // robot breaks ties), below zero for those that have (they only park).
+        let priority: Vec<f64> = (0..n)
+            .map(|i| {
+                let tie = (i as f64 * 0.618_033_988_749_895).fract();
+                if self.robots[i].arrival.is_some() {
+                    -2.0 + tie
+                } else {
+                    t + tie
+                }
+            })
+            .collect();
+        let mut still = vec![false; n];
+        for i in 0..n {
+            if self.robots[i].given_up.is_some() {
+                continue;
+            }
             let p = self.sim.pose(self.robots[i].handle);
-            if let Some(k) = flow.nearest((p.x, p.y)) {
-                self.robots[i].lane.0 = k;
+            let (from, to, target) = self.robots[i].lane;
+            let to_pos = flow.pos(to).unwrap_or((p.x, p.y));
+            let on_to = (p.x - to_pos.0).hypot(p.y - to_pos.1) <= tol;
+            // The way from here to `q`: straight where it is clear, else along a path on the
+            // belief grid (the waypoint, and the waypoints after it).
+            let route = |q: (f64, f64)| {
+                let m = &self.belief.maps;
+                let c = self.belief.combined.clearance();
+                if segment_clear(m, &m.combined, (p.x, p.y), q, Blocks::OccupiedFalseNegative, c) {
+                    return (q, Default::default());
+                }
+                match crate::graph::grid_path(m, &m.combined, (p.x, p.y), q, c) {
+                    Some(path) => {
+                        let mut path: std::collections::VecDeque<_> = path.into_iter().collect();
+                        (path.pop_front().unwrap_or(q), path)
+                    }
+                    None => (q, Default::default()),
+                }
+            };
+            let r = &self.robots[i];
+            if r.arrival.is_some() && r.waypoint == r.target {
+                // Arrived: back to park on the node.
+                let (w, rest) = route(to_pos);
+                let r = &mut self.robots[i];
+                (r.waypoint, r.approach) = (w, rest);
+                r.decided_at = t;
             }
             let r = &self.robots[i];
-            let (node, heading, target) = r.lane;
-            let waiting = heading == node && (p.x - r.waypoint.0).hypot(p.y - r.waypoint.1) <= tol && t >= r.hold_until;
-            let still = deciding[i] || r.done || waiting;
-            // PIBT's priority: time since the robot last arrived (since the start when it has
-            // not), so the order among robots under way stays fixed and the first of them is
-            // sure to get through; a fixed fraction per robot breaks ties. Parked robots last.
-            let tie = (i as f64 * 0.618_033_988_749_895).fract();
-            let priority = if r.done { -1.0 } else { t - r.arrival.unwrap_or(0.0) + tie };
-            agents.push(super::flow::FlowAgent { node, heading, still, target, priority });
+            let parked_at = r.waypoint == to_pos && r.approach.is_empty();
+            if on_to && parked_at && to == target && r.arrival.is_none() {
+                // On its target's node: to the target itself, holding the node.
+                let (w, rest) = route(r.target);
+                let r = &mut self.robots[i];
+                (r.waypoint, r.approach) = (w, rest);
+                r.lane.0 = to;
+                r.decided_at = t;
+                continue;
+            }
+            let r = &mut self.robots[i];
+            if on_to && parked_at {
+                r.lane.0 = to;
+                still[i] = true;
+                if to == target && r.arrival.is_some() {
+                    r.done = true;
+                }
+            } else if from != to {
+                if let Some((since, j)) = r.held {
+                    let mutual = matches!(self.robots[j].held, Some((_, k)) if k == i);
+                    let yields = !mutual || priority[i] < priority[j] || self.robots[j].lane.0 == self.robots[j].lane.1;
+                    if t - since >= FLOW_REVERSE_AFTER && yields {
+                        let r = &mut self.robots[i];
+                        r.lane = (to, from, target);
+                        r.waypoint = flow.pos(from).unwrap_or(to_pos);
+                        r.held = Some((t, j));
+                        r.decided_at = t;
+                        self.give_ways += 1;
+                    }
+                }
+            }
         }
+        let agents: Vec<super::flow::FlowAgent> = (0..n)
+            .map(|i| {
+                let (node, heading, target) = self.robots[i].lane;
+                let heading = if still[i] { node } else { heading };
+                // On its way between its target's node and the target: the nodes at least as
+                // near to the target as that node stay clear of others.
+                let moves = !still[i] && self.robots[i].given_up.is_none();
+                let holds = if moves && node == target && heading == target {
+                    let goal = self.robots[i].target;
+                    let q = flow.pos(target).unwrap_or(goal);
+                    flow.nodes_within(goal, (q.0 - goal.0).hypot(q.1 - goal.1) + 1e-6)
+                } else {
+                    Vec::new()
+                };
+                super::flow::FlowAgent { node, heading, still: still[i], target, priority: priority[i], holds }
+            })
+            .collect();
         let next = super::flow::flow_step(&mut flow, &agents);
-        for i in 0..self.n_robots() {
-            if !agents[i].still {
+        for i in 0..n {
+            if !still[i] {
                 continue;
             }
             let k = next[i];
-            let (node, heading, target) = self.robots[i].lane;
-            if self.robots[i].done {
-                if k == node {
-                    continue;
-                }
-                // Pushed aside: it comes back when the way is free.
-                self.robots[i].done = false;
-            }
-            if k == node && heading == k && !deciding[i] {
+            let from = self.robots[i].lane.0;
+            self.robots[i].decided_at = t;
+            if k == from {
                 continue;
             }
+            // Pushed aside, or on its way: it comes back to park when the way is free.
+            self.robots[i].done = false;
             self.robots[i].lane.1 = k;
             self.robots[i].approach.clear();
             let p = self.sim.pose(self.robots[i].handle);
-            let goal = self.robots[i].target;
-            let m = &self.belief.maps;
-            let c = self.belief.combined.clearance();
-            // On its target's lane node (or heading there), a robot heads for the target itself
-            // when the straight way is clear.
-            self.robots[i].waypoint =
-                if k == target && segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
-                    goal
-                } else {
-                    flow.pos(k).unwrap_or((p.x, p.y))
-                };
-            self.robots[i].decided_at = t;
+            self.robots[i].waypoint = flow.pos(k).unwrap_or((p.x, p.y));
             self.robots[i].decisions += 1;
         }
         self.flow = Some(flow);
