@@ -203,18 +203,41 @@ impl Traffic {
     }
 
     /// [`Self::on_teammate`] for the points of one scan, all within `reach` (m) of `centre`
-    /// (the sweep's sensor positions plus its range): the teammates that such a point can lie
-    /// on are gathered once, so each point checks a short list instead of the grid. Exact: a
-    /// point farther out, or a crowd of more than [`TeammateView::LIST_MAX`] teammates,
-    /// asks the grid.
-    pub fn teammates_seen(&self, robot: usize, centre: (f64, f64), reach: f64) -> TeammateView<'_> {
+    /// and each on a beam from within `pad` (m) of `centre` (the sweep's sensor path): the
+    /// teammates that such a point can lie on are gathered once, with the bearings from the
+    /// sensor they cover, so that a point on a beam of another bearing is answered at once and
+    /// the others check a short list instead of the grid. Exact: a point farther out, or a
+    /// crowd of more than [`TeammateView::LIST_MAX`] teammates, asks the grid.
+    pub fn teammates_seen(&self, robot: usize, centre: (f64, f64), reach: f64, pad: f64) -> TeammateView<'_> {
         let near: Vec<usize> = self
             .grid
             .within(centre, reach + self.max_radius + TEAMMATE_MARGIN + 1e-6)
             .into_iter()
             .filter(|&j| j != robot)
             .collect();
-        TeammateView { traffic: self, robot, centre, reach, near }
+        let mut bearings = [0u64; TeammateView::BINS / 64];
+        let bin_width = std::f64::consts::TAU / TeammateView::BINS as f64;
+        for &j in &near {
+            let q = &self.poses[j];
+            let r = self.radii[j] + TEAMMATE_MARGIN;
+            let d = (q.x - centre.0).hypot(q.y - centre.1);
+            // Seen from within `pad`, a point within `r` of the teammate lies within
+            // asin(r / (d − pad)) of the bearing from that origin to it, which lies within
+            // asin(pad / d) of the bearing from `centre`.
+            if d <= r + pad + 1e-3 {
+                bearings = [u64::MAX; TeammateView::BINS / 64];
+                break;
+            }
+            let half = (r / (d - pad)).min(1.0).asin() + (pad / d).min(1.0).asin() + 1e-6 + bin_width;
+            let mid = (q.y - centre.1).atan2(q.x - centre.0);
+            let first = TeammateView::bin(mid - half);
+            let count = ((2.0 * half) / bin_width).ceil() as usize + 1;
+            for k in 0..count.min(TeammateView::BINS) {
+                let b = (first + k) % TeammateView::BINS;
+                bearings[b / 64] |= 1 << (b % 64);
+            }
+        }
+        TeammateView { traffic: self, robot, centre, reach, near, bearings }
     }
 
     /// Free distance (m) along robot `i`'s heading before its footprint would touch another
@@ -393,19 +416,28 @@ mod tests {
             let t = Traffic::new(poses.clone(), vec![1.0; n], radii);
             for robot in 0..n.min(10) {
                 let centre = (poses[robot].x, poses[robot].y);
-                let view = t.teammates_seen(robot, centre, 8.0);
+                let pad = [0.0, 0.05, 0.3][robot % 3];
+                let view = t.teammates_seen(robot, centre, 8.0, pad);
                 for _ in 0..400 {
-                    // Points in reach, beyond it, and on teammates' rims.
-                    let p = if rng.random_range(0.0..1.0) < 0.5 {
+                    // A beam from within `pad` of the centre, towards a teammate's rim or
+                    // anywhere, on any branch of the angle; its point in reach or beyond.
+                    let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                    let s = rng.random_range(0.0..=pad);
+                    let o = (centre.0 + s * a.cos(), centre.1 + s * a.sin());
+                    let (bearing, range) = if rng.random_range(0.0..1.0) < 0.5 {
                         let q = poses[rng.random_range(0..n)];
-                        let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                        let b: f64 = rng.random_range(0.0..std::f64::consts::TAU);
                         let d = rng.random_range(0.0..0.7);
-                        (q.x + d * a.cos(), q.y + d * a.sin())
+                        let to = (q.x + d * b.cos() - o.0, q.y + d * b.sin() - o.1);
+                        (to.1.atan2(to.0), to.0.hypot(to.1) + rng.random_range(-0.05..0.05))
                     } else {
-                        (centre.0 + rng.random_range(-12.0..12.0), centre.1 + rng.random_range(-12.0..12.0))
+                        (rng.random_range(-std::f64::consts::PI..std::f64::consts::PI), rng.random_range(0.0..12.0))
                     };
+                    let bearing = bearing + std::f64::consts::TAU * rng.random_range(-1..=1) as f64;
+                    let p = (o.0 + range * bearing.cos(), o.1 + range * bearing.sin());
                     let want = t.on_teammate(robot, p);
                     assert_eq!(view.holds(p), want, "n {n} robot {robot} at {p:?}");
+                    assert_eq!(view.holds_on_beam(bearing, p), want, "n {n} robot {robot} bearing {bearing} at {p:?}");
                     agree += 1;
                     on += want as usize;
                 }
@@ -487,11 +519,47 @@ pub struct TeammateView<'a> {
     centre: (f64, f64),
     reach: f64,
     near: Vec<usize>,
+    /// Bearing bins (from −π, [`Self::BINS`] over the circle) that a beam towards a teammate
+    /// in reach may have.
+    bearings: [u64; TeammateView::BINS / 64],
 }
 
 impl TeammateView<'_> {
     /// Above this many teammates in reach the grid answers (it looks at fewer per point).
     pub const LIST_MAX: usize = 16;
+    /// Bearing bins over the circle.
+    const BINS: usize = 1024;
+
+    /// The bin of bearing `a` (rad, any branch).
+    fn bin(a: f64) -> usize {
+        use std::f64::consts::{PI, TAU};
+        // Bearings lie within a few turns of 0: shift them positive and truncate (no floor
+        // call on the hot path); the bin count is a power of two.
+        let u = (a + 7.0 * PI) * (Self::BINS as f64 / TAU);
+        if (0.0..(16 * Self::BINS) as f64).contains(&u) {
+            return (u as usize) & (Self::BINS - 1);
+        }
+        let t = ((a + PI) * (Self::BINS as f64 / TAU)).floor();
+        if t.is_finite() {
+            (t as i64).rem_euclid(Self::BINS as i64) as usize
+        } else {
+            0
+        }
+    }
+
+    /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
+    /// origin within the view's `pad` of its centre: the same answer, at once for a bearing
+    /// no teammate in reach covers.
+    pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
+        let b = Self::bin(bearing);
+        if self.bearings[b / 64] & (1 << (b % 64)) == 0 {
+            let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+            if !far {
+                return false;
+            }
+        }
+        self.holds(p)
+    }
 
     /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.
     pub fn holds(&self, p: (f64, f64)) -> bool {

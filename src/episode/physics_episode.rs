@@ -7,7 +7,7 @@ use crate::control::{TrackerParams, WaypointTracker};
 use crate::error::{InputError, InputResult};
 use crate::graph::{node_cell, node_coords, segment_clear, Blocks, GtGraph, NodeKey};
 use crate::map::codes;
-use crate::mapping::{near_returns, scan_beams, EvidenceParams, ScanMapper, TeamMaps};
+use crate::mapping::{scan_evidence, EvidenceParams, ScanMapper, TeamMaps};
 use crate::observe::Observation;
 use crate::physics::{ContactOther, PhysicsSim, RobotHandle};
 use crate::planner::{Planner, TeamView};
@@ -655,9 +655,9 @@ impl PhysicsEpisode {
                     // path during the sweep.
                     let end = (s.sensor_pose_end.x, s.sensor_pose_end.y);
                     let pad = (s.sensor_pose.x - end.0).hypot(s.sensor_pose.y - end.1);
-                    let view = traffic.teammates_seen(*i, end, s.range_max + 0.05 + pad);
-                    let on_teammate = |p| view.holds(p);
-                    (due.then(|| scan_beams(s, on_teammate, thin, cell)), near_returns(s, SAFETY_RANGE, on_teammate))
+                    let view = traffic.teammates_seen(*i, end, s.range_max + 0.05 + pad, pad);
+                    let on_teammate = |bearing, p| view.holds_on_beam(bearing, p);
+                    scan_evidence(s, on_teammate, due.then_some((thin, cell)), SAFETY_RANGE)
                 })
                 .collect();
             for ((i, _), (beams, near)) in scans.iter().zip(evidence) {

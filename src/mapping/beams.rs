@@ -17,30 +17,54 @@ pub fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
     }
 }
 
-/// Beams of a scan in map coordinates. Returns for which `on_teammate` holds (a point on a
-/// robot whose position the team knows) carry no obstacle evidence, so robots are not mapped
-/// as shelves. `thin`: beams other than every 8th start clearing at [`clear_from`] (`cell`:
-/// the map's cell size).
-pub fn scan_beams(scan: &LaserScan, on_teammate: impl Fn((f64, f64)) -> bool, thin: bool, cell: f64) -> Vec<Beam> {
+/// The evidence of one scan, in one pass (each beam's direction computed once, for the beams
+/// that need it):
+/// - when `map` is `Some((thin, cell))`, its beams in map coordinates. Returns for which
+///   `on_teammate` holds (a point on a robot whose position the team knows; it is given the
+///   beam's bearing in the map and the point) carry no obstacle evidence, so robots are not
+///   mapped as shelves. `thin`: beams other than every 8th start clearing at [`clear_from`]
+///   (`cell`: the map's cell size);
+/// - the map-frame points of its returns closer than `range` (m) for which `on_teammate` does
+///   not hold, which the safety field reads (teammates are kept apart by their known
+///   positions instead).
+pub fn scan_evidence(
+    scan: &LaserScan,
+    on_teammate: impl Fn(f64, (f64, f64)) -> bool,
+    map: Option<(bool, f64)>,
+    range: f64,
+) -> (Option<Vec<Beam>>, Vec<(f64, f64)>) {
     let inc = scan.angle_increment.abs();
-    let mut out = Vec::with_capacity(scan.ranges.len());
+    let mut beams = map.map(|_| Vec::with_capacity(scan.ranges.len()));
+    let mut near = Vec::new();
     for i in 0..scan.ranges.len() {
-        let (range, hit) = match scan.beam(i) {
+        let (r, hit) = match scan.beam(i) {
             BeamReturn::Hit(r) => (r, true),
             BeamReturn::NoReturn => (scan.range_max, false),
             BeamReturn::TooClose | BeamReturn::Invalid => continue,
         };
+        let is_near = hit && r < range;
+        if beams.is_none() && !is_near {
+            continue;
+        }
         let o = scan.beam_origin(i);
-        let (sin, cos) = (o.yaw + scan.angle(i)).sin_cos();
-        let at = |r: f64| (o.x + r * cos, o.y + r * sin);
+        let bearing = o.yaw + scan.angle(i);
+        let (sin, cos) = bearing.sin_cos();
+        let at = |d: f64| (o.x + d * cos, o.y + d * sin);
+        if is_near {
+            let p = at(r);
+            if !on_teammate(bearing, p) {
+                near.push(p);
+            }
+        }
+        let (Some(out), Some((thin, cell))) = (beams.as_mut(), map) else { continue };
         // A return lies on the obstacle's surface; 2 cm further in it falls inside the
         // obstacle's cell even when the surface is exactly a cell border.
-        let end = at(if hit { range + 0.02 } else { range });
-        let hit = hit && !on_teammate(end);
+        let end = at(if hit { r + 0.02 } else { r });
+        let hit = hit && !on_teammate(bearing, end);
         let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
         if from > 0.0 {
             // Thinned: the free space before `from` is cleared by the sparser beams.
-            if range > from {
+            if r > from {
                 out.push(Beam { origin: at(from), end, hit });
             } else if hit {
                 out.push(Beam { origin: end, end, hit: true });
@@ -49,19 +73,7 @@ pub fn scan_beams(scan: &LaserScan, on_teammate: impl Fn((f64, f64)) -> bool, th
             out.push(Beam { origin: (o.x, o.y), end, hit });
         }
     }
-    out
-}
-
-/// The map-frame points of a scan's returns closer than `range` (m) for which `on_teammate`
-/// does not hold (teammates are kept apart by their known positions instead).
-pub fn near_returns(scan: &LaserScan, range: f64, on_teammate: impl Fn((f64, f64)) -> bool) -> Vec<(f64, f64)> {
-    (0..scan.ranges.len())
-        .filter_map(|b| match scan.beam(b) {
-            BeamReturn::Hit(r) if r < range => Some(scan.point(b, r)),
-            _ => None,
-        })
-        .filter(|&p| !on_teammate(p))
-        .collect()
+    (beams, near)
 }
 
 #[cfg(test)]

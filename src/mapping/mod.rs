@@ -7,6 +7,6 @@ mod beams;
 mod scan_mapper;
 mod team_maps;
 
-pub use beams::{clear_from, near_returns, scan_beams};
+pub use beams::{clear_from, scan_evidence};
 pub use scan_mapper::{Beam, EvidenceParams, ScanMapper};
 pub use team_maps::{BeliefMaps, TeamMaps, SENSOR_RANGE_M};
