@@ -239,3 +239,59 @@ fn flow_runs_are_identical_at_any_thread_count() {
         assert!(robot["odometry_distance"].as_f64().unwrap() > 10.0, "{robot}");
     }
 }
+
+/// The lane lattice fits aisles off the 4 m lattice: in a generated rack warehouse whose
+/// picking aisles (3.2 m wide) are centred at all sorts of offsets, including ones no lane
+/// cell centre fits (a centre 1 m from every odd coordinate), every aisle holds a lane along
+/// its length, its nodes inside the aisle with the clearance all round.
+#[test]
+fn flow_lanes_fit_aisles_off_the_lattice() {
+    use orion_sim::episode::FlowGraph;
+    use orion_sim::world::generate::{aisle_centres, command_line, warehouse_layout, warehouse_toml, WarehouseParams};
+    let dir = std::env::temp_dir().join(format!("orion_flow_lanes_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let odd_gap = |c: f64| ((c - 1.0) / 2.0 - ((c - 1.0) / 2.0).round()).abs() * 2.0;
+    let mut off = 0;
+    for dock_depth in [5.0, 5.5, 6.0, 6.5] {
+        let p = WarehouseParams {
+            width: 60.0,
+            height: 40.0,
+            dock_depth,
+            moved: 0,
+            added: 0,
+            removed: 0,
+            ..Default::default()
+        };
+        let layout = warehouse_layout(&p).unwrap();
+        let file = dir.join(format!("w{dock_depth}.toml"));
+        std::fs::write(&file, warehouse_toml(&layout, &command_line(&layout.params, "w.toml"))).unwrap();
+        let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/rack_warehouse_4robots.toml");
+        let mut loaded = Scenario::load_all(&path).unwrap();
+        loaded.world = orion_sim::world::load_world(&file).unwrap();
+        loaded.scenario.robots.truncate(1);
+        loaded.models.truncate(1);
+        loaded.scenario.robots[0].start = orion_sim::world::Pose2::new(3.0, 2.0, 0.0);
+        loaded.scenario.robots[0].target = Some((3.0, 3.0));
+        let ep = PhysicsEpisode::new(loaded).unwrap();
+        let lanes = FlowGraph::lanes(&ep.belief.maps, ep.belief.combined.clearance());
+        let length = layout.run_length;
+        for c in aisle_centres(&layout) {
+            off += (odd_gap(c) > 0.9) as usize;
+            let inside: Vec<_> = lanes
+                .nodes()
+                .iter()
+                .filter_map(|&k| lanes.pos(k))
+                .filter(|q| {
+                    (q.1 - c).abs() <= 1.6 - 0.7 && q.0 > layout.run_spans[0][0] && q.0 < layout.run_spans[0][1]
+                })
+                .collect();
+            assert!(
+                inside.len() as f64 >= length / 2.0 - 2.0,
+                "dock depth {dock_depth}: aisle at y = {c} holds {} lane nodes along its first {length} m run",
+                inside.len()
+            );
+        }
+    }
+    assert!(off > 0, "no aisle centred where no lane cell's centre fits");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -20,7 +20,14 @@ const NONE: usize = usize::MAX;
 /// Spacing (m) of the lane lattice ([`FlowGraph::lanes`]).
 pub const LANE_SPACING: f64 = 2.0;
 
-/// Where lane node `k` stands (m).
+/// How far (m) a lane node may stand from its cell's centre along each axis, to fit the
+/// building ([`FlowGraph::lanes`]).
+pub const LANE_FIT: f64 = 0.9;
+
+/// The step (m) of the points a lane node may be moved to.
+pub const LANE_FIT_STEP: f64 = 0.3;
+
+/// The centre of lane cell `k` (m), where its node stands unless it was moved to fit.
 pub fn lane_pos(k: NodeKey) -> (f64, f64) {
     (LANE_SPACING * k.0 as f64 + 1.0, LANE_SPACING * k.1 as f64 + 1.0)
 }
@@ -36,11 +43,14 @@ pub struct FlowGraph {
 }
 
 impl FlowGraph {
-    /// The lane lattice of the belief: nodes every [`LANE_SPACING`] m at odd metre coordinates
-    /// (1 m either side of the 4 m lattice lines the aisles are centred on, so an aisle 4 m wide
-    /// holds two lanes) where the belief's combined map keeps `clearance` free all round; edges
-    /// to the four neighbours the straight way to which is clear for `clearance`. Keys are lane
-    /// indices: node (i, j) stands at (2i + 1, 2j + 1).
+    /// The lane lattice of the belief: one node per [`LANE_SPACING`] m cell centred at odd
+    /// metre coordinates (1 m either side of the 4 m lattice lines the aisles are centred on,
+    /// so an aisle 4 m wide holds two lanes), where the belief's combined map keeps `clearance`
+    /// free all round: at the cell's centre, or, where the centre does not fit (an aisle off
+    /// the lattice), at the fitting point of the cell nearest to it ([`LANE_FIT_STEP`] steps, up to
+    /// [`LANE_FIT`] m along each axis); edges to the four neighbours the straight way to which
+    /// is clear for `clearance`. Keys are lane indices: cell (i, j) is centred on
+    /// (2i + 1, 2j + 1).
     pub fn lanes(maps: &BeliefMaps, clearance: f64) -> Self {
         let grid = &maps.combined;
         let x_max = maps.origin_x + grid.width as f64 * maps.cell_size;
@@ -49,28 +59,41 @@ impl FlowGraph {
         let hi = |v: f64| ((v - 1.0) / LANE_SPACING).floor() as i32;
         let clear =
             |a: (f64, f64), b: (f64, f64)| segment_clear(maps, grid, a, b, Blocks::OccupiedFalseNegative, clearance);
+        let fits = |p: (f64, f64)| {
+            let c = clearance;
+            disc_free(maps, grid, p, c)
+                && clear((p.0 - c, p.1), (p.0 + c, p.1))
+                && clear((p.0, p.1 - c), (p.0, p.1 + c))
+        };
+        // Offsets within a cell, nearest to its centre first (ties in a fixed order).
+        let steps = (LANE_FIT / LANE_FIT_STEP).round() as i32;
+        let mut offsets: Vec<(i32, i32)> =
+            (-steps..=steps).flat_map(|a| (-steps..=steps).map(move |b| (a, b))).collect();
+        offsets.sort_by_key(|&(a, b)| (a * a + b * b, a, b));
         let mut nodes = Vec::new();
+        let mut pos = Vec::new();
         for i in lo(maps.origin_x)..=hi(x_max) {
             for j in lo(maps.origin_y)..=hi(y_max) {
-                let p = lane_pos((i, j));
-                let c = clearance;
-                if disc_free(maps, grid, p, c)
-                    && clear((p.0 - c, p.1), (p.0 + c, p.1))
-                    && clear((p.0, p.1 - c), (p.0, p.1 + c))
-                {
+                let c = lane_pos((i, j));
+                let fitted = offsets
+                    .iter()
+                    .map(|&(a, b)| (c.0 + LANE_FIT_STEP * a as f64, c.1 + LANE_FIT_STEP * b as f64))
+                    .find(|&p| fits(p));
+                if let Some(p) = fitted {
                     nodes.push((i, j));
+                    pos.push(p);
                 }
             }
         }
         let index: FxHashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
-        let pos: Vec<(f64, f64)> = nodes.iter().map(|&k| lane_pos(k)).collect();
         let adj = nodes
             .iter()
-            .map(|&k| {
+            .enumerate()
+            .map(|(u, &k)| {
                 let mut v: Vec<usize> = [(1, 0), (-1, 0), (0, 1), (0, -1)]
                     .iter()
                     .filter_map(|d| index.get(&(k.0 + d.0, k.1 + d.1)).copied())
-                    .filter(|&j| clear(lane_pos(k), pos[j]))
+                    .filter(|&j| clear(pos[u], pos[j]))
                     .collect();
                 v.sort_unstable();
                 v
@@ -79,15 +102,16 @@ impl FlowGraph {
         FlowGraph { nodes, index, pos, adj, fields: Default::default() }
     }
 
-    /// The lane node nearest to `p` (None when no node is within a lane spacing).
+    /// The lane node nearest to `p` among the cells around it (None when none of them holds
+    /// one).
     pub fn nearest(&self, p: (f64, f64)) -> Option<NodeKey> {
         let base = (((p.0 - 1.0) / LANE_SPACING).round() as i32, ((p.1 - 1.0) / LANE_SPACING).round() as i32);
         let mut best: Option<(f64, NodeKey)> = None;
         for di in -1..=1 {
             for dj in -1..=1 {
                 let k = (base.0 + di, base.1 + dj);
-                if self.index.contains_key(&k) {
-                    let q = lane_pos(k);
+                if let Some(&u) = self.index.get(&k) {
+                    let q = self.pos[u];
                     let d = (q.0 - p.0).hypot(q.1 - p.1);
                     if best.is_none_or(|b| (d, k) < b) {
                         best = Some((d, k));
@@ -98,17 +122,22 @@ impl FlowGraph {
         best.map(|b| b.1)
     }
 
-    /// The lane node nearest to `p` that is not in `taken` (ties by key), looked for within
-    /// two lane spacings, then anywhere.
-    pub fn nearest_free(&self, p: (f64, f64), taken: &rustc_hash::FxHashSet<NodeKey>) -> Option<NodeKey> {
+    /// The lane node nearest to `p` that is not in `taken` (ties by key): within two lane
+    /// spacings among those `reaches` holds for (a straight way from `p`), else anywhere.
+    pub fn nearest_free(
+        &self,
+        p: (f64, f64),
+        taken: &rustc_hash::FxHashSet<NodeKey>,
+        reaches: impl Fn((f64, f64)) -> bool,
+    ) -> Option<NodeKey> {
         let d = |k: NodeKey| {
-            let q = lane_pos(k);
+            let q = self.pos[self.index[&k]];
             (q.0 - p.0).hypot(q.1 - p.1)
         };
         let base = (((p.0 - 1.0) / LANE_SPACING).round() as i32, ((p.1 - 1.0) / LANE_SPACING).round() as i32);
         let near = (-2..=2)
             .flat_map(|di| (-2..=2).map(move |dj| (base.0 + di, base.1 + dj)))
-            .filter(|k| self.index.contains_key(k) && !taken.contains(k))
+            .filter(|k| self.index.contains_key(k) && !taken.contains(k) && reaches(self.pos[self.index[k]]))
             .min_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)));
         near.or_else(|| {
             self.nodes
@@ -121,14 +150,17 @@ impl FlowGraph {
 
     /// The nodes within `r` (m) of `p`.
     pub fn nodes_within(&self, p: (f64, f64), r: f64) -> Vec<NodeKey> {
-        let lo = |v: f64| ((v - r - 1.0) / LANE_SPACING).ceil() as i32;
-        let hi = |v: f64| ((v + r - 1.0) / LANE_SPACING).floor() as i32;
+        // A node stands at most LANE_FIT from its cell's centre.
+        let lo = |v: f64| ((v - r - LANE_FIT - 1.0) / LANE_SPACING).ceil() as i32;
+        let hi = |v: f64| ((v + r + LANE_FIT - 1.0) / LANE_SPACING).floor() as i32;
         let mut out = Vec::new();
         for i in lo(p.0)..=hi(p.0) {
             for j in lo(p.1)..=hi(p.1) {
-                let q = lane_pos((i, j));
-                if self.index.contains_key(&(i, j)) && (q.0 - p.0).hypot(q.1 - p.1) <= r {
-                    out.push((i, j));
+                if let Some(&u) = self.index.get(&(i, j)) {
+                    let q = self.pos[u];
+                    if (q.0 - p.0).hypot(q.1 - p.1) <= r {
+                        out.push((i, j));
+                    }
                 }
             }
         }

@@ -423,7 +423,7 @@ impl PhysicsEpisode {
             for i in 0..self.n_robots() {
                 let p = self.sim.pose(self.robots[i].handle);
                 let flow = self.flow.as_ref().expect("built");
-                let here = flow.nearest_free((p.x, p.y), &taken).unwrap_or((i32::MIN, i32::MIN));
+                let here = flow.nearest_free((p.x, p.y), &taken, self.reaches(p)).unwrap_or((i32::MIN, i32::MIN));
                 taken.insert(here);
                 let t = self.robots[i].target;
                 let target = flow.nearest(t).unwrap_or(here);
@@ -437,6 +437,14 @@ impl PhysicsEpisode {
     /// ([`crate::limits::MAX_FLOW_FIELD_ENTRIES`]).
     pub fn check_flow_size(&self) -> InputResult<()> {
         flow_size_ok(&self.scenario.scenario.path, &self.belief.maps, self.n_robots())
+    }
+
+    /// Whether the straight way from `p` to a point is clear for the graph's clearance on the
+    /// belief.
+    fn reaches(&self, p: Pose2) -> impl Fn((f64, f64)) -> bool + '_ {
+        let m = &self.belief.maps;
+        let c = self.belief.combined.clearance();
+        move |q| segment_clear(m, &m.combined, (p.x, p.y), q, Blocks::OccupiedFalseNegative, c)
     }
 
     fn rebuild_lanes(&mut self) {
@@ -934,8 +942,18 @@ impl PhysicsEpisode {
         if self.flow_built_for != (g.len(), g.edge_count()) {
             // The belief changed: the lanes follow, and robots whose nodes are gone take the
             // nearest ones.
+            // Where each robot's `to` stood (nodes move when they are fitted anew).
+            let old_to: Vec<Option<(f64, f64)>> =
+                self.robots.iter().map(|r| self.flow.as_ref().and_then(|f| f.pos(r.lane.1))).collect();
             self.rebuild_lanes();
             let flow = self.flow.as_ref().expect("built");
+            for (r, old) in self.robots.iter_mut().zip(old_to) {
+                if let (Some(old), Some(new)) = (old, flow.pos(r.lane.1)) {
+                    if r.waypoint == old && r.approach.is_empty() {
+                        r.waypoint = new;
+                    }
+                }
+            }
             let mut taken: rustc_hash::FxHashSet<NodeKey> = Default::default();
             for r in &self.robots {
                 taken.extend([r.lane.0, r.lane.1].into_iter().filter(|&k| flow.pos(k).is_some()));
@@ -948,7 +966,7 @@ impl PhysicsEpisode {
                     continue;
                 }
                 let p = self.sim.pose(self.robots[i].handle);
-                let here = flow.nearest_free((p.x, p.y), &taken).unwrap_or(from);
+                let here = flow.nearest_free((p.x, p.y), &taken, self.reaches(p)).unwrap_or(from);
                 taken.insert(here);
                 self.robots[i].lane = (here, here, target);
                 self.robots[i].waypoint = flow.pos(here).unwrap_or((p.x, p.y));
