@@ -357,6 +357,70 @@ impl Traffic {
     }
 }
 
+/// One scan's view of the teammates its returns may lie on ([`Traffic::teammates_seen`]).
+pub struct TeammateView<'a> {
+    traffic: &'a Traffic,
+    robot: usize,
+    centre: (f64, f64),
+    reach: f64,
+    near: Vec<usize>,
+    /// Bearing bins (from −π, [`Self::BINS`] over the circle) that a beam towards a teammate
+    /// in reach may have.
+    bearings: [u64; TeammateView::BINS / 64],
+}
+
+impl TeammateView<'_> {
+    /// Above this many teammates in reach the grid answers (it looks at fewer per point).
+    pub const LIST_MAX: usize = 16;
+    /// Bearing bins over the circle.
+    const BINS: usize = 1024;
+
+    /// The bin of bearing `a` (rad, any branch).
+    fn bin(a: f64) -> usize {
+        use std::f64::consts::{PI, TAU};
+        // Bearings lie within a few turns of 0: shift them positive and truncate (no floor
+        // call on the hot path); the bin count is a power of two.
+        let u = (a + 7.0 * PI) * (Self::BINS as f64 / TAU);
+        if (0.0..(16 * Self::BINS) as f64).contains(&u) {
+            return (u as usize) & (Self::BINS - 1);
+        }
+        let t = ((a + PI) * (Self::BINS as f64 / TAU)).floor();
+        if t.is_finite() {
+            (t as i64).rem_euclid(Self::BINS as i64) as usize
+        } else {
+            0
+        }
+    }
+
+    /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
+    /// origin within the view's `pad` of its centre: the same answer, at once for a bearing
+    /// no teammate in reach covers.
+    pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
+        let b = Self::bin(bearing);
+        if self.bearings[b / 64] & (1 << (b % 64)) == 0 {
+            let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+            if !far {
+                return false;
+            }
+        }
+        self.holds(p)
+    }
+
+    /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.
+    pub fn holds(&self, p: (f64, f64)) -> bool {
+        let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+        if far || self.near.len() > Self::LIST_MAX {
+            return self.traffic.on_teammate(self.robot, p);
+        }
+        let t = self.traffic;
+        self.near.iter().any(|&j| {
+            let q = &t.poses[j];
+            let r = t.radii[j] + TEAMMATE_MARGIN;
+            (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -509,69 +573,5 @@ mod tests {
                 assert_eq!(t.on_teammate(i, p), on);
             }
         }
-    }
-}
-
-/// One scan's view of the teammates its returns may lie on ([`Traffic::teammates_seen`]).
-pub struct TeammateView<'a> {
-    traffic: &'a Traffic,
-    robot: usize,
-    centre: (f64, f64),
-    reach: f64,
-    near: Vec<usize>,
-    /// Bearing bins (from −π, [`Self::BINS`] over the circle) that a beam towards a teammate
-    /// in reach may have.
-    bearings: [u64; TeammateView::BINS / 64],
-}
-
-impl TeammateView<'_> {
-    /// Above this many teammates in reach the grid answers (it looks at fewer per point).
-    pub const LIST_MAX: usize = 16;
-    /// Bearing bins over the circle.
-    const BINS: usize = 1024;
-
-    /// The bin of bearing `a` (rad, any branch).
-    fn bin(a: f64) -> usize {
-        use std::f64::consts::{PI, TAU};
-        // Bearings lie within a few turns of 0: shift them positive and truncate (no floor
-        // call on the hot path); the bin count is a power of two.
-        let u = (a + 7.0 * PI) * (Self::BINS as f64 / TAU);
-        if (0.0..(16 * Self::BINS) as f64).contains(&u) {
-            return (u as usize) & (Self::BINS - 1);
-        }
-        let t = ((a + PI) * (Self::BINS as f64 / TAU)).floor();
-        if t.is_finite() {
-            (t as i64).rem_euclid(Self::BINS as i64) as usize
-        } else {
-            0
-        }
-    }
-
-    /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
-    /// origin within the view's `pad` of its centre: the same answer, at once for a bearing
-    /// no teammate in reach covers.
-    pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
-        let b = Self::bin(bearing);
-        if self.bearings[b / 64] & (1 << (b % 64)) == 0 {
-            let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
-            if !far {
-                return false;
-            }
-        }
-        self.holds(p)
-    }
-
-    /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.
-    pub fn holds(&self, p: (f64, f64)) -> bool {
-        let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
-        if far || self.near.len() > Self::LIST_MAX {
-            return self.traffic.on_teammate(self.robot, p);
-        }
-        let t = self.traffic;
-        self.near.iter().any(|&j| {
-            let q = &t.poses[j];
-            let r = t.radii[j] + TEAMMATE_MARGIN;
-            (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
-        })
     }
 }
