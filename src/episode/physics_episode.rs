@@ -940,9 +940,9 @@ impl PhysicsEpisode {
         let c = self.clock();
         let g = &self.belief.combined;
         if self.flow_built_for != (g.len(), g.edge_count()) {
-            // The belief changed: the lanes follow, and robots whose nodes are gone take the
-            // nearest ones.
-            // Where each robot's `to` stood (nodes move when they are fitted anew).
+            // The belief changed: the lanes follow. A robot heading for a node that moved (a
+            // node is fitted anew) heads for where it stands now; robots whose nodes are gone
+            // take the nearest free ones.
             let old_to: Vec<Option<(f64, f64)>> =
                 self.robots.iter().map(|r| self.flow.as_ref().and_then(|f| f.pos(r.lane.1))).collect();
             self.rebuild_lanes();
