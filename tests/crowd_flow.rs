@@ -1,7 +1,7 @@
 //! Dense fleets under team-level traffic (`flow`): 100 robots in the shipped 70 m × 60 m
 //! warehouse, started and sent to free lattice points as `orion-sim bench loop --robots 100`
 //! places them, must all arrive within the scenario's 300 s with no contact. Minutes in a debug
-//! build: `#[ignore]`d, run by `.ci/run` as
+//! build, so left out of the default run; `.ci/run` runs it as
 //! `cargo test --release --test crowd_flow -- --ignored`.
 
 use orion_sim::cli::bench_loop::scenario_with;
