@@ -230,7 +230,7 @@ impl Traffic {
             }
             let half = (r / (d - pad)).min(1.0).asin() + (pad / d).min(1.0).asin() + 1e-6 + bin_width;
             let mid = (q.y - centre.1).atan2(q.x - centre.0);
-            let first = TeammateView::bin(mid - half);
+            let first = crate::world::bearing_bin(mid - half, TeammateView::BINS);
             let count = ((2.0 * half) / bin_width).ceil() as usize + 1;
             for k in 0..count.min(TeammateView::BINS) {
                 let b = (first + k) % TeammateView::BINS;
@@ -375,28 +375,11 @@ impl TeammateView<'_> {
     /// Bearing bins over the circle.
     const BINS: usize = 1024;
 
-    /// The bin of bearing `a` (rad, any branch).
-    fn bin(a: f64) -> usize {
-        use std::f64::consts::{PI, TAU};
-        // Bearings lie within a few turns of 0: shift them positive and truncate (no floor
-        // call on the hot path); the bin count is a power of two.
-        let u = (a + 7.0 * PI) * (Self::BINS as f64 / TAU);
-        if (0.0..(16 * Self::BINS) as f64).contains(&u) {
-            return (u as usize) & (Self::BINS - 1);
-        }
-        let t = ((a + PI) * (Self::BINS as f64 / TAU)).floor();
-        if t.is_finite() {
-            (t as i64).rem_euclid(Self::BINS as i64) as usize
-        } else {
-            0
-        }
-    }
-
     /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
     /// origin within the view's `pad` of its centre: the same answer, at once for a bearing
     /// no teammate in reach covers.
     pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
-        let b = Self::bin(bearing);
+        let b = crate::world::bearing_bin(bearing, Self::BINS);
         if self.bearings[b / 64] & (1 << (b % 64)) == 0 {
             let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
             if !far {

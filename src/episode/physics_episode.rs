@@ -421,14 +421,9 @@ impl PhysicsEpisode {
             // before it took.
             let mut taken = rustc_hash::FxHashSet::default();
             for i in 0..self.n_robots() {
-                let p = self.sim.pose(self.robots[i].handle);
-                let flow = self.flow.as_ref().expect("built");
-                let here = flow.nearest_free((p.x, p.y), &taken, self.reaches(p)).unwrap_or((i32::MIN, i32::MIN));
-                taken.insert(here);
-                let t = self.robots[i].target;
-                let target = flow.nearest(t).unwrap_or(here);
-                self.robots[i].lane = (here, here, target);
-                self.robots[i].waypoint = flow.pos(here).unwrap_or((p.x, p.y));
+                self.robots[i].lane.0 = (i32::MIN, i32::MIN);
+                let target = self.flow.as_ref().expect("built").nearest(self.robots[i].target);
+                self.take_lane_node(i, &mut taken, target);
             }
         }
     }
@@ -445,6 +440,45 @@ impl PhysicsEpisode {
         let m = &self.belief.maps;
         let c = self.belief.combined.clearance();
         move |q| segment_clear(m, &m.combined, (p.x, p.y), q, Blocks::OccupiedFalseNegative, c)
+    }
+
+    /// The way from `p` to `q`: straight where it is clear for the graph's clearance on the
+    /// belief, else [`Self::grid_route`].
+    fn route(&self, p: Pose2, q: (f64, f64)) -> ((f64, f64), std::collections::VecDeque<(f64, f64)>) {
+        if self.reaches(p)(q) {
+            (q, Default::default())
+        } else {
+            self.grid_route((p.x, p.y), q)
+        }
+    }
+
+    /// The way from `p` to `q` along a path on the belief grid for the graph's clearance: its
+    /// first waypoint and the waypoints after it (`q` alone when there is no such path).
+    fn grid_route(&self, p: (f64, f64), q: (f64, f64)) -> ((f64, f64), std::collections::VecDeque<(f64, f64)>) {
+        let m = &self.belief.maps;
+        match crate::graph::grid_path(m, &m.combined, p, q, self.belief.combined.clearance()) {
+            Some(path) => {
+                let mut path: std::collections::VecDeque<_> = path.into_iter().collect();
+                (path.pop_front().unwrap_or(q), path)
+            }
+            None => (q, Default::default()),
+        }
+    }
+
+    /// Under team-level traffic: robot `i` takes the lane node nearest to it that is not in
+    /// `taken` and that it reaches in a straight line (else the nearest free one), with target
+    /// node `target`, and heads for it.
+    fn take_lane_node(&mut self, i: usize, taken: &mut rustc_hash::FxHashSet<NodeKey>, target: Option<NodeKey>) {
+        let p = self.sim.pose(self.robots[i].handle);
+        let flow = self.flow.as_ref().expect("flow mode");
+        let here = flow.nearest_free((p.x, p.y), taken, self.reaches(p)).unwrap_or(self.robots[i].lane.0);
+        taken.insert(here);
+        let target = target.unwrap_or(here);
+        let waypoint = flow.pos(here).unwrap_or((p.x, p.y));
+        let r = &mut self.robots[i];
+        r.lane = (here, here, target);
+        r.waypoint = waypoint;
+        r.approach.clear();
     }
 
     fn rebuild_lanes(&mut self) {
@@ -959,18 +993,14 @@ impl PhysicsEpisode {
                 taken.extend([r.lane.0, r.lane.1].into_iter().filter(|&k| flow.pos(k).is_some()));
             }
             for i in 0..self.n_robots() {
+                let flow = self.flow.as_ref().expect("built");
                 let (from, to, target) = self.robots[i].lane;
                 let target = flow.nearest(self.robots[i].target).unwrap_or(target);
                 if flow.pos(from).is_some() && flow.pos(to).is_some() {
                     self.robots[i].lane.2 = target;
-                    continue;
+                } else {
+                    self.take_lane_node(i, &mut taken, Some(target));
                 }
-                let p = self.sim.pose(self.robots[i].handle);
-                let here = flow.nearest_free((p.x, p.y), &taken, self.reaches(p)).unwrap_or(from);
-                taken.insert(here);
-                self.robots[i].lane = (here, here, target);
-                self.robots[i].waypoint = flow.pos(here).unwrap_or((p.x, p.y));
-                self.robots[i].approach.clear();
             }
         }
         let mut flow = self.flow.take().expect("flow mode");
@@ -998,26 +1028,10 @@ impl PhysicsEpisode {
             let (from, to, target) = self.robots[i].lane;
             let to_pos = flow.pos(to).unwrap_or((p.x, p.y));
             let on_to = (p.x - to_pos.0).hypot(p.y - to_pos.1) <= tol;
-            // The way from here to `q`: straight where it is clear, else along a path on the
-            // belief grid (the waypoint, and the waypoints after it).
-            let route = |q: (f64, f64)| {
-                let m = &self.belief.maps;
-                let c = self.belief.combined.clearance();
-                if segment_clear(m, &m.combined, (p.x, p.y), q, Blocks::OccupiedFalseNegative, c) {
-                    return (q, Default::default());
-                }
-                match crate::graph::grid_path(m, &m.combined, (p.x, p.y), q, c) {
-                    Some(path) => {
-                        let mut path: std::collections::VecDeque<_> = path.into_iter().collect();
-                        (path.pop_front().unwrap_or(q), path)
-                    }
-                    None => (q, Default::default()),
-                }
-            };
             let r = &self.robots[i];
             if r.arrival.is_some() && r.waypoint == r.target {
                 // Arrived: back to park on the node.
-                let (w, rest) = route(to_pos);
+                let (w, rest) = self.route(p, to_pos);
                 let r = &mut self.robots[i];
                 (r.waypoint, r.approach) = (w, rest);
                 r.decided_at = t;
@@ -1026,7 +1040,7 @@ impl PhysicsEpisode {
             let parked_at = r.waypoint == to_pos && r.approach.is_empty();
             if on_to && parked_at && to == target && r.arrival.is_none() {
                 // On its target's node: to the target itself, holding the node.
-                let (w, rest) = route(r.target);
+                let (w, rest) = self.route(p, r.target);
                 let r = &mut self.robots[i];
                 (r.waypoint, r.approach) = (w, rest);
                 r.lane.0 = to;
@@ -1113,13 +1127,9 @@ impl PhysicsEpisode {
             if segment_clear(m, &m.combined, (p.x, p.y), goal, Blocks::OccupiedFalseNegative, c) {
                 goal
             } else if self.robots[i].node == k {
-                match crate::graph::grid_path(m, &m.combined, (p.x, p.y), goal, c) {
-                    Some(path) => {
-                        self.robots[i].approach = path.into_iter().collect();
-                        self.robots[i].approach.pop_front().unwrap_or(goal)
-                    }
-                    None => goal,
-                }
+                let (w, rest) = self.grid_route((p.x, p.y), goal);
+                self.robots[i].approach = rest;
+                w
             } else {
                 self.belief.combined.pos(k)
             }

@@ -228,23 +228,6 @@ impl<'a> BinnedScene<'a> {
     }
 }
 
-/// The bin of a bearing (rad, any branch) among `bins` equal bins starting at −π.
-#[inline]
-fn bin_index(a: f64, bins: usize) -> usize {
-    // Bearings of a sweep lie within a few turns of 0: shift them positive, truncate, and
-    // fold back by subtraction (no floor or integer division on the hot path).
-    let u = (a + 7.0 * PI) * (bins as f64 / TAU);
-    if !(0.0..16.0 * bins as f64).contains(&u) {
-        let t = ((a + PI) * (bins as f64 / TAU)).floor() as i64;
-        return t.rem_euclid(bins as i64) as usize;
-    }
-    let mut t = u as usize;
-    while t >= bins {
-        t -= bins;
-    }
-    t
-}
-
 fn wrap(a: f64) -> f64 {
     (a + PI).rem_euclid(TAU) - PI
 }
@@ -293,7 +276,7 @@ impl RayScene for BinnedScene<'_> {
         // `order[start[b]..start[b + 1]]`), each collider cast along the bins its interval
         // covers.
         let bins = self.bins;
-        let bin_of: Vec<u32> = bearings.iter().map(|&a| bin_index(a, bins) as u32).collect();
+        let bin_of: Vec<u32> = bearings.iter().map(|&a| crate::world::bearing_bin(a, bins) as u32).collect();
         let mut start = vec![0u32; bins + 1];
         for &b in &bin_of {
             start[b as usize + 1] += 1;
@@ -312,7 +295,7 @@ impl RayScene for BinnedScene<'_> {
                 None => (0, bins),
                 Some((lo, hi)) => {
                     let count = ((hi - lo) / TAU * bins as f64).ceil() as usize + 2;
-                    (bin_index(lo, bins), count.min(bins))
+                    (crate::world::bearing_bin(lo, bins), count.min(bins))
                 }
             };
             let first = b0..(b0 + count).min(bins);

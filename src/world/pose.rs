@@ -46,6 +46,25 @@ impl Pose2 {
     }
 }
 
+/// The bin of a bearing (rad, any branch) among `bins` equal bins starting at −π.
+#[inline]
+pub fn bearing_bin(a: f64, bins: usize) -> usize {
+    use std::f64::consts::{PI, TAU};
+    // Bearings (of a sweep's beams, or towards teammates) lie within a few turns of 0: shift
+    // them positive, truncate, and fold back by subtraction (no floor or integer division on
+    // the hot path); anything else (NaN included) takes the slow way.
+    let u = (a + 7.0 * PI) * (bins as f64 / TAU);
+    if !(0.0..16.0 * bins as f64).contains(&u) {
+        let t = ((a + PI) * (bins as f64 / TAU)).floor() as i64;
+        return t.rem_euclid(bins as i64) as usize;
+    }
+    let mut t = u as usize;
+    while t >= bins {
+        t -= bins;
+    }
+    t
+}
+
 /// Wraps an angle into (-π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::PI;
