@@ -34,21 +34,38 @@ pub fn scan_evidence(
     range: f64,
 ) -> (Option<Vec<Beam>>, Vec<(f64, f64)>) {
     let inc = scan.angle_increment.abs();
-    let mut beams = map.map(|_| Vec::with_capacity(scan.ranges.len()));
+    let n = scan.ranges.len();
+    let mut beams = map.map(|_| Vec::with_capacity(n));
     let mut near = Vec::new();
-    for i in 0..scan.ranges.len() {
+    // Consecutive beams' bearings differ by a constant step (the sweep's increment plus its
+    // share of the turn): directions are rotated from the last one computed, recomputed
+    // exactly every 32 beams and after any skipped beam.
+    let (start, end) = (scan.sensor_pose, scan.sensor_pose_end);
+    let turn = crate::world::wrap_angle(end.yaw - start.yaw);
+    let step = scan.angle_increment + if n > 1 { turn / (n - 1) as f64 } else { 0.0 };
+    let (step_sin, step_cos) = step.sin_cos();
+    let mut dir: Option<(f64, f64)> = None;
+    for i in 0..n {
         let (r, hit) = match scan.beam(i) {
             BeamReturn::Hit(r) => (r, true),
             BeamReturn::NoReturn => (scan.range_max, false),
-            BeamReturn::TooClose | BeamReturn::Invalid => continue,
+            BeamReturn::TooClose | BeamReturn::Invalid => {
+                dir = None;
+                continue;
+            }
         };
         let is_near = hit && r < range;
         if beams.is_none() && !is_near {
+            dir = None;
             continue;
         }
         let o = scan.beam_origin(i);
         let bearing = o.yaw + scan.angle(i);
-        let (sin, cos) = bearing.sin_cos();
+        let (sin, cos) = match dir {
+            Some((s0, c0)) if i % 32 != 0 => (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin),
+            _ => bearing.sin_cos(),
+        };
+        dir = Some((sin, cos));
         let at = |d: f64| (o.x + d * cos, o.y + d * sin);
         if is_near {
             let p = at(r);

@@ -240,21 +240,28 @@ impl RayScene for BinnedScene<'_> {
             .map(|r| Beam { o: [r.origin.x, r.origin.y], d: [r.dir.x, r.dir.y], inv: [1.0 / r.dir.x, 1.0 / r.dir.y] })
             .collect();
         let mut best = vec![max; n];
-        let mut cast = |part: &Part, dmin: f32, i: usize| {
-            if dmin < best[i] {
-                if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
-                    best[i] = best[i].min(toi);
-                }
-            }
-        };
         if let Some((b0, step)) = linear_bearings(bearings) {
             // Bearings b0 + i·step (no angular jitter): a collider's beams are index ranges,
             // one per turn of the circle its bearing interval can be shifted by into the
             // sweep, widened by two beams against rounding.
             let b_end = b0 + (n - 1) as f64 * step;
+            // Boxes at rotation zero are cast over whole index ranges at once (a loop the
+            // compiler vectorises) when no beam direction has a zero component (parry's
+            // slab test then takes no special case).
+            let lanes = (!beams.iter().any(|b| b.d[0] == 0.0 || b.d[1] == 0.0)).then(|| Lanes::of(&beams));
             for (part, dmin, span) in &self.colliders {
+                let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match (part, &lanes) {
+                    (Part::Aligned { center, half }, Some(lanes)) => lanes.cast_aligned(center, half, range, best),
+                    _ => range.for_each(|i| {
+                        if *dmin < best[i] {
+                            if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
+                                best[i] = best[i].min(toi);
+                            }
+                        }
+                    }),
+                };
                 let Some((lo, hi)) = *span else {
-                    (0..n).for_each(|i| cast(part, *dmin, i));
+                    run(0..=n - 1, &mut best);
                     continue;
                 };
                 let k0 = ((b0 - hi) / TAU).ceil() as i64 - 1;
@@ -267,11 +274,18 @@ impl RayScene for BinnedScene<'_> {
                         continue;
                     }
                     let (first, last) = (first.max(0.0) as usize, (last as usize).min(n - 1));
-                    (first..=last).for_each(|i| cast(part, *dmin, i));
+                    run(first..=last, &mut best);
                 }
             }
             return best;
         }
+        let mut cast = |part: &Part, dmin: f32, i: usize| {
+            if dmin < best[i] {
+                if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
+                    best[i] = best[i].min(toi);
+                }
+            }
+        };
         // Jittered bearings: the beams by bearing bin (CSR: bin `b` holds
         // `order[start[b]..start[b + 1]]`), each collider cast along the bins its interval
         // covers.
@@ -307,6 +321,63 @@ impl RayScene for BinnedScene<'_> {
             }
         }
         best
+    }
+}
+
+/// A sweep's beams as parallel arrays (origin, reciprocal direction), for casts over ranges
+/// of consecutive beams.
+struct Lanes {
+    ox: Vec<f32>,
+    oy: Vec<f32>,
+    ix: Vec<f32>,
+    iy: Vec<f32>,
+}
+
+impl Lanes {
+    fn of(beams: &[Beam]) -> Self {
+        Lanes {
+            ox: beams.iter().map(|b| b.o[0]).collect(),
+            oy: beams.iter().map(|b| b.o[1]).collect(),
+            ix: beams.iter().map(|b| b.inv[0]).collect(),
+            iy: beams.iter().map(|b| b.inv[1]).collect(),
+        }
+    }
+
+    /// [`aligned_cast`] of one box along beams `range`, each with its best hit so far as the
+    /// maximum, keeping the nearer hit; for beams whose direction has no zero component.
+    /// Without branches: parry's slab test returns no hit as soon as `tmin > tmax`, and since
+    /// `tmin` only grows and `tmax` only shrinks that is the same as testing once at the end;
+    /// a hit at `tmin ≤ tmax ≤ best` replaces `best`. The same operations on the same values
+    /// as [`aligned_cast`], so the same bits.
+    #[inline(never)]
+    fn cast_aligned(
+        &self,
+        center: &[f32; 2],
+        half: &[f32; 2],
+        range: std::ops::RangeInclusive<usize>,
+        best: &mut [f32],
+    ) {
+        let (a, b) = (*range.start(), *range.end() + 1);
+        let (ox, oy, ix, iy, best) = (&self.ox[a..b], &self.oy[a..b], &self.ix[a..b], &self.iy[a..b], &mut best[a..b]);
+        let slab = |o: f32, inv: f32, c: f32, h: f32| {
+            let o = o - c;
+            let near = (-h - o) * inv;
+            let far = (h - o) * inv;
+            if near > far {
+                (far, near)
+            } else {
+                (near, far)
+            }
+        };
+        for i in 0..best.len() {
+            let (nx, fx) = slab(ox[i], ix[i], center[0], half[0]);
+            let (ny, fy) = slab(oy[i], iy[i], center[1], half[1]);
+            let tmin = 0.0f32.max(nx).max(ny);
+            let tmax = best[i].min(fx).min(fy);
+            if tmin <= tmax {
+                best[i] = tmin;
+            }
+        }
     }
 }
 

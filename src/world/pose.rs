@@ -68,9 +68,46 @@ pub fn bearing_bin(a: f64, bins: usize) -> usize {
 /// Wraps an angle into (-π, π].
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::PI;
-    let mut r = a.rem_euclid(2.0 * PI);
+    // Within one turn of zero `a % 2π` is `a` itself, so `rem_euclid` is one addition: the
+    // same value without the remainder call.
+    let mut r = if a.abs() < 2.0 * PI {
+        if a < 0.0 {
+            a + 2.0 * PI
+        } else {
+            a
+        }
+    } else {
+        a.rem_euclid(2.0 * PI)
+    };
     if r > PI {
         r -= 2.0 * PI;
     }
     r
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+
+    /// The fast path of `wrap_angle` gives the bits of the plain `rem_euclid` form.
+    #[test]
+    fn wrap_angle_equals_rem_euclid_bit_for_bit() {
+        let plain = |a: f64| {
+            let mut r = a.rem_euclid(2.0 * PI);
+            if r > PI {
+                r -= 2.0 * PI;
+            }
+            r
+        };
+        let mut cases = vec![0.0, -0.0, PI, -PI, 2.0 * PI, -2.0 * PI, 1e300, -1e-300, f64::NAN, f64::INFINITY];
+        for k in -4000..=4000 {
+            let a = k as f64 * 0.00417;
+            cases.extend([a, a.next_up(), a.next_down(), 2.0 * PI * (k as f64 / 1000.0)]);
+        }
+        cases.extend([(2.0 * PI).next_down(), (-2.0 * PI).next_up(), (2.0 * PI).next_up(), (-2.0 * PI).next_down()]);
+        for a in cases {
+            assert_eq!(wrap_angle(a).to_bits(), plain(a).to_bits(), "{a:e}");
+        }
+    }
 }
