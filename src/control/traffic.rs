@@ -204,10 +204,10 @@ impl Traffic {
 
     /// [`Self::on_teammate`] for the points of one scan, all within `reach` (m) of `centre`
     /// and each on a beam from within `pad` (m) of `centre` (the sweep's sensor path): the
-    /// teammates that such a point can lie on are gathered once, with the bearings from the
-    /// sensor they cover, so that a point on a beam of another bearing is answered at once and
-    /// the others check a short list instead of the grid. Exact: a point farther out, or a
-    /// crowd of more than [`TeammateView::LIST_MAX`] teammates, asks the grid.
+    /// teammates that such a point can lie on are gathered once, each into the bearing bins
+    /// (from the sensor) it covers, so that a point on a beam is checked against its bin's
+    /// few teammates only ([`TeammateView::holds_on_beam`]). Exact: a point farther out asks
+    /// the grid.
     pub fn teammates_seen(&self, robot: usize, centre: (f64, f64), reach: f64, pad: f64) -> TeammateView<'_> {
         let near: Vec<usize> = self
             .grid
@@ -215,29 +215,46 @@ impl Traffic {
             .into_iter()
             .filter(|&j| j != robot)
             .collect();
-        let mut bearings = [0u64; TeammateView::BINS / 64];
-        let bin_width = std::f64::consts::TAU / TeammateView::BINS as f64;
-        for &j in &near {
-            let q = &self.poses[j];
-            let r = self.radii[j] + TEAMMATE_MARGIN;
-            let d = (q.x - centre.0).hypot(q.y - centre.1);
-            // Seen from within `pad`, a point within `r` of the teammate lies within
-            // asin(r / (d − pad)) of the bearing from that origin to it, which lies within
-            // asin(pad / d) of the bearing from `centre`.
-            if d <= r + pad + 1e-3 {
-                bearings = [u64::MAX; TeammateView::BINS / 64];
-                break;
-            }
-            let half = (r / (d - pad)).min(1.0).asin() + (pad / d).min(1.0).asin() + 1e-6 + bin_width;
-            let mid = (q.y - centre.1).atan2(q.x - centre.0);
-            let first = crate::world::bearing_bin(mid - half, TeammateView::BINS);
-            let count = ((2.0 * half) / bin_width).ceil() as usize + 1;
-            for k in 0..count.min(TeammateView::BINS) {
-                let b = (first + k) % TeammateView::BINS;
-                bearings[b / 64] |= 1 << (b % 64);
+        const BINS: usize = TeammateView::BINS;
+        let bin_width = std::f64::consts::TAU / BINS as f64;
+        // Each teammate's bins (first, count), then the bins' lists (CSR).
+        let spans: Vec<(usize, usize)> = near
+            .iter()
+            .map(|&j| {
+                let q = &self.poses[j];
+                let r = self.radii[j] + TEAMMATE_MARGIN;
+                let d = (q.x - centre.0).hypot(q.y - centre.1);
+                // Seen from within `pad`, a point within `r` of the teammate lies within
+                // asin(r / (d − pad)) of the bearing from that origin to it, which lies within
+                // asin(pad / d) of the bearing from `centre`.
+                if d <= r + pad + 1e-3 {
+                    return (0, BINS);
+                }
+                let half = (r / (d - pad)).min(1.0).asin() + (pad / d).min(1.0).asin() + 1e-6 + bin_width;
+                let mid = (q.y - centre.1).atan2(q.x - centre.0);
+                let first = crate::world::bearing_bin(mid - half, BINS);
+                let count = ((2.0 * half) / bin_width).ceil() as usize + 1;
+                (first, count.min(BINS))
+            })
+            .collect();
+        let mut start = vec![0u32; BINS + 1];
+        let bins_of =
+            |(first, count): (usize, usize)| (first..first + count).map(|b| if b >= BINS { b - BINS } else { b });
+        for &span in &spans {
+            bins_of(span).for_each(|b| start[b + 1] += 1);
+        }
+        for b in 0..BINS {
+            start[b + 1] += start[b];
+        }
+        let mut fill = start.clone();
+        let mut items = vec![0u32; start[BINS] as usize];
+        for (&j, &span) in near.iter().zip(&spans) {
+            for b in bins_of(span) {
+                items[fill[b] as usize] = j as u32;
+                fill[b] += 1;
             }
         }
-        TeammateView { traffic: self, robot, centre, reach, near, bearings }
+        TeammateView { traffic: self, robot, centre, reach, near, start, items }
     }
 
     /// Free distance (m) along robot `i`'s heading before its footprint would touch another
@@ -364,9 +381,10 @@ pub struct TeammateView<'a> {
     centre: (f64, f64),
     reach: f64,
     near: Vec<usize>,
-    /// Bearing bins (from −π, [`Self::BINS`] over the circle) that a beam towards a teammate
-    /// in reach may have.
-    bearings: [u64; TeammateView::BINS / 64],
+    /// Bearing bins (from −π, [`Self::BINS`] over the circle), each with the teammates in
+    /// reach that a beam of that bearing may meet: bin `b`'s are `items[start[b]..start[b + 1]]`.
+    start: Vec<u32>,
+    items: Vec<u32>,
 }
 
 impl TeammateView<'_> {
@@ -376,17 +394,20 @@ impl TeammateView<'_> {
     const BINS: usize = 1024;
 
     /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
-    /// origin within the view's `pad` of its centre: the same answer, at once for a bearing
-    /// no teammate in reach covers.
+    /// origin within the view's `pad` of its centre: the same answer, from the few teammates
+    /// of the beam's bearing bin (none for most bearings), however crowded the view.
     pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
-        let b = crate::world::bearing_bin(bearing, Self::BINS);
-        if self.bearings[b / 64] & (1 << (b % 64)) == 0 {
-            let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
-            if !far {
-                return false;
-            }
+        let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+        if far {
+            return self.traffic.on_teammate(self.robot, p);
         }
-        self.holds(p)
+        let b = crate::world::bearing_bin(bearing, Self::BINS);
+        let t = self.traffic;
+        self.items[self.start[b] as usize..self.start[b + 1] as usize].iter().any(|&j| {
+            let q = &t.poses[j as usize];
+            let r = t.radii[j as usize] + TEAMMATE_MARGIN;
+            (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
+        })
     }
 
     /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.
