@@ -94,35 +94,134 @@ where
     None
 }
 
-/// Distances and predecessors of a Dijkstra run.
+/// A node set prepared for searches: the nodes in the caller's order and each node's index.
+/// Shared by a [`SearchSpace`] and the results of its searches.
+#[derive(Debug, Default)]
+struct NodeSet {
+    nodes: Vec<NodeKey>,
+    index: HashMap<NodeKey, u32>,
+}
+
+/// Distances and predecessors of a Dijkstra run, over the node set of its [`SearchSpace`].
 #[derive(Clone, Debug, Default)]
 pub struct DijkstraResult {
-    pub dist: HashMap<NodeKey, f64>,
-    pub prev: HashMap<NodeKey, NodeKey>,
+    set: std::sync::Arc<NodeSet>,
+    dist: Vec<f64>,
+    /// Predecessor index, `u32::MAX` for none.
+    prev: Vec<u32>,
     /// The interest point popped first (`dijkstra_until`), if any.
     pub found: Option<NodeKey>,
 }
 
 impl DijkstraResult {
+    /// The distance to `k` ([`UNREACHED`] when unreached or not in the node set).
     pub fn dist_to(&self, k: NodeKey) -> f64 {
-        self.dist.get(&k).copied().unwrap_or(UNREACHED)
+        self.set.index.get(&k).and_then(|&i| self.dist.get(i as usize).copied()).unwrap_or(UNREACHED)
+    }
+
+    /// `k`'s predecessor on its shortest path, if it has one.
+    pub fn prev_of(&self, k: NodeKey) -> Option<NodeKey> {
+        let &i = self.set.index.get(&k)?;
+        let p = *self.prev.get(i as usize)?;
+        (p != u32::MAX).then(|| self.set.nodes[p as usize])
     }
 
     /// The tree path to `end` without its first node, as the reference returns it ([] when
     /// `end` is not in the graph or unreached).
     pub fn path_to(&self, end: NodeKey) -> Vec<NodeKey> {
-        if !self.dist.contains_key(&end) {
+        let Some(&e) = self.set.index.get(&end) else { return Vec::new() };
+        if self.prev.is_empty() {
             return Vec::new();
         }
         let mut path = vec![end];
-        let mut cur = end;
-        while let Some(&p) = self.prev.get(&cur) {
-            path.push(p);
-            cur = p;
+        let mut cur = e;
+        while self.prev[cur as usize] != u32::MAX {
+            cur = self.prev[cur as usize];
+            path.push(self.set.nodes[cur as usize]);
         }
         path.reverse();
         path.remove(0);
         path
+    }
+}
+
+/// Nodes (in the order that breaks ties, see [`TieBreak`]) prepared once for any number of
+/// Dijkstra runs over them: the node index and the tie ranks are built here, not per search.
+#[derive(Clone, Debug)]
+pub struct SearchSpace {
+    set: std::sync::Arc<NodeSet>,
+    rank: Vec<u32>,
+}
+
+impl SearchSpace {
+    pub fn new(nodes: &[NodeKey], ties: TieBreak) -> Self {
+        let n = nodes.len();
+        let rank: Vec<u32> = match ties {
+            TieBreak::NodeOrder => (0..n as u32).collect(),
+            TieBreak::ReverseNodeOrder => (0..n as u32).rev().collect(),
+            TieBreak::PythonSet => python_set_slots(nodes).into_iter().map(|s| s as u32).collect(),
+        };
+        let index = nodes.iter().enumerate().map(|(i, &k)| (k, i as u32)).collect();
+        SearchSpace { set: std::sync::Arc::new(NodeSet { nodes: nodes.to_vec(), index }), rank }
+    }
+
+    /// Dijkstra from `start` until it settles a node of `interest` (returned in `found`); see
+    /// [`dijkstra_until`].
+    pub fn dijkstra_until<'a, F>(
+        &self,
+        start: NodeKey,
+        interest: &HashSet<NodeKey>,
+        mut neighbours: F,
+    ) -> DijkstraResult
+    where
+        F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+    {
+        let (nodes, index, rank) = (&self.set.nodes, &self.set.index, &self.rank);
+        let n = nodes.len();
+        let mut res =
+            DijkstraResult { set: self.set.clone(), dist: vec![UNREACHED; n], prev: vec![u32::MAX; n], found: None };
+        let Some(&s) = index.get(&start) else {
+            return res;
+        };
+        res.dist[s as usize] = 0.0;
+        let mut settled = vec![false; n];
+        // (dist, tie rank, node index) min-heap.
+        let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, u32, u32)>> = BinaryHeap::new();
+        heap.push(std::cmp::Reverse((OrdF64(0.0), rank[s as usize], s)));
+        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = heap.pop() {
+            let iu = i as usize;
+            if settled[iu] || d > res.dist[iu] {
+                continue;
+            }
+            settled[iu] = true;
+            let u = nodes[iu];
+            if interest.contains(&u) {
+                res.found = Some(u);
+                return res;
+            }
+            if let Some(nbrs) = neighbours(u) {
+                for &v in nbrs {
+                    let Some(&j) = index.get(&v) else { continue };
+                    let ju = j as usize;
+                    if settled[ju] {
+                        continue;
+                    }
+                    let alt = d + round2(edge_len(u, v));
+                    if alt < res.dist[ju] {
+                        res.dist[ju] = alt;
+                        res.prev[ju] = i;
+                        heap.push(std::cmp::Reverse((OrdF64(alt), rank[ju], j)));
+                    }
+                }
+            }
+        }
+        if !interest.is_empty() {
+            res.found = (0..n)
+                .filter(|&i| !settled[i] && interest.contains(&nodes[i]))
+                .min_by_key(|&i| rank[i])
+                .map(|i| nodes[i]);
+        }
+        res
     }
 }
 
@@ -238,66 +337,19 @@ where
 
 /// Dijkstra that stops when it settles a node of `interest` (returned in `found`). When the
 /// interest points are unreachable, the reference goes on popping the unreached nodes (all at
-/// 1e8) in tie order, so the first unreached interest point in tie order is returned.
+/// 1e8) in tie order, so the first unreached interest point in tie order is returned. For
+/// several searches over one node set, build its [`SearchSpace`] once.
 pub fn dijkstra_until<'a, F>(
     nodes: &[NodeKey],
     start: NodeKey,
     interest: &HashSet<NodeKey>,
     ties: TieBreak,
-    mut neighbours: F,
+    neighbours: F,
 ) -> DijkstraResult
 where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
-    let n = nodes.len();
-    let rank: Vec<usize> = match ties {
-        TieBreak::NodeOrder => (0..n).collect(),
-        TieBreak::ReverseNodeOrder => (0..n).map(|i| n - 1 - i).collect(),
-        TieBreak::PythonSet => python_set_slots(nodes),
-    };
-    let index: HashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
-    let mut res = DijkstraResult::default();
-    for &k in nodes {
-        res.dist.insert(k, UNREACHED);
-    }
-    let Some(&s) = index.get(&start) else {
-        return res;
-    };
-    res.dist.insert(start, 0.0);
-    let mut settled = vec![false; n];
-    // (dist, tie rank, node index) min-heap.
-    let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, usize, usize)>> = BinaryHeap::new();
-    heap.push(std::cmp::Reverse((OrdF64(0.0), rank[s], s)));
-    while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = heap.pop() {
-        let u = nodes[i];
-        if settled[i] || d > res.dist[&u] {
-            continue;
-        }
-        settled[i] = true;
-        if interest.contains(&u) {
-            res.found = Some(u);
-            return res;
-        }
-        if let Some(nbrs) = neighbours(u) {
-            for &v in nbrs {
-                let Some(&j) = index.get(&v) else { continue };
-                if settled[j] {
-                    continue;
-                }
-                let alt = d + round2(edge_len(u, v));
-                if alt < res.dist[&v] {
-                    res.dist.insert(v, alt);
-                    res.prev.insert(v, u);
-                    heap.push(std::cmp::Reverse((OrdF64(alt), rank[j], j)));
-                }
-            }
-        }
-    }
-    if !interest.is_empty() {
-        res.found =
-            (0..n).filter(|&i| !settled[i] && interest.contains(&nodes[i])).min_by_key(|&i| rank[i]).map(|i| nodes[i]);
-    }
-    res
+    SearchSpace::new(nodes, ties).dijkstra_until(start, interest, neighbours)
 }
 
 #[derive(Clone, Copy, PartialEq, Debug)]

@@ -3,8 +3,8 @@
 
 use super::observation::{Observation, FEATURE_DIM};
 use crate::graph::{
-    dijkstra_ties, dijkstra_until, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph,
-    CurrentGraph, DijkstraResult, NodeKey, TieBreak, UNREACHED,
+    dijkstra_ties, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph, CurrentGraph,
+    DijkstraResult, NodeKey, SearchSpace, TieBreak, UNREACHED,
 };
 use crate::mapping::BeliefMaps;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -61,8 +61,9 @@ pub struct BuiltObservation {
 
 struct Searches<'a> {
     current: &'a CurrentGraph,
-    all_current: Vec<NodeKey>,
     ties: TieBreak,
+    /// All current nodes in node order, prepared for the guidepost searches (on first use).
+    all_current: std::cell::OnceCell<SearchSpace>,
 }
 
 impl<'a> Searches<'a> {
@@ -80,7 +81,8 @@ impl<'a> Searches<'a> {
         if !self.current.get(start).is_some() {
             return DijkstraResult::default();
         }
-        dijkstra_until(&self.all_current, start, beacons, self.ties, |k| self.current.neighbors_free(k))
+        let space = self.all_current.get_or_init(|| SearchSpace::new(&self.current.ordered(), self.ties));
+        space.dijkstra_until(start, beacons, |k| self.current.neighbors_free(k))
     }
 
     /// `get_nearest_non_utility_target`.
@@ -216,7 +218,7 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     }
 
     // Guideposts.
-    let searches = Searches { current, all_current: current.ordered(), ties };
+    let searches = Searches { current, ties, all_current: std::cell::OnceCell::new() };
     let free_nodes = current.free_nodes();
     let tree = dijkstra_ties(&free_nodes, loc, ties, |k| current.neighbors(k));
     let reachable: Vec<NodeKey> =
