@@ -41,54 +41,79 @@ pub struct CurrentGraph {
 }
 
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
-/// current map (within the window) that contains `loc`.
+/// current map (within the window) that contains `loc`. The component is found over runs of
+/// passable cells rather than cells: each window row's runs, joined with union-find to the
+/// runs of the row above that touch them (8-connected: column ranges at most one apart).
 fn connected_keys(maps: &BeliefMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
-    // Flood fill on a copy of the window with a one-cell blocked border, so that the inner
-    // loop needs no bounds checks.
     let (ww, wh) = (window.width() as usize, window.height() as usize);
-    let pw = ww + 2;
     let cur = &maps.current;
-    let mut state = vec![0u8; pw * (wh + 2)]; // 0 blocked, 1 passable, 2 in the component
+    let passable = |v: u8| v == codes::FREE || v == codes::UNKNOWN;
+    // Runs [start, end) of window columns, row by row: row r's are runs[row_start[r]..row_start[r + 1]].
+    let mut runs: Vec<(u32, u32)> = Vec::new();
+    let mut row_start: Vec<usize> = Vec::with_capacity(wh + 1);
     for r in 0..wh {
-        let row = (window.r0 as usize + r) * cur.width + window.c0 as usize;
-        for (c, &v) in cur.data[row..row + ww].iter().enumerate() {
-            if v == codes::FREE || v == codes::UNKNOWN {
-                state[(r + 1) * pw + c + 1] = 1;
+        row_start.push(runs.len());
+        let from = (window.r0 as usize + r) * cur.width + window.c0 as usize;
+        let row = &cur.data[from..from + ww];
+        let mut c = 0;
+        while c < ww {
+            while c < ww && !passable(row[c]) {
+                c += 1;
+            }
+            let s = c;
+            while c < ww && passable(row[c]) {
+                c += 1;
+            }
+            if c > s {
+                runs.push((s as u32, c as u32));
             }
         }
     }
-    let start = maps.cell_of(loc.0, loc.1);
-    if window.contains(start) {
-        let s = (start.1 - window.r0 + 1) as usize * pw + (start.0 - window.c0 + 1) as usize;
-        if state[s] == 1 {
-            let offsets = [
-                1isize,
-                -1,
-                pw as isize,
-                -(pw as isize),
-                pw as isize + 1,
-                pw as isize - 1,
-                -(pw as isize) + 1,
-                -(pw as isize) - 1,
-            ];
-            let mut stack = vec![s];
-            state[s] = 2;
-            while let Some(i) = stack.pop() {
-                for &o in &offsets {
-                    let j = (i as isize + o) as usize;
-                    if state[j] == 1 {
-                        state[j] = 2;
-                        stack.push(j);
-                    }
+    row_start.push(runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    fn find(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    for r in 1..wh {
+        let (mut i, mut j) = (row_start[r - 1], row_start[r]);
+        while i < row_start[r] && j < row_start[r + 1] {
+            let ((s1, e1), (s2, e2)) = (runs[i], runs[j]);
+            // Cells s..e−1 of two adjacent rows touch (diagonals included) iff the ranges
+            // widened by one overlap.
+            if s1.max(s2) <= e1.min(e2) {
+                let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
                 }
             }
+            if e1 < e2 {
+                i += 1;
+            } else {
+                j += 1;
+            }
         }
     }
+    // The run holding window cell (col, row), if the cell is passable.
+    let run_at = |c: i64, r: i64| -> Option<u32> {
+        let (c, r) = ((c - window.c0) as u32, (r - window.r0) as usize);
+        let row = &runs[row_start[r]..row_start[r + 1]];
+        let k = row.partition_point(|&(s, _)| s <= c);
+        (k > 0 && c < row[k - 1].1).then(|| (row_start[r] + k - 1) as u32)
+    };
+    let start = maps.cell_of(loc.0, loc.1);
+    let Some(root) = window.contains(start).then(|| run_at(start.0, start.1)).flatten() else {
+        return Vec::new();
+    };
+    let root = find(&mut parent, root);
     lattice_keys(maps, window)
         .into_iter()
         .filter(|&k| {
             let (c, r) = node_cell(maps, k);
-            state[(r - window.r0 + 1) as usize * pw + (c - window.c0 + 1) as usize] == 2
+            run_at(c, r).is_some_and(|run| find(&mut parent, run) == root)
         })
         .collect()
 }
@@ -246,6 +271,58 @@ mod tests {
     use super::*;
     use crate::map::Grid;
 
+    /// The cell-by-cell flood fill `connected_keys` replaced: the reference it is tested against.
+    fn connected_keys_flood(maps: &BeliefMaps, window: &Window, loc: (f64, f64)) -> Vec<NodeKey> {
+        // Flood fill on a copy of the window with a one-cell blocked border, so that the inner
+        // loop needs no bounds checks.
+        let (ww, wh) = (window.width() as usize, window.height() as usize);
+        let pw = ww + 2;
+        let cur = &maps.current;
+        let mut state = vec![0u8; pw * (wh + 2)]; // 0 blocked, 1 passable, 2 in the component
+        for r in 0..wh {
+            let row = (window.r0 as usize + r) * cur.width + window.c0 as usize;
+            for (c, &v) in cur.data[row..row + ww].iter().enumerate() {
+                if v == codes::FREE || v == codes::UNKNOWN {
+                    state[(r + 1) * pw + c + 1] = 1;
+                }
+            }
+        }
+        let start = maps.cell_of(loc.0, loc.1);
+        if window.contains(start) {
+            let s = (start.1 - window.r0 + 1) as usize * pw + (start.0 - window.c0 + 1) as usize;
+            if state[s] == 1 {
+                let offsets = [
+                    1isize,
+                    -1,
+                    pw as isize,
+                    -(pw as isize),
+                    pw as isize + 1,
+                    pw as isize - 1,
+                    -(pw as isize) + 1,
+                    -(pw as isize) - 1,
+                ];
+                let mut stack = vec![s];
+                state[s] = 2;
+                while let Some(i) = stack.pop() {
+                    for &o in &offsets {
+                        let j = (i as isize + o) as usize;
+                        if state[j] == 1 {
+                            state[j] = 2;
+                            stack.push(j);
+                        }
+                    }
+                }
+            }
+        }
+        lattice_keys(maps, window)
+            .into_iter()
+            .filter(|&k| {
+                let (c, r) = node_cell(maps, k);
+                state[(r - window.r0 + 1) as usize * pw + (c - window.c0 + 1) as usize] == 2
+            })
+            .collect()
+    }
+
     /// Graph mode drops the outer lattice ring at reset (the reference's walled maps);
     /// physics mode keeps it, so that targets on the lattice's outermost row (a building's
     /// docks) have nodes in the current graph and a guidepost leads to them.
@@ -276,5 +353,40 @@ mod tests {
         let mut upd = physics.clone();
         upd.update_window(&maps, (0.0, 0.0), &Window::full(&maps));
         assert!(upd.get(corner).is_some(), "an update keeps the ring");
+    }
+
+    /// Runs joined by union-find give the flood fill's component on random maps, windows and
+    /// start points (obstacle blobs, thin walls with diagonal gaps, starts on obstacles and
+    /// outside the window).
+    #[test]
+    fn run_components_equal_the_flood_fill() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut nonempty = 0;
+        for case in 0..60 {
+            let (w, h) = (rng.random_range(20..160), rng.random_range(20..160));
+            let mut grid = Grid::filled(w, h, if case % 2 == 0 { codes::FREE } else { codes::UNKNOWN });
+            let density = rng.random_range(0.05..0.6);
+            for _ in 0..(density * (w * h) as f64 / 6.0) as usize {
+                let (c, r) = (rng.random_range(0..w), rng.random_range(0..h));
+                let (len, vertical) = (rng.random_range(1..12), rng.random_range(0..2) == 0);
+                for k in 0..len {
+                    let (cc, rr) = if vertical { (c, r + k) } else { (c + k, r) };
+                    if cc < w && rr < h {
+                        grid.set(cc, rr, if rng.random_range(0..4) == 0 { codes::FREE } else { codes::OCCUPIED });
+                    }
+                }
+            }
+            let mut cur = BeliefMaps::new(grid.clone(), 0.0, 0.0, 0.4);
+            cur.current = grid;
+            for _ in 0..8 {
+                let loc = (rng.random_range(-5.0..w as f64 * 0.4 + 5.0), rng.random_range(-5.0..h as f64 * 0.4 + 5.0));
+                let window = if rng.random_range(0..3) == 0 { Window::full(&cur) } else { Window::around(&cur, loc) };
+                let want = connected_keys_flood(&cur, &window, loc);
+                nonempty += !want.is_empty() as usize;
+                assert_eq!(connected_keys(&cur, &window, loc), want, "case {case} loc {loc:?}");
+            }
+        }
+        assert!(nonempty > 100, "{nonempty} non-empty components");
     }
 }
