@@ -1,9 +1,11 @@
 use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
+use super::search::{DijkstraResult, SearchSpace, TieBreak};
 use crate::map::codes;
 use crate::mapping::{BeliefMaps, SENSOR_RANGE_M};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
+use std::sync::Arc;
 
 /// Status of a current-graph node: FREE ⇔ its cell is observed free.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,6 +40,42 @@ pub struct CurrentGraph {
     /// (x_min, x_max, y_min, y_max) lattice indices of the ring removed at reset (none when
     /// the graph keeps it).
     ring: Option<(i32, i32, i32, i32)>,
+    /// Searches over the graph as it stands, shared by every agent's observation until the
+    /// graph next changes: every `&mut self` method that changes nodes or edges empties it.
+    searches: SearchCache,
+}
+
+/// The guidepost searches' node spaces and full trees over optimistic edges, by start node.
+#[derive(Debug, Default)]
+struct SearchCache(std::sync::Mutex<CachedSearches>);
+
+#[derive(Debug, Default)]
+struct CachedSearches {
+    ties: Option<TieBreak>,
+    all: Option<Arc<SearchSpace>>,
+    free: Option<Arc<SearchSpace>>,
+    trees: HashMap<NodeKey, Arc<DijkstraResult>>,
+}
+
+impl Clone for SearchCache {
+    /// A clone starts empty (it is filled again on demand).
+    fn clone(&self) -> Self {
+        SearchCache::default()
+    }
+}
+
+impl SearchCache {
+    fn clear(&mut self) {
+        *self.0.get_mut().unwrap_or_else(|e| e.into_inner()) = CachedSearches::default();
+    }
+
+    fn with<R>(&self, ties: TieBreak, f: impl FnOnce(&mut CachedSearches) -> R) -> R {
+        let mut c = self.0.lock().unwrap_or_else(|e| e.into_inner());
+        if c.ties != Some(ties) {
+            *c = CachedSearches { ties: Some(ties), ..CachedSearches::default() };
+        }
+        f(&mut c)
+    }
 }
 
 /// Lattice keys of `window` that lie in the 8-connected FREE-or-UNKNOWN component of the
@@ -150,6 +188,30 @@ impl CurrentGraph {
         self.ordered().into_iter().filter(|&k| self.is_free(k)).collect()
     }
 
+    /// All nodes in node order, prepared for searches with `ties` (kept until the graph changes).
+    pub fn search_space(&self, ties: TieBreak) -> Arc<SearchSpace> {
+        self.searches
+            .with(ties, |c| c.all.get_or_insert_with(|| Arc::new(SearchSpace::new(&self.ordered(), ties))).clone())
+    }
+
+    /// [`Self::free_nodes`] prepared for searches with `ties` (kept until the graph changes).
+    pub fn free_search_space(&self, ties: TieBreak) -> Arc<SearchSpace> {
+        self.searches
+            .with(ties, |c| c.free.get_or_insert_with(|| Arc::new(SearchSpace::new(&self.free_nodes(), ties))).clone())
+    }
+
+    /// The full Dijkstra tree from `start` over every node and the optimistic edges, ties by
+    /// `ties` (kept until the graph changes); with [`SearchSpace::first_settled`] it answers
+    /// what a search stopped at the first settled node of a set answers.
+    pub fn optimistic_tree(&self, start: NodeKey, ties: TieBreak) -> Arc<DijkstraResult> {
+        let space = self.search_space(ties);
+        if let Some(t) = self.searches.with(ties, |c| c.trees.get(&start).cloned()) {
+            return t;
+        }
+        let tree = Arc::new(space.dijkstra_until(start, &HashSet::default(), |k| self.neighbors_free(k)));
+        self.searches.with(ties, |c| c.trees.entry(start).or_insert(tree).clone())
+    }
+
     fn insert(&mut self, node: CurrentNode) {
         self.order.insert(node.key);
         self.nodes.insert(node.key, node);
@@ -220,6 +282,7 @@ impl CurrentGraph {
 
     /// One agent's update (`update_current_graph`, §4.4).
     pub fn update_window(&mut self, maps: &BeliefMaps, loc: (f64, f64), window: &Window) {
+        self.searches.clear();
         let keys: Vec<NodeKey> = connected_keys(maps, window, loc).into_iter().filter(|&k| !self.in_ring(k)).collect();
         for &k in &keys {
             if !self.nodes.contains_key(&k) {
@@ -239,6 +302,7 @@ impl CurrentGraph {
 
     /// Deletes every node whose cell is in `changed` and unlinks it from both neighbour sets.
     pub fn delete_changed(&mut self, maps: &BeliefMaps, changed: &HashSet<u32>) {
+        self.searches.clear();
         let w = maps.width();
         for k in self.ordered() {
             let (c, r) = node_cell(maps, k);

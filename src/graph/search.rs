@@ -99,7 +99,75 @@ where
 #[derive(Debug, Default)]
 struct NodeSet {
     nodes: Vec<NodeKey>,
+    /// Each node's index: a hash map when the nodes are spread thin over their bounding box,
+    /// else (empty map) `dense`.
     index: HashMap<NodeKey, u32>,
+    /// The index as a dense table over the nodes' bounding box (`u32::MAX`: no node), for the
+    /// searches' inner loop: `(x − x0) · rows + (y − y0)`.
+    dense: Vec<u32>,
+    origin: NodeKey,
+    cols: i32,
+    rows: i32,
+}
+
+impl NodeSet {
+    fn new(nodes: &[NodeKey]) -> Self {
+        let (mut lo, mut hi) = ((i32::MAX, i32::MAX), (i32::MIN, i32::MIN));
+        for &(x, y) in nodes {
+            lo = (lo.0.min(x), lo.1.min(y));
+            hi = (hi.0.max(x), hi.1.max(y));
+        }
+        let (cols, rows) = if nodes.is_empty() { (0, 0) } else { (hi.0 - lo.0 + 1, hi.1 - lo.1 + 1) };
+        // A sparse set spread over a huge box keeps the hash index alone.
+        let dense_ok = (cols as i64) * (rows as i64) <= 16 * nodes.len() as i64 + 4096;
+        let (mut dense, mut index) = (Vec::new(), HashMap::default());
+        if !dense_ok {
+            index = nodes.iter().enumerate().map(|(i, &k)| (k, i as u32)).collect();
+        } else {
+            dense = vec![u32::MAX; cols as usize * rows as usize];
+            for (i, &(x, y)) in nodes.iter().enumerate() {
+                dense[(x - lo.0) as usize * rows as usize + (y - lo.1) as usize] = i as u32;
+            }
+        }
+        NodeSet { nodes: nodes.to_vec(), index, dense, origin: lo, cols, rows }
+    }
+
+    #[inline]
+    fn get(&self, k: NodeKey) -> Option<u32> {
+        if self.dense.is_empty() {
+            return self.index.get(&k).copied();
+        }
+        let (dx, dy) = (k.0.wrapping_sub(self.origin.0), k.1.wrapping_sub(self.origin.1));
+        if dx < 0 || dy < 0 || dx >= self.cols || dy >= self.rows {
+            return None;
+        }
+        let i = self.dense[dx as usize * self.rows as usize + dy as usize];
+        (i != u32::MAX).then_some(i)
+    }
+}
+
+/// `round2(edge_len(a, b))` for lattice offsets up to 2 in each axis, from a table (node
+/// coordinates are exact multiples of the lattice step, so the length depends on the offset
+/// alone); farther pairs are computed.
+#[inline]
+fn rounded_edge_len(a: NodeKey, b: NodeKey) -> f64 {
+    use std::sync::OnceLock;
+    static TABLE: OnceLock<[f64; 25]> = OnceLock::new();
+    let (dx, dy) = (b.0.wrapping_sub(a.0), b.1.wrapping_sub(a.1));
+    if (-2..=2).contains(&dx) && (-2..=2).contains(&dy) {
+        let t = TABLE.get_or_init(|| {
+            let mut t = [0.0; 25];
+            for i in 0..5 {
+                for j in 0..5 {
+                    t[i * 5 + j] = round2(edge_len((0, 0), (i as i32 - 2, j as i32 - 2)));
+                }
+            }
+            t
+        });
+        t[(dx + 2) as usize * 5 + (dy + 2) as usize]
+    } else {
+        round2(edge_len(a, b))
+    }
 }
 
 /// Distances and predecessors of a Dijkstra run, over the node set of its [`SearchSpace`].
@@ -116,12 +184,12 @@ pub struct DijkstraResult {
 impl DijkstraResult {
     /// The distance to `k` ([`UNREACHED`] when unreached or not in the node set).
     pub fn dist_to(&self, k: NodeKey) -> f64 {
-        self.set.index.get(&k).and_then(|&i| self.dist.get(i as usize).copied()).unwrap_or(UNREACHED)
+        self.set.get(k).and_then(|i| self.dist.get(i as usize).copied()).unwrap_or(UNREACHED)
     }
 
     /// `k`'s predecessor on its shortest path, if it has one.
     pub fn prev_of(&self, k: NodeKey) -> Option<NodeKey> {
-        let &i = self.set.index.get(&k)?;
+        let i = self.set.get(k)?;
         let p = *self.prev.get(i as usize)?;
         (p != u32::MAX).then(|| self.set.nodes[p as usize])
     }
@@ -129,7 +197,7 @@ impl DijkstraResult {
     /// The tree path to `end` without its first node, as the reference returns it ([] when
     /// `end` is not in the graph or unreached).
     pub fn path_to(&self, end: NodeKey) -> Vec<NodeKey> {
-        let Some(&e) = self.set.index.get(&end) else { return Vec::new() };
+        let Some(e) = self.set.get(end) else { return Vec::new() };
         if self.prev.is_empty() {
             return Vec::new();
         }
@@ -161,8 +229,29 @@ impl SearchSpace {
             TieBreak::ReverseNodeOrder => (0..n as u32).rev().collect(),
             TieBreak::PythonSet => python_set_slots(nodes).into_iter().map(|s| s as u32).collect(),
         };
-        let index = nodes.iter().enumerate().map(|(i, &k)| (k, i as u32)).collect();
-        SearchSpace { set: std::sync::Arc::new(NodeSet { nodes: nodes.to_vec(), index }), rank }
+        SearchSpace { set: std::sync::Arc::new(NodeSet::new(nodes)), rank }
+    }
+
+    /// The node of `interest` that [`Self::dijkstra_until`] from `tree`'s start returns as
+    /// `found`, read off `tree`, the full search from that start over this space: Dijkstra
+    /// with positive edge lengths settles nodes in increasing (distance, tie rank), so the
+    /// first settled is the reached one least in that order; when none is reached, the
+    /// unreached one first in tie order.
+    pub fn first_settled(&self, tree: &DijkstraResult, interest: &HashSet<NodeKey>) -> Option<NodeKey> {
+        let mut reached: Option<(f64, u32, NodeKey)> = None;
+        let mut unreached: Option<(u32, NodeKey)> = None;
+        for &k in interest {
+            let Some(i) = self.set.get(k) else { continue };
+            let (d, r) = (tree.dist[i as usize], self.rank[i as usize]);
+            if d < UNREACHED {
+                if reached.is_none_or(|(bd, br, _)| (d, r) < (bd, br)) {
+                    reached = Some((d, r, k));
+                }
+            } else if unreached.is_none_or(|(br, _)| r < br) {
+                unreached = Some((r, k));
+            }
+        }
+        reached.map(|(_, _, k)| k).or(unreached.map(|(_, k)| k))
     }
 
     /// Dijkstra from `start` until it settles a node of `interest` (returned in `found`); see
@@ -176,11 +265,11 @@ impl SearchSpace {
     where
         F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
     {
-        let (nodes, index, rank) = (&self.set.nodes, &self.set.index, &self.rank);
+        let (set, nodes, rank) = (&*self.set, &self.set.nodes, &self.rank);
         let n = nodes.len();
         let mut res =
             DijkstraResult { set: self.set.clone(), dist: vec![UNREACHED; n], prev: vec![u32::MAX; n], found: None };
-        let Some(&s) = index.get(&start) else {
+        let Some(s) = set.get(start) else {
             return res;
         };
         res.dist[s as usize] = 0.0;
@@ -201,12 +290,12 @@ impl SearchSpace {
             }
             if let Some(nbrs) = neighbours(u) {
                 for &v in nbrs {
-                    let Some(&j) = index.get(&v) else { continue };
+                    let Some(j) = set.get(v) else { continue };
                     let ju = j as usize;
                     if settled[ju] {
                         continue;
                     }
-                    let alt = d + round2(edge_len(u, v));
+                    let alt = d + rounded_edge_len(u, v);
                     if alt < res.dist[ju] {
                         res.dist[ju] = alt;
                         res.prev[ju] = i;
@@ -363,5 +452,48 @@ impl PartialOrd for OrdF64 {
 impl Ord for OrdF64 {
     fn cmp(&self, o: &Self) -> Ordering {
         self.0.total_cmp(&o.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A node set spread over a huge box (hash index) and a compact one (dense table) give the
+    /// same searches; lengths of far edges are computed, near ones come from the table.
+    #[test]
+    fn dense_and_sparse_node_sets_search_alike() {
+        let mut nodes: Vec<NodeKey> = (0..12).flat_map(|x| (0..9).map(move |y| (x, y))).collect();
+        let adj: HashMap<NodeKey, Vec<NodeKey>> = nodes
+            .iter()
+            .map(|&(x, y)| {
+                let nb = nodes
+                    .iter()
+                    .copied()
+                    .filter(|&(a, b)| (a - x).abs() <= 2 && (b - y).abs() <= 2 && (x * 7 + y * 3 + a + b) % 5 != 0)
+                    .collect();
+                ((x, y), nb)
+            })
+            .collect();
+        let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
+        let dense = SearchSpace::new(&nodes, TieBreak::NodeOrder);
+        assert!(!dense.set.dense.is_empty());
+        let a = dense.dijkstra_until((0, 0), &HashSet::default(), nb);
+        nodes.push((1_000_000, -1_000_000));
+        let sparse = SearchSpace::new(&nodes, TieBreak::NodeOrder);
+        assert!(sparse.set.dense.is_empty());
+        let b = sparse.dijkstra_until((0, 0), &HashSet::default(), nb);
+        let mut reached = 0;
+        for &k in &nodes[..nodes.len() - 1] {
+            assert_eq!(a.dist_to(k).to_bits(), b.dist_to(k).to_bits(), "{k:?}");
+            assert_eq!(a.path_to(k), b.path_to(k));
+            reached += (a.dist_to(k) < UNREACHED) as usize;
+        }
+        assert!(reached > 100);
+        assert_eq!(b.dist_to((1_000_000, -1_000_000)), UNREACHED);
+        assert_eq!(a.dist_to((1_000_000, -1_000_000)), UNREACHED, "not in the dense set");
+        for (p, q) in [((0, 0), (2, -1)), ((3, 3), (1, 5)), ((0, 0), (7, 1))] {
+            assert_eq!(rounded_edge_len(p, q), round2(edge_len(p, q)));
+        }
     }
 }

@@ -3,8 +3,8 @@
 
 use super::observation::{Observation, FEATURE_DIM};
 use crate::graph::{
-    dijkstra_ties, los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph, CurrentGraph,
-    DijkstraResult, NodeKey, SearchSpace, TieBreak, UNREACHED,
+    los_clear, node_cell, node_coords, round2, ucs_path, Blocks, CombinedGraph, CurrentGraph, DijkstraResult, NodeKey,
+    TieBreak, UNREACHED,
 };
 use crate::mapping::BeliefMaps;
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -62,8 +62,6 @@ pub struct BuiltObservation {
 struct Searches<'a> {
     current: &'a CurrentGraph,
     ties: TieBreak,
-    /// All current nodes in node order, prepared for the guidepost searches (on first use).
-    all_current: std::cell::OnceCell<SearchSpace>,
 }
 
 impl<'a> Searches<'a> {
@@ -76,13 +74,13 @@ impl<'a> Searches<'a> {
     }
 
     /// `Dijkstra_for_guidepost`: optimistic edges over all current nodes, from `start`, until a
-    /// beacon is settled.
-    fn guidepost_dijkstra(&self, start: NodeKey, beacons: &HashSet<NodeKey>) -> DijkstraResult {
-        if !self.current.get(start).is_some() {
-            return DijkstraResult::default();
-        }
-        let space = self.all_current.get_or_init(|| SearchSpace::new(&self.current.ordered(), self.ties));
-        space.dijkstra_until(start, beacons, |k| self.current.neighbors_free(k))
+    /// beacon is settled: that beacon and its distance. Read off the full tree from `start`,
+    /// which every agent's observation of the same graph shares.
+    fn guidepost(&self, start: NodeKey, beacons: &HashSet<NodeKey>) -> Option<(NodeKey, f64)> {
+        self.current.get(start)?;
+        let tree = self.current.optimistic_tree(start, self.ties);
+        let b = self.current.search_space(self.ties).first_settled(&tree, beacons)?;
+        Some((b, tree.dist_to(b)))
     }
 
     /// `get_nearest_non_utility_target`.
@@ -93,8 +91,8 @@ impl<'a> Searches<'a> {
         beacons: &HashSet<NodeKey>,
         tree: &DijkstraResult,
     ) -> Vec<NodeKey> {
-        match self.guidepost_dijkstra(target, beacons).found {
-            Some(b) => self.current_astar(loc, b).unwrap_or_else(|| tree.path_to(b)),
+        match self.guidepost(target, beacons) {
+            Some((b, _)) => self.current_astar(loc, b).unwrap_or_else(|| tree.path_to(b)),
             None => Vec::new(),
         }
     }
@@ -218,9 +216,8 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
     }
 
     // Guideposts.
-    let searches = Searches { current, ties, all_current: std::cell::OnceCell::new() };
-    let free_nodes = current.free_nodes();
-    let tree = dijkstra_ties(&free_nodes, loc, ties, |k| current.neighbors(k));
+    let searches = Searches { current, ties };
+    let tree = current.free_search_space(ties).dijkstra_until(loc, &HashSet::default(), |k| current.neighbors(k));
     let reachable: Vec<NodeKey> =
         util_nodes.iter().map(|&i| keys[i]).filter(|&k| k != loc && tree.dist_to(k) < UNREACHED).collect();
     let beacon_set = beacons(maps, &reachable);
@@ -253,17 +250,17 @@ pub fn build_observation(input: &ObsInput) -> BuiltObservation {
             } else {
                 others.iter().map(|&j| targets[j]).collect()
             };
-            let r1 = searches.guidepost_dijkstra(pair[0], &beacon_set);
-            let r2 = searches.guidepost_dijkstra(pair[1], &beacon_set);
-            let chosen = match (r1.found, r2.found) {
-                (Some(b1), Some(b2)) => {
-                    if round2(r1.dist_to(b1)) <= round2(r2.dist_to(b2)) {
+            let r1 = searches.guidepost(pair[0], &beacon_set);
+            let r2 = searches.guidepost(pair[1], &beacon_set);
+            let chosen = match (r1, r2) {
+                (Some((b1, d1)), Some((b2, d2))) => {
+                    if round2(d1) <= round2(d2) {
                         Some(b1)
                     } else {
                         Some(b2)
                     }
                 }
-                (Some(b), None) | (None, Some(b)) => Some(b),
+                (Some((b, _)), None) | (None, Some((b, _))) => Some(b),
                 (None, None) => None,
             };
             chosen.and_then(|b| searches.current_astar(loc, b)).unwrap_or_default()
