@@ -496,4 +496,42 @@ mod tests {
             assert_eq!(rounded_edge_len(p, q), round2(edge_len(p, q)));
         }
     }
+
+    /// The first settled node of a set, read off the full tree, is the `found` of the search
+    /// that stops there, for every tie order (random lattice graphs with equal-length routes,
+    /// unreachable parts and interest sets partly outside the node set).
+    #[test]
+    fn first_settled_equals_the_stopped_search() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let mut checked = 0;
+        for _ in 0..40 {
+            let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
+            let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
+            let keep = rng.random_range(0.2..0.9);
+            let mut adj: HashMap<NodeKey, Vec<NodeKey>> = nodes.iter().map(|&k| (k, vec![k])).collect();
+            for &a in &nodes {
+                for &b in &nodes {
+                    if a < b && (a.0 - b.0).abs() <= 2 && (a.1 - b.1).abs() <= 2 && rng.random_range(0.0..1.0) < keep {
+                        adj.get_mut(&a).unwrap().push(b);
+                        adj.get_mut(&b).unwrap().push(a);
+                    }
+                }
+            }
+            let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
+            for ties in [TieBreak::PythonSet, TieBreak::NodeOrder, TieBreak::ReverseNodeOrder] {
+                let space = SearchSpace::new(&nodes, ties);
+                for _ in 0..6 {
+                    let start = nodes[rng.random_range(0..nodes.len())];
+                    let tree = space.dijkstra_until(start, &HashSet::default(), nb);
+                    let interest: HashSet<NodeKey> =
+                        (0..rng.random_range(1..6)).map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h))).collect();
+                    let stopped = space.dijkstra_until(start, &interest, nb);
+                    assert_eq!(space.first_settled(&tree, &interest), stopped.found, "{ties:?} {start:?} {interest:?}");
+                    checked += stopped.found.is_some() as usize;
+                }
+            }
+        }
+        assert!(checked > 500, "{checked}");
+    }
 }
