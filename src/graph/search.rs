@@ -132,7 +132,7 @@ impl NodeSet {
         NodeSet { nodes: nodes.to_vec(), index, dense, origin: lo, cols, rows }
     }
 
-    #[inline]
+    #[inline(always)]
     fn get(&self, k: NodeKey) -> Option<u32> {
         if self.dense.is_empty() {
             return self.index.get(&k).copied();
