@@ -524,8 +524,9 @@ mod tests {
                 for _ in 0..6 {
                     let start = nodes[rng.random_range(0..nodes.len())];
                     let tree = space.dijkstra_until(start, &HashSet::default(), nb);
-                    let interest: HashSet<NodeKey> =
-                        (0..rng.random_range(1..6)).map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h))).collect();
+                    let interest: HashSet<NodeKey> = (0..rng.random_range(1..6))
+                        .map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h)))
+                        .collect();
                     let stopped = space.dijkstra_until(start, &interest, nb);
                     assert_eq!(space.first_settled(&tree, &interest), stopped.found, "{ties:?} {start:?} {interest:?}");
                     checked += stopped.found.is_some() as usize;
