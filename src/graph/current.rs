@@ -1,7 +1,7 @@
 use super::edges::{edge_pass, EdgePass, EdgeSet};
 use super::lattice::{lattice_keys, los_clear, node_cell, node_coords, Blocks, NodeKey, Window, NODE_RESOLUTION};
 use super::quadtree::QuadOrder;
-use super::search::{DijkstraResult, SearchSpace, TieBreak};
+use super::search::{Resumable, SearchSpace, TieBreak};
 use crate::map::codes;
 use crate::mapping::{BeliefMaps, SENSOR_RANGE_M};
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
@@ -45,7 +45,7 @@ pub struct CurrentGraph {
     searches: SearchCache,
 }
 
-/// The guidepost searches' node spaces and full trees over optimistic edges, by start node.
+/// The guidepost searches' node spaces and resumable runs over optimistic edges, by start node.
 #[derive(Debug, Default)]
 struct SearchCache(std::sync::Mutex<CachedSearches>);
 
@@ -54,7 +54,7 @@ struct CachedSearches {
     ties: Option<TieBreak>,
     all: Option<Arc<SearchSpace>>,
     free: Option<Arc<SearchSpace>>,
-    trees: HashMap<NodeKey, Arc<DijkstraResult>>,
+    runs: HashMap<NodeKey, Resumable>,
 }
 
 impl Clone for SearchCache {
@@ -200,16 +200,16 @@ impl CurrentGraph {
             .with(ties, |c| c.free.get_or_insert_with(|| Arc::new(SearchSpace::new(&self.free_nodes(), ties))).clone())
     }
 
-    /// The full Dijkstra tree from `start` over every node and the optimistic edges, ties by
-    /// `ties` (kept until the graph changes); with [`SearchSpace::first_settled`] it answers
-    /// what a search stopped at the first settled node of a set answers.
-    pub fn optimistic_tree(&self, start: NodeKey, ties: TieBreak) -> Arc<DijkstraResult> {
+    /// The guidepost search (`Dijkstra_for_guidepost`): over every node and the optimistic
+    /// edges from `start`, ties by `ties`, the first settled node of `interest` and its
+    /// distance. One resumable run per start is kept until the graph changes, so the queries
+    /// of every agent's observation share it and it goes only as far as the farthest one.
+    pub fn guidepost(&self, start: NodeKey, interest: &HashSet<NodeKey>, ties: TieBreak) -> Option<(NodeKey, f64)> {
         let space = self.search_space(ties);
-        if let Some(t) = self.searches.with(ties, |c| c.trees.get(&start).cloned()) {
-            return t;
-        }
-        let tree = Arc::new(space.dijkstra_until(start, &HashSet::default(), |k| self.neighbors_free(k)));
-        self.searches.with(ties, |c| c.trees.entry(start).or_insert(tree).clone())
+        self.searches.with(ties, |c| {
+            let run = c.runs.entry(start).or_insert_with(|| space.resumable(start));
+            space.first_of(run, interest, |k| self.neighbors_free(k))
+        })
     }
 
     fn insert(&mut self, node: CurrentNode) {

@@ -26,5 +26,5 @@ pub use quadtree::QuadOrder;
 pub(crate) use search::MinItem;
 pub use search::{
     dijkstra, dijkstra_ties, dijkstra_until, py_tuple_hash, python_set_slots, round2, ucs_path, DijkstraResult,
-    SearchSpace, TieBreak, UNREACHED,
+    Resumable, SearchSpace, TieBreak, UNREACHED,
 };

@@ -213,6 +213,18 @@ impl DijkstraResult {
     }
 }
 
+/// The state of a Dijkstra run that can stop and resume ([`SearchSpace::resumable`]).
+#[derive(Clone, Debug)]
+pub struct Resumable {
+    dist: Vec<f64>,
+    /// Settle sequence number, `u32::MAX` while unsettled.
+    settled_at: Vec<u32>,
+    heap: BinaryHeap<std::cmp::Reverse<(OrdF64, u32, u32)>>,
+    settled: u32,
+    /// Whether the start is in the space (else every query finds nothing).
+    started: bool,
+}
+
 /// Nodes (in the order that breaks ties, see [`TieBreak`]) prepared once for any number of
 /// Dijkstra runs over them: the node index and the tie ranks are built here, not per search.
 #[derive(Clone, Debug)]
@@ -232,26 +244,83 @@ impl SearchSpace {
         SearchSpace { set: std::sync::Arc::new(NodeSet::new(nodes)), rank }
     }
 
-    /// The node of `interest` that [`Self::dijkstra_until`] from `tree`'s start returns as
-    /// `found`, read off `tree`, the full search from that start over this space: Dijkstra
-    /// with positive edge lengths settles nodes in increasing (distance, tie rank), so the
-    /// first settled is the reached one least in that order; when none is reached, the
-    /// unreached one first in tie order.
-    pub fn first_settled(&self, tree: &DijkstraResult, interest: &HashSet<NodeKey>) -> Option<NodeKey> {
-        let mut reached: Option<(f64, u32, NodeKey)> = None;
-        let mut unreached: Option<(u32, NodeKey)> = None;
-        for &k in interest {
-            let Some(i) = self.set.get(k) else { continue };
-            let (d, r) = (tree.dist[i as usize], self.rank[i as usize]);
-            if d < UNREACHED {
-                if reached.is_none_or(|(bd, br, _)| (d, r) < (bd, br)) {
-                    reached = Some((d, r, k));
+    /// A Dijkstra run from `start` that goes only as far as it is asked ([`Self::first_of`]).
+    pub fn resumable(&self, start: NodeKey) -> Resumable {
+        let n = self.set.nodes.len();
+        let mut run = Resumable {
+            dist: vec![UNREACHED; n],
+            settled_at: vec![u32::MAX; n],
+            heap: BinaryHeap::new(),
+            settled: 0,
+            started: false,
+        };
+        if let Some(s) = self.set.get(start) {
+            run.started = true;
+            run.dist[s as usize] = 0.0;
+            run.heap.push(std::cmp::Reverse((OrdF64(0.0), self.rank[s as usize], s)));
+        }
+        run
+    }
+
+    /// The node of `interest` that [`Self::dijkstra_until`] from `run`'s start finds, and its
+    /// distance: the earliest settled so far, else the run goes on until one settles; when none
+    /// is reachable, the one first in tie order (at [`UNREACHED`]). `neighbours` must describe
+    /// the graph the run began on. Equal to a fresh stopped search for every query, in any
+    /// order of queries, at the cost of one search that goes as far as the farthest query.
+    pub fn first_of<'a, F>(
+        &self,
+        run: &mut Resumable,
+        interest: &HashSet<NodeKey>,
+        mut neighbours: F,
+    ) -> Option<(NodeKey, f64)>
+    where
+        F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+    {
+        if !run.started {
+            return None;
+        }
+        let (set, nodes, rank) = (&*self.set, &self.set.nodes, &self.rank);
+        let earliest = interest
+            .iter()
+            .filter_map(|&k| set.get(k))
+            .filter(|&i| run.settled_at[i as usize] != u32::MAX)
+            .min_by_key(|&i| run.settled_at[i as usize]);
+        if let Some(i) = earliest {
+            return Some((nodes[i as usize], run.dist[i as usize]));
+        }
+        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = run.heap.pop() {
+            let iu = i as usize;
+            if run.settled_at[iu] != u32::MAX || d > run.dist[iu] {
+                continue;
+            }
+            run.settled_at[iu] = run.settled;
+            run.settled += 1;
+            let u = nodes[iu];
+            if let Some(nbrs) = neighbours(u) {
+                for &v in nbrs {
+                    let Some(j) = set.get(v) else { continue };
+                    let ju = j as usize;
+                    if run.settled_at[ju] != u32::MAX {
+                        continue;
+                    }
+                    let alt = d + rounded_edge_len(u, v);
+                    if alt < run.dist[ju] {
+                        run.dist[ju] = alt;
+                        run.heap.push(std::cmp::Reverse((OrdF64(alt), rank[ju], j)));
+                    }
                 }
-            } else if unreached.is_none_or(|(br, _)| r < br) {
-                unreached = Some((r, k));
+            }
+            // Relaxed before returning, so that the run resumes exactly where a search that
+            // did not stop here would be.
+            if interest.contains(&u) {
+                return Some((u, d));
             }
         }
-        reached.map(|(_, _, k)| k).or(unreached.map(|(_, k)| k))
+        interest
+            .iter()
+            .filter_map(|&k| set.get(k))
+            .min_by_key(|&i| rank[i as usize])
+            .map(|i| (nodes[i as usize], UNREACHED))
     }
 
     /// Dijkstra from `start` until it settles a node of `interest` (returned in `found`); see
@@ -497,14 +566,14 @@ mod tests {
         }
     }
 
-    /// The first settled node of a set, read off the full tree, is the `found` of the search
-    /// that stops there, for every tie order (random lattice graphs with equal-length routes,
-    /// unreachable parts and interest sets partly outside the node set).
+    /// A resumable run answers every query of a sequence as a fresh search stopped at the
+    /// query's set would, for every tie order (random lattice graphs with equal-length routes,
+    /// unreachable parts and sets partly outside the node set).
     #[test]
-    fn first_settled_equals_the_stopped_search() {
+    fn a_resumed_run_answers_as_the_stopped_search() {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let mut checked = 0;
+        let (mut checked, mut fallbacks) = (0, 0);
         for _ in 0..40 {
             let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
             let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
@@ -521,18 +590,27 @@ mod tests {
             let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
             for ties in [TieBreak::PythonSet, TieBreak::NodeOrder, TieBreak::ReverseNodeOrder] {
                 let space = SearchSpace::new(&nodes, ties);
-                for _ in 0..6 {
+                for _ in 0..3 {
                     let start = nodes[rng.random_range(0..nodes.len())];
-                    let tree = space.dijkstra_until(start, &HashSet::default(), nb);
-                    let interest: HashSet<NodeKey> = (0..rng.random_range(1..6))
-                        .map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h)))
-                        .collect();
-                    let stopped = space.dijkstra_until(start, &interest, nb);
-                    assert_eq!(space.first_settled(&tree, &interest), stopped.found, "{ties:?} {start:?} {interest:?}");
-                    checked += stopped.found.is_some() as usize;
+                    let mut run = space.resumable(start);
+                    for _ in 0..5 {
+                        let interest: HashSet<NodeKey> = (0..rng.random_range(1..6))
+                            .map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h)))
+                            .collect();
+                        let stopped = space.dijkstra_until(start, &interest, nb);
+                        let want = stopped.found.map(|k| (k, stopped.dist_to(k)));
+                        let got = space.first_of(&mut run, &interest, nb);
+                        assert_eq!(
+                            got.map(|(k, d)| (k, d.to_bits())),
+                            want.map(|(k, d)| (k, d.to_bits())),
+                            "{ties:?} {start:?} {interest:?}"
+                        );
+                        checked += 1;
+                        fallbacks += want.is_some_and(|(_, d)| d >= UNREACHED) as usize;
+                    }
                 }
             }
         }
-        assert!(checked > 500, "{checked}");
+        assert!(checked > 1500 && fallbacks > 5, "{checked} queries, {fallbacks} unreachable");
     }
 }

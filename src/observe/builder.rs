@@ -74,13 +74,11 @@ impl<'a> Searches<'a> {
     }
 
     /// `Dijkstra_for_guidepost`: optimistic edges over all current nodes, from `start`, until a
-    /// beacon is settled: that beacon and its distance. Read off the full tree from `start`,
-    /// which every agent's observation of the same graph shares.
+    /// beacon is settled: that beacon and its distance ([`CurrentGraph::guidepost`], whose run
+    /// from `start` every agent's observation of the same graph shares).
     fn guidepost(&self, start: NodeKey, beacons: &HashSet<NodeKey>) -> Option<(NodeKey, f64)> {
         self.current.get(start)?;
-        let tree = self.current.optimistic_tree(start, self.ties);
-        let b = self.current.search_space(self.ties).first_settled(&tree, beacons)?;
-        Some((b, tree.dist_to(b)))
+        self.current.guidepost(start, beacons, self.ties)
     }
 
     /// `get_nearest_non_utility_target`.
