@@ -87,16 +87,18 @@ pub fn window_frontiers(maps: &BeliefMaps, w: &Window) -> (FrontierSet, Frontier
     let mut vsum = vec![0u8; ww + 2];
     for r in w.r0..=w.r1 {
         unknown_row(r + 1, &mut below);
-        for j in 0..ww {
-            vsum[j + 1] = above[j] + here[j] + below[j];
+        for (((v, &a), &h), &b) in vsum[1..=ww].iter_mut().zip(&above).zip(&here).zip(&below) {
+            *v = a + h + b;
         }
         let row = r as usize * width + w.c0 as usize;
-        for j in 0..ww {
-            if cur[row + j] != codes::FREE {
+        // Slices of the row and the sums, so that the scan has no per-cell bounds checks.
+        let (cur_row, sums) = (&cur[row..row + ww], &vsum[..ww + 2]);
+        for (j, (&k, win)) in cur_row.iter().zip(sums.windows(3)).enumerate() {
+            if k != codes::FREE {
                 continue;
             }
             // The centre is FREE, so it adds nothing to its own column sum.
-            let n = vsum[j] + vsum[j + 1] + vsum[j + 2];
+            let n = win[0] + win[1] + win[2];
             if n > 1 && n < 8 {
                 let c = w.c0 + j as i64;
                 cur_cells.push((c, r));
