@@ -165,13 +165,12 @@ impl BeliefMaps {
         for &c in agent_cells {
             self.mask_rays(c, range_cells);
         }
-        for i in 0..self.current.data.len() {
-            let cur = self.current.data[i];
+        let (current, mask) = (&self.current.data, &self.mask.data);
+        for ((b, &cur), &m) in self.combined.data.iter_mut().zip(current).zip(mask) {
             if cur != codes::UNKNOWN {
-                self.combined.data[i] = cur;
-            } else if self.mask.data[i] == 1 {
-                let b = self.combined.data[i];
-                self.combined.data[i] = if b == codes::OCCUPIED || b == codes::FALSE_NEGATIVE {
+                *b = cur;
+            } else if m == 1 {
+                *b = if *b == codes::OCCUPIED || *b == codes::FALSE_NEGATIVE {
                     codes::FALSE_NEGATIVE
                 } else {
                     codes::FALSE_POSITIVE
