@@ -60,6 +60,9 @@ pub fn edge_pass<N>(
     eligible: impl Fn(&N) -> bool,
     clear: impl Fn(NodeKey, NodeKey) -> bool,
 ) {
+    // `k`'s flags as the pass starts: offset `idx` changes only `k`'s flag `idx` (and the
+    // neighbour's), so each offset reads what it would read from the node itself.
+    let flags = edges(nodes.get_mut(&k).unwrap()).matrix;
     for i in 0..5i32 {
         for j in 0..5i32 {
             if i == 2 && j == 2 {
@@ -67,7 +70,7 @@ pub fn edge_pass<N>(
             }
             let idx = (i * 5 + j) as usize;
             let ridx = ((4 - i) * 5 + (4 - j)) as usize;
-            if pass == EdgePass::AddOnly && edges(nodes.get_mut(&k).unwrap()).matrix[idx] != -1 {
+            if pass == EdgePass::AddOnly && flags[idx] != -1 {
                 continue;
             }
             let nb = (k.0 + i - 2, k.1 + j - 2);
