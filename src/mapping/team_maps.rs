@@ -166,16 +166,15 @@ impl BeliefMaps {
             self.mask_rays(c, range_cells);
         }
         let (current, mask) = (&self.current.data, &self.mask.data);
+        // One select per cell, no branches: the compiler vectorises the pass.
         for ((b, &cur), &m) in self.combined.data.iter_mut().zip(current).zip(mask) {
-            if cur != codes::UNKNOWN {
-                *b = cur;
-            } else if m == 1 {
-                *b = if *b == codes::OCCUPIED || *b == codes::FALSE_NEGATIVE {
-                    codes::FALSE_NEGATIVE
-                } else {
-                    codes::FALSE_POSITIVE
-                };
-            }
+            let shadow = if *b == codes::OCCUPIED || *b == codes::FALSE_NEGATIVE {
+                codes::FALSE_NEGATIVE
+            } else {
+                codes::FALSE_POSITIVE
+            };
+            let unobserved = if m == 1 { shadow } else { *b };
+            *b = if cur != codes::UNKNOWN { cur } else { unobserved };
         }
     }
 
