@@ -117,9 +117,11 @@ impl NodeSet {
             lo = (lo.0.min(x), lo.1.min(y));
             hi = (hi.0.max(x), hi.1.max(y));
         }
-        let (cols, rows) = if nodes.is_empty() { (0, 0) } else { (hi.0 - lo.0 + 1, hi.1 - lo.1 + 1) };
+        let (cols, rows) =
+            if nodes.is_empty() { (0, 0) } else { (hi.0 as i64 - lo.0 as i64 + 1, hi.1 as i64 - lo.1 as i64 + 1) };
         // A sparse set spread over a huge box keeps the hash index alone.
-        let dense_ok = (cols as i64) * (rows as i64) <= 16 * nodes.len() as i64 + 4096;
+        let dense_ok = cols.saturating_mul(rows) <= 16 * nodes.len() as i64 + 4096;
+        let (cols, rows) = if dense_ok { (cols as i32, rows as i32) } else { (0, 0) };
         let (mut dense, mut index) = (Vec::new(), HashMap::default());
         if !dense_ok {
             index = nodes.iter().enumerate().map(|(i, &k)| (k, i as u32)).collect();
@@ -548,7 +550,7 @@ mod tests {
         let dense = SearchSpace::new(&nodes, TieBreak::NodeOrder);
         assert!(!dense.set.dense.is_empty());
         let a = dense.dijkstra_until((0, 0), &HashSet::default(), nb);
-        nodes.push((1_000_000, -1_000_000));
+        nodes.push((i32::MAX, i32::MIN));
         let sparse = SearchSpace::new(&nodes, TieBreak::NodeOrder);
         assert!(sparse.set.dense.is_empty());
         let b = sparse.dijkstra_until((0, 0), &HashSet::default(), nb);
@@ -559,8 +561,8 @@ mod tests {
             reached += (a.dist_to(k) < UNREACHED) as usize;
         }
         assert!(reached > 100);
-        assert_eq!(b.dist_to((1_000_000, -1_000_000)), UNREACHED);
-        assert_eq!(a.dist_to((1_000_000, -1_000_000)), UNREACHED, "not in the dense set");
+        assert_eq!(b.dist_to((i32::MAX, i32::MIN)), UNREACHED);
+        assert_eq!(a.dist_to((i32::MAX, i32::MIN)), UNREACHED, "not in the dense set");
         for (p, q) in [((0, 0), (2, -1)), ((3, 3), (1, 5)), ((0, 0), (7, 1))] {
             assert_eq!(rounded_edge_len(p, q), round2(edge_len(p, q)));
         }
