@@ -219,6 +219,8 @@ impl DijkstraResult {
 #[derive(Clone, Debug)]
 pub struct Resumable {
     dist: Vec<f64>,
+    /// Predecessor index, `u32::MAX` for none.
+    prev: Vec<u32>,
     /// Settle sequence number, `u32::MAX` while unsettled.
     settled_at: Vec<u32>,
     heap: BinaryHeap<std::cmp::Reverse<(OrdF64, u32, u32)>>,
@@ -251,6 +253,7 @@ impl SearchSpace {
         let n = self.set.nodes.len();
         let mut run = Resumable {
             dist: vec![UNREACHED; n],
+            prev: vec![u32::MAX; n],
             settled_at: vec![u32::MAX; n],
             heap: BinaryHeap::new(),
             settled: 0,
@@ -290,30 +293,11 @@ impl SearchSpace {
         if let Some(i) = earliest {
             return Some((nodes[i as usize], run.dist[i as usize]));
         }
-        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = run.heap.pop() {
-            let iu = i as usize;
-            if run.settled_at[iu] != u32::MAX || d > run.dist[iu] {
-                continue;
-            }
-            run.settled_at[iu] = run.settled;
-            run.settled += 1;
-            let u = nodes[iu];
-            if let Some(nbrs) = neighbours(u) {
-                for &v in nbrs {
-                    let Some(j) = set.get(v) else { continue };
-                    let ju = j as usize;
-                    if run.settled_at[ju] != u32::MAX {
-                        continue;
-                    }
-                    let alt = d + rounded_edge_len(u, v);
-                    if alt < run.dist[ju] {
-                        run.dist[ju] = alt;
-                        run.heap.push(std::cmp::Reverse((OrdF64(alt), rank[ju], j)));
-                    }
-                }
-            }
+        while let Some((i, d)) = self.settle_next(run) {
+            let u = nodes[i as usize];
             // Relaxed before returning, so that the run resumes exactly where a search that
             // did not stop here would be.
+            self.relax(run, i, d, &mut neighbours);
             if interest.contains(&u) {
                 return Some((u, d));
             }
@@ -336,52 +320,62 @@ impl SearchSpace {
     where
         F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
     {
-        let (set, nodes, rank) = (&*self.set, &self.set.nodes, &self.rank);
-        let n = nodes.len();
-        let mut res =
-            DijkstraResult { set: self.set.clone(), dist: vec![UNREACHED; n], prev: vec![u32::MAX; n], found: None };
-        let Some(s) = set.get(start) else {
-            return res;
-        };
-        res.dist[s as usize] = 0.0;
-        let mut settled = vec![false; n];
-        // (dist, tie rank, node index) min-heap.
-        let mut heap: BinaryHeap<std::cmp::Reverse<(OrdF64, u32, u32)>> = BinaryHeap::new();
-        heap.push(std::cmp::Reverse((OrdF64(0.0), rank[s as usize], s)));
-        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = heap.pop() {
+        let mut run = self.resumable(start);
+        let mut found = None;
+        if run.started {
+            while let Some((i, d)) = self.settle_next(&mut run) {
+                let u = self.set.nodes[i as usize];
+                if interest.contains(&u) {
+                    found = Some(u);
+                    break;
+                }
+                self.relax(&mut run, i, d, &mut neighbours);
+            }
+            if found.is_none() && !interest.is_empty() {
+                found = (0..self.set.nodes.len())
+                    .filter(|&i| run.settled_at[i] == u32::MAX && interest.contains(&self.set.nodes[i]))
+                    .min_by_key(|&i| self.rank[i])
+                    .map(|i| self.set.nodes[i]);
+            }
+        }
+        DijkstraResult { set: self.set.clone(), dist: run.dist, prev: run.prev, found }
+    }
+
+    /// Pops the run's next node to settle (skipping stale heap entries) and settles it: its
+    /// index and distance, or `None` when the run is exhausted.
+    fn settle_next(&self, run: &mut Resumable) -> Option<(u32, f64)> {
+        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = run.heap.pop() {
             let iu = i as usize;
-            if settled[iu] || d > res.dist[iu] {
+            if run.settled_at[iu] != u32::MAX || d > run.dist[iu] {
                 continue;
             }
-            settled[iu] = true;
-            let u = nodes[iu];
-            if interest.contains(&u) {
-                res.found = Some(u);
-                return res;
+            run.settled_at[iu] = run.settled;
+            run.settled += 1;
+            return Some((i, d));
+        }
+        None
+    }
+
+    /// Relaxes the edges of settled node `i` (at distance `d`), costs rounded to 0.01 m.
+    fn relax<'a, F>(&self, run: &mut Resumable, i: u32, d: f64, neighbours: &mut F)
+    where
+        F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+    {
+        let u = self.set.nodes[i as usize];
+        let Some(nbrs) = neighbours(u) else { return };
+        for &v in nbrs {
+            let Some(j) = self.set.get(v) else { continue };
+            let ju = j as usize;
+            if run.settled_at[ju] != u32::MAX {
+                continue;
             }
-            if let Some(nbrs) = neighbours(u) {
-                for &v in nbrs {
-                    let Some(j) = set.get(v) else { continue };
-                    let ju = j as usize;
-                    if settled[ju] {
-                        continue;
-                    }
-                    let alt = d + rounded_edge_len(u, v);
-                    if alt < res.dist[ju] {
-                        res.dist[ju] = alt;
-                        res.prev[ju] = i;
-                        heap.push(std::cmp::Reverse((OrdF64(alt), rank[ju], j)));
-                    }
-                }
+            let alt = d + rounded_edge_len(u, v);
+            if alt < run.dist[ju] {
+                run.dist[ju] = alt;
+                run.prev[ju] = i;
+                run.heap.push(std::cmp::Reverse((OrdF64(alt), self.rank[ju], j)));
             }
         }
-        if !interest.is_empty() {
-            res.found = (0..n)
-                .filter(|&i| !settled[i] && interest.contains(&nodes[i]))
-                .min_by_key(|&i| rank[i])
-                .map(|i| nodes[i]);
-        }
-        res
     }
 }
 

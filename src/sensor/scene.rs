@@ -82,18 +82,13 @@ fn aligned_cast(center: &[f32; 2], half: &[f32; 2], beam: &Beam, max: f32) -> Op
     let mut tmin: f32 = 0.0;
     let mut tmax: f32 = max;
     for i in 0..2 {
-        let o = beam.o[i] - center[i];
-        let (lo, hi) = (-half[i], half[i]);
         if beam.d[i] == 0.0 {
-            if o < lo || o > hi {
+            let o = beam.o[i] - center[i];
+            if o < -half[i] || o > half[i] {
                 return None;
             }
         } else {
-            let mut near = (lo - o) * beam.inv[i];
-            let mut far = (hi - o) * beam.inv[i];
-            if near > far {
-                std::mem::swap(&mut near, &mut far);
-            }
+            let (near, far) = slab(beam.o[i], beam.inv[i], center[i], half[i]);
             tmin = tmin.max(near);
             tmax = tmax.min(far);
             if tmin > tmax {
@@ -102,6 +97,21 @@ fn aligned_cast(center: &[f32; 2], half: &[f32; 2], beam: &Beam, max: f32) -> Op
         }
     }
     Some(tmin)
+}
+
+/// One axis of the slab test for a direction component with reciprocal `inv` (non-zero): the
+/// ray parameters where it enters and leaves `[c − h, c + h]`, nearer first, computed in the
+/// box frame (`o − c`) as parry does.
+#[inline(always)]
+fn slab(o: f32, inv: f32, c: f32, h: f32) -> (f32, f32) {
+    let o = o - c;
+    let near = (-h - o) * inv;
+    let far = (h - o) * inv;
+    if near > far {
+        (far, near)
+    } else {
+        (near, far)
+    }
 }
 
 /// A collider in range: the collider, a lower bound on its distance from any beam origin of the
@@ -394,16 +404,6 @@ impl Lanes {
     ) {
         let (a, b) = (*range.start(), *range.end() + 1);
         let (ox, oy, ix, iy, best) = (&self.ox[a..b], &self.oy[a..b], &self.ix[a..b], &self.iy[a..b], &mut best[a..b]);
-        let slab = |o: f32, inv: f32, c: f32, h: f32| {
-            let o = o - c;
-            let near = (-h - o) * inv;
-            let far = (h - o) * inv;
-            if near > far {
-                (far, near)
-            } else {
-                (near, far)
-            }
-        };
         for i in 0..best.len() {
             let (nx, fx) = slab(ox[i], ix[i], center[0], half[0]);
             let (ny, fy) = slab(oy[i], iy[i], center[1], half[1]);
