@@ -510,33 +510,79 @@ impl CombinedGraph {
             return;
         }
         let full = Window::full(maps);
+        let cs = maps.cell_size;
         // A fitted node stands up to FIT_REACH off its lattice point on each axis, and so may
         // each end of its edges.
         let fit = if self.clearance > 0.0 { 2.0 * FIT_REACH * std::f64::consts::SQRT_2 } else { 0.0 };
-        let reach = 2.0 * NODE_RESOLUTION * std::f64::consts::SQRT_2 + self.clearance + 2.0 * maps.cell_size + fit;
+        let reach = 2.0 * NODE_RESOLUTION * std::f64::consts::SQRT_2 + self.clearance + 2.0 * cs + fit;
+        // Where a node can stand depends only on the cells its placement reads: within
+        // `need + FIT_LEVELS[0]` of a candidate point up to FIT_REACH off the lattice point on
+        // each axis (two cells of slack for the rounding of cell centres). Farther changes can
+        // move none: such a point keeps its node (which stands where its clearance is met) or
+        // stays without one, so only its edges are re-checked.
+        let place_reach = if self.clearance > 0.0 {
+            FIT_REACH * std::f64::consts::SQRT_2 + self.clearance + 0.5 * cs + FIT_LEVELS[0]
+        } else {
+            0.0
+        } + 2.0 * cs;
         let w = maps.width();
-        let mut dirty: HashSet<NodeKey> = HashSet::default();
+        let at_cell = |f: u32| maps.coords_of((f as usize % w) as i64, (f as usize / w) as i64);
+        // The lattice points around the change, in a dense table over their bounding box,
+        // x-major (so a scan lists them sorted). Marks: SEEN (on-lattice test done), OFF (not
+        // on the lattice), EDGE (within `reach` of a changed cell: edges re-checked), PLACE
+        // (within `place_reach`: placement re-examined), FRESH (placed anew this refresh).
+        const SEEN: u8 = 1;
+        const OFF: u8 = 2;
+        const EDGE: u8 = 4;
+        const PLACE: u8 = 8;
+        const FRESH: u8 = 16;
+        let (mut x_lo, mut y_lo, mut x_hi, mut y_hi) =
+            (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
         for &f in changed {
-            let (x, y) = maps.coords_of((f as usize % w) as i64, (f as usize / w) as i64);
+            let (x, y) = at_cell(f);
+            (x_lo, y_lo, x_hi, y_hi) = (x_lo.min(x), y_lo.min(y), x_hi.max(x), y_hi.max(y));
+        }
+        let kx_lo = ((x_lo - reach) / NODE_RESOLUTION).floor() as i32;
+        let ky_lo = ((y_lo - reach) / NODE_RESOLUTION).floor() as i32;
+        let nx = (((x_hi + reach) / NODE_RESOLUTION).ceil() as i32 - kx_lo + 1) as usize;
+        let ny = (((y_hi + reach) / NODE_RESOLUTION).ceil() as i32 - ky_lo + 1) as usize;
+        let mut mark = vec![0u8; nx * ny];
+        let slot = |k: NodeKey| {
+            let (i, j) = (k.0 as i64 - kx_lo as i64, k.1 as i64 - ky_lo as i64);
+            (i >= 0 && j >= 0 && (i as usize) < nx && (j as usize) < ny).then(|| i as usize * ny + j as usize)
+        };
+        for &f in changed {
+            let (x, y) = at_cell(f);
             let kx0 = ((x - reach) / NODE_RESOLUTION).floor() as i32;
             let kx1 = ((x + reach) / NODE_RESOLUTION).ceil() as i32;
             let ky0 = ((y - reach) / NODE_RESOLUTION).floor() as i32;
             let ky1 = ((y + reach) / NODE_RESOLUTION).ceil() as i32;
             for kx in kx0..=kx1 {
                 for ky in ky0..=ky1 {
-                    let (nx, ny) = node_coords((kx, ky));
-                    if (nx - x).powi(2) + (ny - y).powi(2) <= reach * reach
-                        && on_lattice_of(maps, &full, (kx, ky), self.clearance)
-                    {
-                        dirty.insert((kx, ky));
+                    let (nx_, ny_) = node_coords((kx, ky));
+                    let d2 = (nx_ - x).powi(2) + (ny_ - y).powi(2);
+                    if d2 > reach * reach {
+                        continue;
+                    }
+                    let m = &mut mark[(kx - kx_lo) as usize * ny + (ky - ky_lo) as usize];
+                    if *m & SEEN == 0 {
+                        *m |= SEEN | if on_lattice_of(maps, &full, (kx, ky), self.clearance) { 0 } else { OFF };
+                    }
+                    if *m & OFF == 0 {
+                        *m |= EDGE | if d2 <= place_reach * place_reach { PLACE } else { 0 };
                     }
                 }
             }
         }
-        let mut keys: Vec<NodeKey> = dirty.into_iter().collect();
-        keys.sort_unstable();
-        let mut fresh: HashSet<NodeKey> = HashSet::default();
+        let keys: Vec<NodeKey> = (0..nx * ny)
+            .filter(|&i| mark[i] & EDGE != 0)
+            .map(|i| (kx_lo + (i / ny) as i32, ky_lo + (i % ny) as i32))
+            .collect();
         for &k in &keys {
+            let m = slot(k).expect("a listed key is in the table");
+            if mark[m] & PLACE == 0 {
+                continue;
+            }
             let exists = self.contains(k);
             // A node that still has room where it stands stays there.
             if exists && self.point_free(maps, &maps.combined, self.pos(k), self.clearance) {
@@ -551,22 +597,23 @@ impl CombinedGraph {
                     } else {
                         self.pos.remove(&k);
                     }
-                    fresh.insert(k);
+                    mark[m] |= FRESH;
                 }
                 (false, Some(p)) => {
                     self.insert_at(CombinedNode::new(k, true), p);
-                    fresh.insert(k);
+                    mark[m] |= FRESH;
                 }
                 (false, None) => {}
             }
         }
+        let is_fresh = |k: NodeKey| slot(k).is_some_and(|m| mark[m] & FRESH != 0);
         let changes = ChangedBlocks::new(maps, changed);
         let pad = self.clearance + maps.cell_size;
         for &k in &keys {
             if !self.contains(k) {
                 continue;
             }
-            if fresh.contains(&k) {
+            if is_fresh(k) {
                 self.relink(maps, k);
                 continue;
             }
@@ -576,7 +623,7 @@ impl CombinedGraph {
             let pos = &self.pos;
             let at = |k: NodeKey| pos.get(&k).copied().unwrap_or_else(|| node_coords(k));
             let clear = |a: NodeKey, b: NodeKey| {
-                if fresh.contains(&a) || fresh.contains(&b) || changes.near_segment(maps, at(a), at(b), pad) {
+                if is_fresh(a) || is_fresh(b) || changes.near_segment(maps, at(a), at(b), pad) {
                     Self::edge_clear_at(pos, maps, &maps.combined, a, b, Blocks::OccupiedFalseNegative, c)
                 } else {
                     linked.contains(if a == k { &b } else { &a })
@@ -758,13 +805,23 @@ mod tests {
         v
     }
 
+    /// Every node with where it stands, sorted.
+    fn placed(g: &CombinedGraph) -> Vec<(NodeKey, (u64, u64))> {
+        let mut v: Vec<(NodeKey, (u64, u64))> =
+            g.nodes.keys().map(|&k| (k, (g.pos(k).0.to_bits(), g.pos(k).1.to_bits()))).collect();
+        v.sort_unstable();
+        v
+    }
+
     #[test]
     fn incremental_refresh_equals_a_full_recheck() {
-        // 48 m × 40 m of 0.4 m cells with random boxes in the prior.
+        // 48 m × 40 m of 0.4 m cells with random boxes in the prior; patches observed, large
+        // and small, dense and sparse, so that nodes appear, vanish and are fitted anew by
+        // changes near them and up to a few metres off.
         let (w, h) = (120usize, 100usize);
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut prior = Grid::filled(w, h, codes::FREE);
-        for _ in 0..25 {
+        for _ in 0..60 {
             let (c, r) = (rng.random_range(0..w - 8), rng.random_range(0..h - 8));
             let (dw, dh) = (rng.random_range(1..8), rng.random_range(1..8));
             for rr in r..r + dh {
@@ -776,23 +833,35 @@ mod tests {
         let mut maps = BeliefMaps::new(prior, 0.2, 0.2, 0.4);
         let mut inc = CombinedGraph::from_prior_with_clearance(&maps, 0.7);
         let mut full = inc.clone();
-        for round in 0..30 {
+        let (mut moved, mut came_or_went) = (0, 0);
+        for round in 0..300 {
             // Observe a random patch: cells become FREE or OCCUPIED (new boxes, removed ones).
-            let (c0, r0) = (rng.random_range(0..w - 12), rng.random_range(0..h - 12));
+            let size = if round % 2 == 0 { 12 } else { 4 };
+            let (c0, r0) = (rng.random_range(0..w - size), rng.random_range(0..h - size));
             let occ = rng.random_range(0.0..1.0) < 0.5;
-            for r in r0..r0 + rng.random_range(1..12) {
-                for c in c0..c0 + rng.random_range(1..12) {
+            for r in r0..r0 + rng.random_range(1..size) {
+                for c in c0..c0 + rng.random_range(1..size) {
                     let v = if occ && rng.random_range(0.0..1.0) < 0.8 { codes::OCCUPIED } else { codes::FREE };
                     maps.observe_cell(r * w + c, v);
                 }
             }
             let changed = maps.take_changed();
             maps.absorb_cells(&changed);
+            let before = placed(&full);
             inc.refresh_around(&maps, &changed);
             refresh_everything(&mut full, &maps);
+            let after = placed(&full);
+            came_or_went += after.iter().filter(|(k, _)| !before.iter().any(|(b, _)| b == k)).count();
+            came_or_went += before.iter().filter(|(k, _)| !after.iter().any(|(b, _)| b == k)).count();
+            moved += after.iter().filter(|(k, p)| before.iter().any(|(b, q)| b == k && q != p)).count();
+            assert_eq!(placed(&inc), placed(&full), "round {round}: nodes or their positions differ");
             assert_eq!(edges(&inc), edges(&full), "round {round}");
         }
         assert!(inc.len() > 20);
+        assert!(
+            moved > 10 && came_or_went > 10,
+            "the rounds exercise fitting: {moved} moved, {came_or_went} came or went"
+        );
     }
 }
 

@@ -1,4 +1,4 @@
-use crate::map::{codes, py_divmod, py_floordiv, round1, round_half_even, Grid};
+use crate::map::{codes, py_divmod, py_floordiv, round1, round_half_even, Grid, GridWalk};
 use crate::mapping::BeliefMaps;
 
 /// Lattice spacing of the node grid (metres), aligned with world (0, 0).
@@ -83,23 +83,14 @@ fn walk_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocked: impl Fn(u8) ->
     let sx = if x1 > x { 1 } else { -1 };
     let sy = if y1 > y { 1 } else { -1 };
     let data = &grid.data[..];
-    let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h;
-    if inside(x, y) && inside(x1, y1) {
-        // Both ends inside: so is the whole walk (it stays in their bounding box), and it
-        // reaches the end after exactly dx + dy steps (each step moves one axis towards it,
-        // never past it), so neither the bounds nor the end are tested per cell.
-        let mut idx = (y * w + x) as usize;
-        let (step_x, step_y) = (sx as isize, (sy * w) as isize);
-        for _ in 0..dx + dy {
+    if let Some(walk) = GridWalk::new(x, y, x1, y1, grid.width, grid.height) {
+        // Both ends inside: no bounds or end tests per cell; the end cell itself is not read.
+        for (idx, end) in walk {
+            if end {
+                return true;
+            }
             if blocked(data[idx]) {
                 return false;
-            }
-            if err > 0 {
-                idx = idx.wrapping_add_signed(step_x);
-                err -= dy2;
-            } else {
-                idx = idx.wrapping_add_signed(step_y);
-                err += dx2;
             }
         }
         return true;

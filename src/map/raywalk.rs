@@ -63,6 +63,65 @@ impl Iterator for RayWalk {
     }
 }
 
+/// A [`RayWalk`] whose two ends both lie in the grid, as row-major cell indices: the whole walk
+/// then stays in the ends' bounding box (so in the grid) and reaches the end after exactly
+/// `dx + dy` steps (each step moves one axis towards it, never past it), so neither the bounds
+/// nor the end are tested per cell. Yields `(index, is_end)`, the same cells in the same order
+/// as the `RayWalk`.
+#[derive(Clone, Debug)]
+pub struct GridWalk {
+    idx: usize,
+    left: i64,
+    err: i64,
+    dx2: i64,
+    dy2: i64,
+    step_x: isize,
+    step_y: isize,
+}
+
+impl GridWalk {
+    /// `None` when either end lies outside `[0, width) × [0, height)`.
+    #[inline]
+    pub fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: usize, height: usize) -> Option<Self> {
+        let (w, h) = (width as i64, height as i64);
+        let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h;
+        if !(inside(x0, y0) && inside(x1, y1)) {
+            return None;
+        }
+        let (dx, dy) = ((x1 - x0).abs(), (y1 - y0).abs());
+        Some(GridWalk {
+            idx: (y0 * w + x0) as usize,
+            left: dx + dy,
+            err: dx - dy,
+            dx2: 2 * dx,
+            dy2: 2 * dy,
+            step_x: if x1 > x0 { 1 } else { -1 },
+            step_y: if y1 > y0 { w as isize } else { -(w as isize) },
+        })
+    }
+}
+
+impl Iterator for GridWalk {
+    type Item = (usize, bool);
+
+    #[inline(always)]
+    fn next(&mut self) -> Option<Self::Item> {
+        if self.left < 0 {
+            return None;
+        }
+        let out = (self.idx, self.left == 0);
+        self.left -= 1;
+        if self.err > 0 {
+            self.idx = self.idx.wrapping_add_signed(self.step_x);
+            self.err -= self.dy2;
+        } else {
+            self.idx = self.idx.wrapping_add_signed(self.step_y);
+            self.err += self.dx2;
+        }
+        Some(out)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -78,5 +137,41 @@ mod tests {
         assert_eq!(cells.len(), 6);
         // Leaving the array stops the walk.
         assert_eq!(RayWalk::new(1, 1, -5, 1, 10, 10).count(), 2);
+    }
+
+    #[test]
+    fn grid_walk_gives_the_ray_walks_cells_when_both_ends_are_inside() {
+        let (w, h) = (37usize, 23usize);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |m: i64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state % m as u64) as i64 - 3
+        };
+        let mut inside = 0;
+        for _ in 0..20_000 {
+            let (x0, y0, x1, y1) = (next(w as i64 + 6), next(h as i64 + 6), next(w as i64 + 6), next(h as i64 + 6));
+            let walk: Vec<(usize, bool)> =
+                RayWalk::new(x0, y0, x1, y1, w, h).map(|(x, y, end)| ((y * w as i64 + x) as usize, end)).collect();
+            match GridWalk::new(x0, y0, x1, y1, w, h) {
+                Some(g) => {
+                    inside += 1;
+                    assert_eq!(g.collect::<Vec<_>>(), walk, "({x0},{y0}) -> ({x1},{y1})");
+                    assert_eq!(walk.last().map(|c| c.1), Some(true));
+                }
+                None => assert!(
+                    x0 < 0
+                        || y0 < 0
+                        || x1 < 0
+                        || y1 < 0
+                        || x0 >= w as i64
+                        || x1 >= w as i64
+                        || y0 >= h as i64
+                        || y1 >= h as i64
+                ),
+            }
+        }
+        assert!(inside > 5_000, "{inside}");
     }
 }

@@ -1,5 +1,5 @@
 use super::team_maps::BeliefMaps;
-use crate::map::{codes, RayWalk};
+use crate::map::{codes, GridWalk, RayWalk};
 
 /// Evidence parameters of the scan mapper (log-odds).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,11 +81,16 @@ impl ScanMapper {
         }
     }
 
+    #[inline(always)]
     fn set_state(&mut self, maps: &mut BeliefMaps, idx: usize, new: u8) {
-        let old = self.state[idx];
-        if old == new {
-            return;
+        if self.state[idx] != new {
+            self.change_state(maps, idx, new);
         }
+    }
+
+    #[inline(never)]
+    fn change_state(&mut self, maps: &mut BeliefMaps, idx: usize, new: u8) {
+        let old = self.state[idx];
         self.state[idx] = new;
         let (w, h) = (maps.width() as i64, maps.height() as i64);
         let (c, r) = ((idx as i64) % w, (idx as i64) / w);
@@ -110,29 +115,41 @@ impl ScanMapper {
     /// Integrates beams; cells crossing a threshold are written to `maps.current`.
     pub fn integrate(&mut self, maps: &mut BeliefMaps, beams: &[Beam]) {
         let (w, h) = (maps.width(), maps.height());
-        let p = self.params;
         for b in beams {
             let (x0, y0) = maps.cell_of(b.origin.0, b.origin.1);
             let (x1, y1) = maps.cell_of(b.end.0, b.end.1);
-            for (x, y, end) in RayWalk::new(x0, y0, x1, y1, w, h) {
-                let idx = y as usize * w + x as usize;
-                // A beam without a return says "nothing within range"; where it meets a
-                // confirmed obstacle that is contradicted (a dropout reads the same), so it
-                // clears nothing from there on.
-                if !b.hit && self.state[idx] == 2 {
-                    break;
-                }
-                let delta = if end && b.hit { p.hit } else { p.miss };
-                let l = (self.logodds[idx] + delta).clamp(-p.clamp, p.clamp);
-                self.logodds[idx] = l;
-                if l > p.occupied_above {
-                    self.set_state(maps, idx, 2);
-                } else if l < p.free_below {
-                    self.set_state(maps, idx, 1);
-                }
-                if end {
-                    break;
-                }
+            match GridWalk::new(x0, y0, x1, y1, w, h) {
+                Some(walk) => self.integrate_walk(maps, walk, b.hit),
+                None => self.integrate_walk(
+                    maps,
+                    RayWalk::new(x0, y0, x1, y1, w, h).map(|(x, y, end)| (y as usize * w + x as usize, end)),
+                    b.hit,
+                ),
+            }
+        }
+    }
+
+    /// One beam's evidence along its cells (`(index, is_end)`, in walk order).
+    #[inline(always)]
+    fn integrate_walk(&mut self, maps: &mut BeliefMaps, cells: impl Iterator<Item = (usize, bool)>, hit: bool) {
+        let p = self.params;
+        for (idx, end) in cells {
+            // A beam without a return says "nothing within range"; where it meets a
+            // confirmed obstacle that is contradicted (a dropout reads the same), so it
+            // clears nothing from there on.
+            if !hit && self.state[idx] == 2 {
+                break;
+            }
+            let delta = if end && hit { p.hit } else { p.miss };
+            let l = (self.logodds[idx] + delta).clamp(-p.clamp, p.clamp);
+            self.logodds[idx] = l;
+            if l > p.occupied_above {
+                self.set_state(maps, idx, 2);
+            } else if l < p.free_below {
+                self.set_state(maps, idx, 1);
+            }
+            if end {
+                break;
             }
         }
     }
