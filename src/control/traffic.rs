@@ -397,17 +397,27 @@ impl TeammateView<'_> {
     /// origin within the view's `pad` of its centre: the same answer, from the few teammates
     /// of the beam's bearing bin (none for most bearings), however crowded the view.
     pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
-        let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
-        if far {
-            return self.traffic.on_teammate(self.robot, p);
-        }
+        self.on_beam(bearing)(p)
+    }
+
+    /// [`Self::holds_on_beam`] for any number of points on one beam: the beam's bearing bin is
+    /// looked up once.
+    #[inline]
+    pub fn on_beam(&self, bearing: f64) -> impl Fn((f64, f64)) -> bool + '_ {
         let b = crate::world::bearing_bin(bearing, Self::BINS);
-        let t = self.traffic;
-        self.items[self.start[b] as usize..self.start[b + 1] as usize].iter().any(|&j| {
-            let q = &t.poses[j as usize];
-            let r = t.radii[j as usize] + TEAMMATE_MARGIN;
-            (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
-        })
+        let list = &self.items[self.start[b] as usize..self.start[b + 1] as usize];
+        move |p: (f64, f64)| {
+            let far = (p.0 - self.centre.0).powi(2) + (p.1 - self.centre.1).powi(2) > self.reach * self.reach;
+            if far {
+                return self.traffic.on_teammate(self.robot, p);
+            }
+            let t = self.traffic;
+            list.iter().any(|&j| {
+                let q = &t.poses[j as usize];
+                let r = t.radii[j as usize] + TEAMMATE_MARGIN;
+                (p.0 - q.x).powi(2) + (p.1 - q.y).powi(2) <= r * r
+            })
+        }
     }
 
     /// Whether `p` lies on a teammate: [`Traffic::on_teammate`], the same answer.

@@ -698,8 +698,7 @@ impl PhysicsEpisode {
                     let end = (s.sensor_pose_end.x, s.sensor_pose_end.y);
                     let pad = (s.sensor_pose.x - end.0).hypot(s.sensor_pose.y - end.1);
                     let view = traffic.teammates_seen(*i, end, s.range_max + 0.05 + pad, pad);
-                    let on_teammate = |bearing, p| view.holds_on_beam(bearing, p);
-                    scan_evidence(s, on_teammate, due.then_some((thin, cell)), SAFETY_RANGE)
+                    scan_evidence(s, |bearing| view.on_beam(bearing), due.then_some((thin, cell)), SAFETY_RANGE)
                 })
                 .collect();
             for ((i, _), (beams, near)) in scans.iter().zip(evidence) {

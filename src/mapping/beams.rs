@@ -20,16 +20,16 @@ pub fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
 /// The evidence of one scan, in one pass (each beam's direction computed once, for the beams
 /// that need it):
 /// - when `map` is `Some((thin, cell))`, its beams in map coordinates. Returns for which
-///   `on_teammate` holds (a point on a robot whose position the team knows; it is given the
-///   beam's bearing in the map and the point) carry no obstacle evidence, so robots are not
-///   mapped as shelves. `thin`: beams other than every 8th start clearing at [`clear_from`]
+///   `on_teammate` holds (a point on a robot whose position the team knows; `on_teammate` is
+///   given the beam's bearing in the map, once per beam, and gives the test of that beam's
+///   points) carry no obstacle evidence, so robots are not mapped as shelves. `thin`: beams other than every 8th start clearing at [`clear_from`]
 ///   (`cell`: the map's cell size);
 /// - the map-frame points of its returns closer than `range` (m) for which `on_teammate` does
 ///   not hold, which the safety field reads (teammates are kept apart by their known
 ///   positions instead).
-pub fn scan_evidence(
+pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
     scan: &LaserScan,
-    on_teammate: impl Fn(f64, (f64, f64)) -> bool,
+    on_teammate: impl Fn(f64) -> T,
     map: Option<(bool, f64)>,
     range: f64,
 ) -> (Option<Vec<Beam>>, Vec<(f64, f64)>) {
@@ -67,9 +67,10 @@ pub fn scan_evidence(
         };
         dir = Some((sin, cos));
         let at = |d: f64| (o.x + d * cos, o.y + d * sin);
+        let teammate = on_teammate(bearing);
         if is_near {
             let p = at(r);
-            if !on_teammate(bearing, p) {
+            if !teammate(p) {
                 near.push(p);
             }
         }
@@ -77,7 +78,7 @@ pub fn scan_evidence(
         // A return lies on the obstacle's surface; 2 cm further in it falls inside the
         // obstacle's cell even when the surface is exactly a cell border.
         let end = at(if hit { r + 0.02 } else { r });
-        let hit = hit && !on_teammate(bearing, end);
+        let hit = hit && !teammate(end);
         let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
         if from > 0.0 {
             // Thinned: the free space before `from` is cleared by the sparser beams.

@@ -8,4 +8,4 @@ mod static_index;
 pub use contacts::{ContactEvent, ContactOther, ContactStats};
 pub use diff_drive::{actuate, wheel_targets, WheelState};
 pub use sim::{PhysicsConfig, PhysicsSim, RobotHandle};
-pub use static_index::{box_of, StaticIndex};
+pub use static_index::{box_of, Fixed, Prim, StaticIndex};

@@ -2,12 +2,46 @@
 
 use crate::world::PointGrid;
 use parry2d::bounding_volume::Aabb;
-use rapier2d::prelude::{ColliderHandle, ColliderSet};
+use parry2d::shape::{Ball, Cuboid};
+use rapier2d::prelude::{Collider, ColliderHandle, ColliderSet, Pose};
 
 /// A box as `[min x, min y, max x, max y]` (m).
 pub fn box_of(a: &Aabb) -> [f64; 4] {
     [a.mins.x as f64, a.mins.y as f64, a.maxs.x as f64, a.maxs.y as f64]
 }
+
+/// A collider's shape at its pose, copied out of the collider set (no pointer chasing into it
+/// when a sensor casts against it): boxes at rotation exactly zero (shelves, walls) as centre
+/// and half extents, other boxes and discs with their poses. `None` from [`Prim::of`]: any
+/// other shape, which is cast through the collider itself.
+#[derive(Clone, Copy, Debug)]
+pub enum Prim {
+    Aligned { center: [f32; 2], half: [f32; 2] },
+    Cuboid(Cuboid, Pose),
+    Ball(Ball, Pose),
+}
+
+impl Prim {
+    pub fn of(co: &Collider) -> Option<Prim> {
+        let pose = co.position();
+        if let Some(c) = co.shape().as_cuboid() {
+            Some(if pose.rotation.re == 1.0 && pose.rotation.im == 0.0 {
+                Prim::Aligned {
+                    center: [pose.translation.x, pose.translation.y],
+                    half: [c.half_extents.x, c.half_extents.y],
+                }
+            } else {
+                Prim::Cuboid(*c, *pose)
+            })
+        } else {
+            co.shape().as_ball().map(|b| Prim::Ball(*b, *pose))
+        }
+    }
+}
+
+/// One fixed collider of a [`StaticIndex`]: its handle, its box and its shape as copied
+/// ([`Prim::of`]).
+pub type Fixed = (ColliderHandle, [f64; 4], Option<Prim>);
 
 /// The fixed colliders of a scene on a uniform grid, with their boxes, for gathering the ones
 /// near a sensor without walking the broad phase's tree. A collider sits in the one cell
@@ -16,8 +50,8 @@ pub fn box_of(a: &Aabb) -> [f64; 4] {
 pub struct StaticIndex {
     /// The gridded boxes' centres.
     grid: PointGrid,
-    items: Vec<(ColliderHandle, [f64; 4])>,
-    large: Vec<(ColliderHandle, [f64; 4])>,
+    items: Vec<Fixed>,
+    large: Vec<Fixed>,
     /// Largest half-diagonal of a gridded box (m).
     slack: f64,
 }
@@ -32,19 +66,20 @@ impl StaticIndex {
             }
             let b = box_of(&co.compute_aabb());
             if b[2] - b[0] > cell || b[3] - b[1] > cell {
-                large.push((h, b));
+                large.push((h, b, Prim::of(co)));
             } else {
-                items.push((h, b));
+                items.push((h, b, Prim::of(co)));
             }
         }
-        let centres: Vec<(f64, f64)> = items.iter().map(|(_, b)| ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0)).collect();
-        let slack = items.iter().map(|(_, b)| 0.5 * (b[2] - b[0]).hypot(b[3] - b[1])).fold(0.0, f64::max);
+        let centres: Vec<(f64, f64)> =
+            items.iter().map(|(_, b, _)| ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0)).collect();
+        let slack = items.iter().map(|(_, b, _)| 0.5 * (b[2] - b[0]).hypot(b[3] - b[1])).fold(0.0, f64::max);
         StaticIndex { grid: PointGrid::new(&centres, cell), items, large, slack }
     }
 
     /// Every indexed collider whose box may come within `radius` of `center` (a superset).
-    pub fn near(&self, center: (f64, f64), radius: f64) -> impl Iterator<Item = (ColliderHandle, [f64; 4])> + '_ {
-        let gridded = self.grid.within(center, radius + self.slack + 1e-6).into_iter().map(|i| self.items[i]);
-        self.large.iter().copied().chain(gridded)
+    pub fn near(&self, center: (f64, f64), radius: f64) -> impl Iterator<Item = &Fixed> + '_ {
+        let gridded = self.grid.within(center, radius + self.slack + 1e-6).into_iter().map(|i| &self.items[i]);
+        self.large.iter().chain(gridded)
     }
 }

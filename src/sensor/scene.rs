@@ -1,10 +1,9 @@
 //! What a LiDAR sweep casts its beams into: the rapier scene query, or the same colliders
 //! pre-sorted by bearing around the sensor for one sweep.
 
-use crate::physics::{box_of, PhysicsSim, RobotHandle, StaticIndex};
+use crate::physics::{box_of, PhysicsSim, Prim, RobotHandle, StaticIndex};
 use parry2d::query::RayCast;
-use parry2d::shape::{Ball, Cuboid};
-use rapier2d::prelude::{Collider, ColliderSet, Pose, QueryPipeline, Ray};
+use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray};
 use std::f64::consts::{PI, TAU};
 
 /// A scene that answers, for every beam of a sweep, "how far along this ray is the first
@@ -42,14 +41,20 @@ pub struct BinnedScene<'a> {
 }
 
 /// A collider's shape at its pose, copied into the scene (contiguous, no pointer chasing into
-/// the collider set). Boxes at rotation exactly zero (shelves, walls) are cast by the slab
-/// test parry runs for them, on the same values; other boxes and discs (robots) by parry's
-/// functions without dynamic dispatch; anything else through the collider's shape.
+/// the collider set; the fixed colliders' shapes are copied once, into the static index).
+/// Boxes at rotation exactly zero (shelves, walls) are cast by the slab test parry runs for
+/// them, on the same values; other boxes and discs (robots) by parry's functions without
+/// dynamic dispatch; anything else through the collider's shape.
+#[derive(Clone, Copy)]
 enum Part<'a> {
-    Aligned { center: [f32; 2], half: [f32; 2] },
-    Cuboid(Cuboid, Pose),
-    Ball(Ball, Pose),
+    Prim(Prim),
     Other(&'a Collider),
+}
+
+impl<'a> Part<'a> {
+    fn of(co: &'a Collider) -> Self {
+        Prim::of(co).map_or(Part::Other(co), Part::Prim)
+    }
 }
 
 /// One beam of a sweep as the slab test reads it: origin, direction and the direction's
@@ -65,9 +70,9 @@ impl Part<'_> {
     #[inline]
     fn cast(&self, ray: &Ray, beam: &Beam, max: f32) -> Option<f32> {
         match self {
-            Part::Aligned { center, half } => aligned_cast(center, half, beam, max),
-            Part::Cuboid(c, pose) => c.cast_ray(pose, ray, max, true),
-            Part::Ball(b, pose) => b.cast_ray(pose, ray, max, true),
+            Part::Prim(Prim::Aligned { center, half }) => aligned_cast(center, half, beam, max),
+            Part::Prim(Prim::Cuboid(c, pose)) => c.cast_ray(pose, ray, max, true),
+            Part::Prim(Prim::Ball(b, pose)) => b.cast_ray(pose, ray, max, true),
             Part::Other(co) => co.shape().cast_ray(co.position(), ray, max, true),
         }
     }
@@ -114,9 +119,9 @@ fn slab(o: f32, inv: f32, c: f32, h: f32) -> (f32, f32) {
     }
 }
 
-/// A collider in range: the collider, a lower bound on its distance from any beam origin of the
+/// A collider in range: its shape, a lower bound on its distance from any beam origin of the
 /// sweep, and the bearings it may cover (`None`: any).
-type Found<'a> = (&'a Collider, f64, Option<(f64, f64)>);
+type Found<'a> = (Part<'a>, f64, Option<(f64, f64)>);
 
 /// Angular slack added to every interval (rad): covers float rounding of the bearings.
 const ANGLE_EPS: f64 = 1e-4;
@@ -151,13 +156,16 @@ impl<'a> BinnedScene<'a> {
         range: f64,
         bins: usize,
     ) -> Self {
-        let near = index.near(center, range + pad).filter_map(|(h, b)| colliders.get(h).map(|co| (co, b)));
-        let moving = others.map(|co| (co, box_of(&co.compute_aabb())));
+        let near = index.near(center, range + pad).filter_map(|&(h, b, prim)| match prim {
+            Some(p) => Some((Part::Prim(p), b)),
+            None => colliders.get(h).map(|co| (Part::Other(co), b)),
+        });
+        let moving = others.map(|co| (Part::of(co), box_of(&co.compute_aabb())));
         Self::from_colliders(near.chain(moving), center, pad, range, bins)
     }
 
     fn from_colliders(
-        colliders: impl Iterator<Item = (&'a Collider, [f64; 4])>,
+        colliders: impl Iterator<Item = (Part<'a>, [f64; 4])>,
         center: (f64, f64),
         pad: f64,
         range: f64,
@@ -165,7 +173,7 @@ impl<'a> BinnedScene<'a> {
     ) -> Self {
         let bins = bins.max(1);
         let mut found: Vec<Found<'a>> = Vec::new();
-        for (co, [x0, y0, x1, y1]) in colliders {
+        for (part, [x0, y0, x1, y1]) in colliders {
             let dx = (x0 - center.0).max(0.0).max(center.0 - x1);
             let dy = (y0 - center.1).max(0.0).max(center.1 - y1);
             let dist = (dx * dx + dy * dy).sqrt();
@@ -212,27 +220,17 @@ impl<'a> BinnedScene<'a> {
                 let widen = if pad > 0.0 { (pad / dist).min(1.0).asin() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
                 (width + 2.0 * widen < PI).then_some((lo - widen, lo + width + widen))
             };
-            found.push((co, dmin.max(0.0), span));
+            found.push((part, dmin.max(0.0), span));
         }
-        found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
-        let colliders = found
+        // Nearest first (the order of equal distances does not matter: a beam keeps the
+        // least distance of any collider it hits). Sorted as (distance, index) pairs rather
+        // than moving the shapes.
+        let mut order: Vec<(f64, u32)> = found.iter().enumerate().map(|(i, f)| (f.1, i as u32)).collect();
+        order.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let colliders = order
             .into_iter()
-            .map(|(co, d, span)| {
-                let part = if let Some(c) = co.shape().as_cuboid() {
-                    let pose = co.position();
-                    if pose.rotation.re == 1.0 && pose.rotation.im == 0.0 {
-                        Part::Aligned {
-                            center: [pose.translation.x, pose.translation.y],
-                            half: [c.half_extents.x, c.half_extents.y],
-                        }
-                    } else {
-                        Part::Cuboid(*c, *pose)
-                    }
-                } else if let Some(b) = co.shape().as_ball() {
-                    Part::Ball(*b, *co.position())
-                } else {
-                    Part::Other(co)
-                };
+            .map(|(_, i)| {
+                let (part, d, span) = found[i as usize];
                 (part, d as f32, span)
             })
             .collect();
@@ -296,7 +294,13 @@ impl RayScene for BinnedScene<'_> {
             let lanes = (!beams.iter().any(|b| b.d[0] == 0.0 || b.d[1] == 0.0)).then(|| Lanes::of(&beams));
             for (part, dmin, span) in &self.colliders {
                 let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match (part, &lanes) {
-                    (Part::Aligned { center, half }, Some(lanes)) => lanes.cast_aligned(center, half, range, best),
+                    (Part::Prim(Prim::Aligned { center, half }), Some(lanes)) => {
+                        // Occluded along the whole range (every beam's best hit is no farther
+                        // than the box can be): the cast would change nothing.
+                        if farthest(&best[range.clone()]) > *dmin {
+                            lanes.cast_aligned(center, half, range, best)
+                        }
+                    }
                     _ => range.for_each(|i| {
                         if *dmin < best[i] {
                             if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
@@ -414,6 +418,12 @@ impl Lanes {
             }
         }
     }
+}
+
+/// The largest of `v` (`f32::MIN` when empty); a reduction the compiler vectorises.
+#[inline]
+fn farthest(v: &[f32]) -> f32 {
+    v.iter().fold(f32::MIN, |m, &b| if b > m { b } else { m })
 }
 
 /// `(b0, step)` when bearing `i` is `b0 + i·step` within 1e-9 rad for every beam (a sweep
