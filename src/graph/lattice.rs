@@ -85,15 +85,7 @@ fn walk_clear(grid: &Grid, a: (i64, i64), b: (i64, i64), blocked: impl Fn(u8) ->
     let data = &grid.data[..];
     if let Some(walk) = GridWalk::new(x, y, x1, y1, grid.width, grid.height) {
         // Both ends inside: no bounds or end tests per cell; the end cell itself is not read.
-        for (idx, end) in walk {
-            if end {
-                return true;
-            }
-            if blocked(data[idx]) {
-                return false;
-            }
-        }
-        return true;
+        return walk.none_before_end(|idx| blocked(data[idx]));
     }
     loop {
         if x < 0 || y < 0 || x >= w || y >= h || (x == x1 && y == y1) {

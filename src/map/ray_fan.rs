@@ -102,6 +102,7 @@ impl RayFan {
     /// grid, in preorder, as `visit(node, cell index)`; `visit` returns whether the rays go on
     /// past the cell (false: its subtree is skipped). A cell off the grid ends its rays, as it
     /// ends a [`RayWalk`].
+    #[inline(always)]
     pub fn pass(&self, (x0, y0): (i64, i64), width: usize, height: usize, mut visit: impl FnMut(usize, usize) -> bool) {
         let (w, h) = (width as i64, height as i64);
         let mut i = 0;

@@ -101,6 +101,28 @@ impl GridWalk {
     }
 }
 
+impl GridWalk {
+    /// Whether `blocked` holds for none of the cells before the end (the end itself is not
+    /// tested), stopping at the first that it holds for: a counted loop without the end test.
+    #[inline(always)]
+    pub fn none_before_end(self, mut blocked: impl FnMut(usize) -> bool) -> bool {
+        let GridWalk { mut idx, left, mut err, dx2, dy2, step_x, step_y } = self;
+        for _ in 0..left {
+            if blocked(idx) {
+                return false;
+            }
+            if err > 0 {
+                idx = idx.wrapping_add_signed(step_x);
+                err -= dy2;
+            } else {
+                idx = idx.wrapping_add_signed(step_y);
+                err += dx2;
+            }
+        }
+        true
+    }
+}
+
 impl Iterator for GridWalk {
     type Item = (usize, bool);
 
@@ -157,7 +179,13 @@ mod tests {
             match GridWalk::new(x0, y0, x1, y1, w, h) {
                 Some(g) => {
                     inside += 1;
-                    assert_eq!(g.collect::<Vec<_>>(), walk, "({x0},{y0}) -> ({x1},{y1})");
+                    assert_eq!(g.clone().collect::<Vec<_>>(), walk, "({x0},{y0}) -> ({x1},{y1})");
+                    let mut before = Vec::new();
+                    assert!(g.none_before_end(|i| {
+                        before.push(i);
+                        false
+                    }));
+                    assert_eq!(before, walk[..walk.len() - 1].iter().map(|c| c.0).collect::<Vec<_>>());
                     assert_eq!(walk.last().map(|c| c.1), Some(true));
                 }
                 None => assert!(
