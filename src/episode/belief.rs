@@ -119,8 +119,10 @@ impl TeamBelief {
     /// kept: planners that need observations use [`Self::absorb_observations`] and
     /// [`Self::update_graphs`].
     pub fn refresh_structure(&mut self) {
-        let changed = self.maps.take_changed();
-        self.maps.absorb_cells(&changed);
+        let observed = self.maps.take_changed();
+        // The combined graph reads only the combined map: cells that did not change there
+        // leave it as it is.
+        let changed = self.maps.absorb_cells(&observed);
         self.combined.refresh_around(&self.maps, &changed);
     }
 

@@ -845,8 +845,10 @@ mod tests {
                     maps.observe_cell(r * w + c, v);
                 }
             }
-            let changed = maps.take_changed();
-            maps.absorb_cells(&changed);
+            // As physics mode refreshes: around the cells whose combined value changed.
+            let observed = maps.take_changed();
+            let changed = maps.absorb_cells(&observed);
+            assert!(changed.len() <= observed.len());
             let before = placed(&full);
             inc.refresh_around(&maps, &changed);
             refresh_everything(&mut full, &maps);

@@ -179,14 +179,19 @@ impl BeliefMaps {
     }
 
     /// Copies the given cells of `current` that are known into `combined` (the lean refresh of
-    /// physics mode: no belief-mask shadows, so no FN/FP marks are made).
-    pub fn absorb_cells(&mut self, cells: &[u32]) {
+    /// physics mode: no belief-mask shadows, so no FN/FP marks are made). Returns the cells
+    /// whose `combined` value changed, in the given order: a cell observed as the prior had
+    /// it (most of a known building) changes nothing that reads `combined`.
+    pub fn absorb_cells(&mut self, cells: &[u32]) -> Vec<u32> {
+        let mut changed = Vec::new();
         for &i in cells {
             let cur = self.current.data[i as usize];
-            if cur != codes::UNKNOWN {
+            if cur != codes::UNKNOWN && self.combined.data[i as usize] != cur {
                 self.combined.data[i as usize] = cur;
+                changed.push(i);
             }
         }
+        changed
     }
 
     /// How many cell changes the current map has seen (monotonic; tells recorders when the
