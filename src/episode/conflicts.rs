@@ -1,4 +1,4 @@
-use crate::graph::{key_of_coords, node_coords, CombinedGraph, NodeKey};
+use crate::graph::{key_of_coords, node_coords, CombinedGraph, NodeKey, NODE_RESOLUTION};
 use rustc_hash::{FxHashMap, FxHashSet};
 
 /// Nodes nearest to a taken request that are tried instead (the reference's 25).
@@ -55,6 +55,7 @@ pub fn resolve(
     let mut changed = 0;
     // The solved agents' (final) requests, and the solved agents by the node they stand on:
     // "taken" is then two lookups instead of a pass over every solved agent.
+    let near = Nearest::new(order);
     let mut claimed: FxHashSet<[u64; 2]> = FxHashSet::default();
     let mut standing: FxHashMap<[u64; 2], Vec<usize>> = FxHashMap::default();
     for &id in &seq {
@@ -67,22 +68,7 @@ pub fn resolve(
         };
         if bad(out[id], &out) {
             changed += 1;
-            let want = out[id];
-            let mut cands: Vec<(f64, usize, NodeKey)> = order
-                .iter()
-                .enumerate()
-                .map(|(i, &k)| {
-                    let (x, y) = node_coords(k);
-                    ((x - want.0).powi(2) + (y - want.1).powi(2), i, k)
-                })
-                .collect();
-            // The 25 nearest (ties by order), nearest first: the first 25 of the sorted list.
-            let by = |a: &(f64, usize, NodeKey), b: &(f64, usize, NodeKey)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
-            if cands.len() > CANDIDATES {
-                cands.select_nth_unstable_by(CANDIDATES, by);
-                cands.truncate(CANDIDATES);
-            }
-            cands.sort_by(by);
+            let cands = near.nearest(out[id]);
             let nbrs = graph.neighbors(positions[id]).unwrap_or(&[]);
             let pick = cands.iter().map(|c| c.2).find(|k| nbrs.contains(k) && !bad(node_coords(*k), &out));
             // No candidate: the reference would spin forever; the agent waits on its node.
@@ -96,6 +82,79 @@ pub fn resolve(
         }
     }
     (out, changed)
+}
+
+/// The nodes nearest to a point, for [`resolve`]: each node's place in the graph's order (ties
+/// go to the earlier) and the lattice box the nodes span.
+struct Nearest<'a> {
+    order: &'a [NodeKey],
+    rank: FxHashMap<NodeKey, usize>,
+    lo: (i64, i64),
+    hi: (i64, i64),
+}
+
+impl<'a> Nearest<'a> {
+    fn new(order: &'a [NodeKey]) -> Self {
+        let rank: FxHashMap<NodeKey, usize> = order.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+        let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
+        for &(x, y) in order {
+            lo = (lo.0.min(x as i64), lo.1.min(y as i64));
+            hi = (hi.0.max(x as i64), hi.1.max(y as i64));
+        }
+        Nearest { order, rank, lo, hi }
+    }
+
+    /// The [`CANDIDATES`] nodes nearest to `want` (squared distance, order index, key),
+    /// nearest first, ties by order: the first ones of every node sorted so. Found among the
+    /// nodes within a radius that doubles until it holds that many (every node outside is
+    /// farther than every node inside), so a query costs the nodes around `want`, not the
+    /// graph.
+    fn nearest(&self, want: Request) -> Vec<(f64, usize, NodeKey)> {
+        let d2 = |k: NodeKey| {
+            let (x, y) = node_coords(k);
+            (x - want.0).powi(2) + (y - want.1).powi(2)
+        };
+        let by = |a: &(f64, usize, NodeKey), b: &(f64, usize, NodeKey)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        let best = |mut cands: Vec<(f64, usize, NodeKey)>| {
+            if cands.len() > CANDIDATES {
+                cands.select_nth_unstable_by(CANDIDATES, by);
+                cands.truncate(CANDIDATES);
+            }
+            cands.sort_by(by);
+            cands
+        };
+        let mut r = 2.0 * NODE_RESOLUTION;
+        while want.0.is_finite() && want.1.is_finite() {
+            // Lattice keys whose point may lie within r of `want` (one key of slack a side).
+            let span = |v: f64| {
+                let lo = ((v - r) / NODE_RESOLUTION).floor() as i64;
+                let hi = ((v + r) / NODE_RESOLUTION).ceil() as i64;
+                (lo.saturating_sub(1), hi.saturating_add(1))
+            };
+            let ((x0, x1), (y0, y1)) = (span(want.0), span(want.1));
+            if x0 <= self.lo.0 && y0 <= self.lo.1 && x1 >= self.hi.0 && y1 >= self.hi.1 {
+                break;
+            }
+            let (x0, x1, y0, y1) = (x0.max(self.lo.0), x1.min(self.hi.0), y0.max(self.lo.1), y1.min(self.hi.1));
+            let mut cands = Vec::new();
+            for x in x0..=x1 {
+                for y in y0..=y1 {
+                    let k = (x as i32, y as i32);
+                    if let Some(&i) = self.rank.get(&k) {
+                        let d = d2(k);
+                        if d <= r * r {
+                            cands.push((d, i, k));
+                        }
+                    }
+                }
+            }
+            if cands.len() >= CANDIDATES {
+                return best(cands);
+            }
+            r *= 2.0;
+        }
+        best(self.order.iter().enumerate().map(|(i, &k)| (d2(k), i, k)).collect())
+    }
 }
 
 /// The outcome of one decision round's conflict resolution.
@@ -121,4 +180,52 @@ pub fn resolve_to_nodes(
     let (at, changed) = resolve(graph, &order, positions, requests, dist, rules);
     let nodes = at.iter().zip(positions).map(|(r, &here)| key_of_coords(r.0, r.1).unwrap_or(here)).collect();
     Resolved { at, nodes, changed }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// Every node by (squared distance, order), the first [`CANDIDATES`]: the rule as stated.
+    fn by_full_sort(order: &[NodeKey], want: Request) -> Vec<(f64, usize, NodeKey)> {
+        let mut all: Vec<(f64, usize, NodeKey)> = order
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| {
+                let (x, y) = node_coords(k);
+                ((x - want.0).powi(2) + (y - want.1).powi(2), i, k)
+            })
+            .collect();
+        all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        all.truncate(CANDIDATES);
+        all
+    }
+
+    #[test]
+    fn nearest_nodes_are_those_of_a_full_sort() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for round in 0..60 {
+            // A lattice with holes, in a shuffled order; sizes around CANDIDATES too.
+            let (w, h) = (rng.random_range(1..30), rng.random_range(1..30));
+            let keep = rng.random_range(0.2..1.0);
+            let mut order: Vec<NodeKey> = (0..w)
+                .flat_map(|x| (0..h).map(move |y| (x - 5, y - 3)))
+                .filter(|_| rng.random_range(0.0..1.0) < keep)
+                .collect();
+            for i in (1..order.len()).rev() {
+                order.swap(i, rng.random_range(0..=i));
+            }
+            let near = Nearest::new(&order);
+            for q in 0..40 {
+                // On lattice points (many ties), between them, and far outside.
+                let want = match q % 3 {
+                    0 => node_coords((rng.random_range(-8..w + 3), rng.random_range(-8..h + 3))),
+                    1 => (rng.random_range(-40.0..140.0), rng.random_range(-40.0..140.0)),
+                    _ => (rng.random_range(-1e4..1e4), rng.random_range(-1e4..1e4)),
+                };
+                assert_eq!(near.nearest(want), by_full_sort(&order, want), "round {round} want {want:?}");
+            }
+        }
+    }
 }

@@ -223,7 +223,9 @@ pub struct Resumable {
     prev: Vec<u32>,
     /// Settle sequence number, `u32::MAX` while unsettled.
     settled_at: Vec<u32>,
-    heap: BinaryHeap<std::cmp::Reverse<(OrdF64, u32, u32)>>,
+    /// (distance bits, tie rank, index), least first. Distances are non-negative, and the bits
+    /// of non-negative doubles order as the doubles do (`total_cmp`).
+    heap: BinaryHeap<std::cmp::Reverse<(u64, u32, u32)>>,
     settled: u32,
     /// Whether the start is in the space (else every query finds nothing).
     started: bool,
@@ -262,7 +264,7 @@ impl SearchSpace {
         if let Some(s) = self.set.get(start) {
             run.started = true;
             run.dist[s as usize] = 0.0;
-            run.heap.push(std::cmp::Reverse((OrdF64(0.0), self.rank[s as usize], s)));
+            run.heap.push(std::cmp::Reverse((0.0f64.to_bits(), self.rank[s as usize], s)));
         }
         run
     }
@@ -344,7 +346,8 @@ impl SearchSpace {
     /// Pops the run's next node to settle (skipping stale heap entries) and settles it: its
     /// index and distance, or `None` when the run is exhausted.
     fn settle_next(&self, run: &mut Resumable) -> Option<(u32, f64)> {
-        while let Some(std::cmp::Reverse((OrdF64(d), _, i))) = run.heap.pop() {
+        while let Some(std::cmp::Reverse((bits, _, i))) = run.heap.pop() {
+            let d = f64::from_bits(bits);
             let iu = i as usize;
             if run.settled_at[iu] != u32::MAX || d > run.dist[iu] {
                 continue;
@@ -373,7 +376,8 @@ impl SearchSpace {
             if alt < run.dist[ju] {
                 run.dist[ju] = alt;
                 run.prev[ju] = i;
-                run.heap.push(std::cmp::Reverse((OrdF64(alt), self.rank[ju], j)));
+                debug_assert!(alt >= 0.0);
+                run.heap.push(std::cmp::Reverse((alt.to_bits(), self.rank[ju], j)));
             }
         }
     }
@@ -504,20 +508,6 @@ where
     F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
 {
     SearchSpace::new(nodes, ties).dijkstra_until(start, interest, neighbours)
-}
-
-#[derive(Clone, Copy, PartialEq, Debug)]
-struct OrdF64(f64);
-impl Eq for OrdF64 {}
-impl PartialOrd for OrdF64 {
-    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
-        Some(self.cmp(o))
-    }
-}
-impl Ord for OrdF64 {
-    fn cmp(&self, o: &Self) -> Ordering {
-        self.0.total_cmp(&o.0)
-    }
 }
 
 #[cfg(test)]
