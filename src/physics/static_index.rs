@@ -77,9 +77,13 @@ impl StaticIndex {
         StaticIndex { grid: PointGrid::new(&centres, cell), items, large, slack }
     }
 
-    /// Every indexed collider whose box may come within `radius` of `center` (a superset).
-    pub fn near(&self, center: (f64, f64), radius: f64) -> impl Iterator<Item = &Fixed> + '_ {
-        let gridded = self.grid.within(center, radius + self.slack + 1e-6).into_iter().map(|i| &self.items[i]);
-        self.large.iter().chain(gridded)
+    /// Every indexed collider whose box may come within `radius` of `center` (a superset),
+    /// given to `f` in no particular order.
+    pub fn for_each_near(&self, center: (f64, f64), radius: f64, mut f: impl FnMut(&Fixed)) {
+        self.large.iter().for_each(&mut f);
+        self.grid.any_within(center, radius + self.slack + 1e-6, |i| {
+            f(&self.items[i]);
+            false
+        });
     }
 }

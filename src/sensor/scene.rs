@@ -156,12 +156,14 @@ impl<'a> BinnedScene<'a> {
         range: f64,
         bins: usize,
     ) -> Self {
-        let near = index.near(center, range + pad).filter_map(|&(h, b, prim)| match prim {
-            Some(p) => Some((Part::Prim(p), b)),
-            None => colliders.get(h).map(|co| (Part::Other(co), b)),
+        // In any order: the scene sorts them by distance, and a beam keeps the least.
+        let mut near: Vec<(Part<'a>, [f64; 4])> = Vec::new();
+        index.for_each_near(center, range + pad, |&(h, b, prim)| match prim {
+            Some(p) => near.push((Part::Prim(p), b)),
+            None => near.extend(colliders.get(h).map(|co| (Part::Other(co), b))),
         });
         let moving = others.map(|co| (Part::of(co), box_of(&co.compute_aabb())));
-        Self::from_colliders(near.chain(moving), center, pad, range, bins)
+        Self::from_colliders(near.into_iter().chain(moving), center, pad, range, bins)
     }
 
     fn from_colliders(
