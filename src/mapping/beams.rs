@@ -22,8 +22,8 @@ pub fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
 /// - when `map` is `Some((thin, cell))`, its beams in map coordinates. Returns for which
 ///   `on_teammate` holds (a point on a robot whose position the team knows; `on_teammate` is
 ///   given the beam's bearing in the map, once per beam, and gives the test of that beam's
-///   points) carry no obstacle evidence, so robots are not mapped as shelves. `thin`: beams other than every 8th start clearing at [`clear_from`]
-///   (`cell`: the map's cell size);
+///   points) carry no obstacle evidence, so robots are not mapped as shelves. `thin`: beams
+///   other than every 8th start clearing at [`clear_from`] (`cell`: the map's cell size);
 /// - the map-frame points of its returns closer than `range` (m) for which `on_teammate` does
 ///   not hold, which the safety field reads (teammates are kept apart by their known
 ///   positions instead).
