@@ -501,9 +501,11 @@ impl CombinedGraph {
 
     /// Incremental structural refresh (physics mode, planners that read only nodes and edges):
     /// re-examines the lattice points whose node or any of whose 24 edges (with this graph's
-    /// clearance) can touch one of the `changed` cells, on `maps.combined`. A point whose cell
-    /// blocks loses its node, a free point without a node gets one (CERTAIN, no utilities),
-    /// and every remaining examined node has its edges re-checked both ways. Frontier
+    /// clearance) can touch one of the `changed` cells (cells whose `maps.combined` value
+    /// changed), on `maps.combined`. Where a changed cell lies within what a point's placement
+    /// reads, a point whose node no longer has room is fitted anew or loses its node, and a
+    /// free point without a node gets one (CERTAIN, no utilities); every remaining examined
+    /// node has its edges re-checked both ways. Frontier
     /// utilities are not maintained; observations need [`Self::update_window`] instead.
     pub fn refresh_around(&mut self, maps: &BeliefMaps, changed: &[u32]) {
         if changed.is_empty() {
