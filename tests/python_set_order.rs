@@ -54,11 +54,12 @@ fn dijkstra_ties_follow_the_tie_order() {
     let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
     let a = dijkstra_ties(&nodes, (0, 0), TieBreak::NodeOrder, nb);
     let b = dijkstra_ties(&nodes, (0, 0), TieBreak::ReverseNodeOrder, nb);
-    assert_eq!(a.prev_of((1, 1)).unwrap(), (1, 0));
-    assert_eq!(b.prev_of((1, 1)).unwrap(), (0, 1));
+    // The tree path to (1, 1) (without the start) goes through the tie's winner.
+    assert_eq!(a.path_to((1, 1)), vec![(1, 0), (1, 1)]);
+    assert_eq!(b.path_to((1, 1)), vec![(0, 1), (1, 1)]);
     let slots = python_set_slots(&nodes);
     let first = if slots[1] < slots[2] { (1, 0) } else { (0, 1) };
-    assert_eq!(dijkstra_ties(&nodes, (0, 0), TieBreak::PythonSet, nb).prev_of((1, 1)).unwrap(), first);
+    assert_eq!(dijkstra_ties(&nodes, (0, 0), TieBreak::PythonSet, nb).path_to((1, 1)), vec![first, (1, 1)]);
     // Unreachable interest points: the first one in tie order is returned.
     let lone: HashMap<NodeKey, Vec<NodeKey>> = HashMap::default();
     let interest: HashSet<NodeKey> = [(1, 0), (0, 1)].into_iter().collect();

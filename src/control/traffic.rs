@@ -206,7 +206,7 @@ impl Traffic {
     /// and each on a beam from within `pad` (m) of `centre` (the sweep's sensor path): the
     /// teammates that such a point can lie on are gathered once, each into the bearing bins
     /// (from the sensor) it covers, so that a point on a beam is checked against its bin's
-    /// few teammates only ([`TeammateView::holds_on_beam`]). Exact: a point farther out asks
+    /// few teammates only ([`TeammateView::on_beam`]). Exact: a point farther out asks
     /// the grid.
     pub fn teammates_seen(&self, robot: usize, centre: (f64, f64), reach: f64, pad: f64) -> TeammateView<'_> {
         let near: Vec<usize> = self
@@ -393,15 +393,10 @@ impl TeammateView<'_> {
     /// Bearing bins over the circle.
     const BINS: usize = 1024;
 
-    /// [`Self::holds`] for a point `p` on a beam of bearing `bearing` (rad, map frame) from an
+    /// [`Self::holds`] for points on a beam of bearing `bearing` (rad, map frame) from an
     /// origin within the view's `pad` of its centre: the same answer, from the few teammates
-    /// of the beam's bearing bin (none for most bearings), however crowded the view.
-    pub fn holds_on_beam(&self, bearing: f64, p: (f64, f64)) -> bool {
-        self.on_beam(bearing)(p)
-    }
-
-    /// [`Self::holds_on_beam`] for any number of points on one beam: the beam's bearing bin is
-    /// looked up once.
+    /// of the beam's bearing bin (none for most bearings), however crowded the view. The bin
+    /// is looked up once, for any number of points on the beam.
     #[inline]
     pub fn on_beam(&self, bearing: f64) -> impl Fn((f64, f64)) -> bool + '_ {
         let b = crate::world::bearing_bin(bearing, Self::BINS);
@@ -515,7 +510,7 @@ mod tests {
                     let p = (o.0 + range * bearing.cos(), o.1 + range * bearing.sin());
                     let want = t.on_teammate(robot, p);
                     assert_eq!(view.holds(p), want, "n {n} robot {robot} at {p:?}");
-                    assert_eq!(view.holds_on_beam(bearing, p), want, "n {n} robot {robot} bearing {bearing} at {p:?}");
+                    assert_eq!(view.on_beam(bearing)(p), want, "n {n} robot {robot} bearing {bearing} at {p:?}");
                     agree += 1;
                     on += want as usize;
                 }

@@ -1,4 +1,4 @@
-use crate::graph::{key_of_coords, node_coords, CombinedGraph, NodeKey, NODE_RESOLUTION};
+use crate::graph::{key_of_coords, node_coords, CombinedGraph, NodeKey, NodeSet, NODE_RESOLUTION};
 use rustc_hash::{FxHashMap, FxHashSet};
 
 /// Nodes nearest to a taken request that are tried instead (the reference's 25).
@@ -84,24 +84,15 @@ pub fn resolve(
     (out, changed)
 }
 
-/// The nodes nearest to a point, for [`resolve`]: each node's place in the graph's order (ties
-/// go to the earlier) and the lattice box the nodes span.
-struct Nearest<'a> {
-    order: &'a [NodeKey],
-    rank: FxHashMap<NodeKey, usize>,
-    lo: (i64, i64),
-    hi: (i64, i64),
+/// The nodes nearest to a point, for [`resolve`]: the graph's nodes in order (ties go to the
+/// earlier) with their index and bounding box.
+struct Nearest {
+    set: NodeSet,
 }
 
-impl<'a> Nearest<'a> {
-    fn new(order: &'a [NodeKey]) -> Self {
-        let rank: FxHashMap<NodeKey, usize> = order.iter().enumerate().map(|(i, &k)| (k, i)).collect();
-        let (mut lo, mut hi) = ((i64::MAX, i64::MAX), (i64::MIN, i64::MIN));
-        for &(x, y) in order {
-            lo = (lo.0.min(x as i64), lo.1.min(y as i64));
-            hi = (hi.0.max(x as i64), hi.1.max(y as i64));
-        }
-        Nearest { order, rank, lo, hi }
+impl Nearest {
+    fn new(order: &[NodeKey]) -> Self {
+        Nearest { set: NodeSet::new(order) }
     }
 
     /// The [`CANDIDATES`] nodes nearest to `want` (squared distance, order index, key),
@@ -124,6 +115,8 @@ impl<'a> Nearest<'a> {
             cands
         };
         let mut r = 2.0 * NODE_RESOLUTION;
+        let Some(((lo_x, lo_y), (hi_x, hi_y))) = self.set.bounds else { return Vec::new() };
+        let (lo, hi) = ((lo_x as i64, lo_y as i64), (hi_x as i64, hi_y as i64));
         while want.0.is_finite() && want.1.is_finite() {
             // Lattice keys whose point may lie within r of `want` (one key of slack a side).
             let span = |v: f64| {
@@ -132,18 +125,18 @@ impl<'a> Nearest<'a> {
                 (lo.saturating_sub(1), hi.saturating_add(1))
             };
             let ((x0, x1), (y0, y1)) = (span(want.0), span(want.1));
-            if x0 <= self.lo.0 && y0 <= self.lo.1 && x1 >= self.hi.0 && y1 >= self.hi.1 {
+            if x0 <= lo.0 && y0 <= lo.1 && x1 >= hi.0 && y1 >= hi.1 {
                 break;
             }
-            let (x0, x1, y0, y1) = (x0.max(self.lo.0), x1.min(self.hi.0), y0.max(self.lo.1), y1.min(self.hi.1));
+            let (x0, x1, y0, y1) = (x0.max(lo.0), x1.min(hi.0), y0.max(lo.1), y1.min(hi.1));
             let mut cands = Vec::new();
             for x in x0..=x1 {
                 for y in y0..=y1 {
                     let k = (x as i32, y as i32);
-                    if let Some(&i) = self.rank.get(&k) {
+                    if let Some(i) = self.set.get(k) {
                         let d = d2(k);
                         if d <= r * r {
-                            cands.push((d, i, k));
+                            cands.push((d, i as usize, k));
                         }
                     }
                 }
@@ -153,7 +146,7 @@ impl<'a> Nearest<'a> {
             }
             r *= 2.0;
         }
-        best(self.order.iter().enumerate().map(|(i, &k)| (d2(k), i, k)).collect())
+        best(self.set.nodes.iter().enumerate().map(|(i, &k)| (d2(k), i, k)).collect())
     }
 }
 

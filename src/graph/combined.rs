@@ -576,12 +576,12 @@ impl CombinedGraph {
                 }
             }
         }
-        let keys: Vec<NodeKey> = (0..nx * ny)
+        // (table slot, key) of every point whose edges are re-checked, sorted by key.
+        let keys: Vec<(usize, NodeKey)> = (0..nx * ny)
             .filter(|&i| mark[i] & EDGE != 0)
-            .map(|i| (kx_lo + (i / ny) as i32, ky_lo + (i % ny) as i32))
+            .map(|i| (i, (kx_lo + (i / ny) as i32, ky_lo + (i % ny) as i32)))
             .collect();
-        for &k in &keys {
-            let m = slot(k).expect("a listed key is in the table");
+        for &(m, k) in &keys {
             if mark[m] & PLACE == 0 {
                 continue;
             }
@@ -611,7 +611,7 @@ impl CombinedGraph {
         let is_fresh = |k: NodeKey| slot(k).is_some_and(|m| mark[m] & FRESH != 0);
         let changes = ChangedBlocks::new(maps, changed);
         let pad = self.clearance + maps.cell_size;
-        for &k in &keys {
+        for &(_, k) in &keys {
             if !self.contains(k) {
                 continue;
             }
@@ -835,7 +835,7 @@ mod tests {
         let mut maps = BeliefMaps::new(prior, 0.2, 0.2, 0.4);
         let mut inc = CombinedGraph::from_prior_with_clearance(&maps, 0.7);
         let mut full = inc.clone();
-        let (mut moved, mut came_or_went) = (0, 0);
+        let (mut moved, mut came_or_went, mut unchanged) = (0, 0, 0);
         for round in 0..300 {
             // Observe a random patch: cells become FREE or OCCUPIED (new boxes, removed ones).
             let size = if round % 2 == 0 { 12 } else { 4 };
@@ -851,6 +851,7 @@ mod tests {
             let observed = maps.take_changed();
             let changed = maps.absorb_cells(&observed);
             assert!(changed.len() <= observed.len());
+            unchanged += observed.len() - changed.len();
             let before = placed(&full);
             inc.refresh_around(&maps, &changed);
             refresh_everything(&mut full, &maps);
@@ -862,6 +863,7 @@ mod tests {
             assert_eq!(edges(&inc), edges(&full), "round {round}");
         }
         assert!(inc.len() > 20);
+        assert!(unchanged > 100, "cells observed as the combined map had them are left out: {unchanged}");
         assert!(
             moved > 10 && came_or_went > 10,
             "the rounds exercise fitting: {moved} moved, {came_or_went} came or went"

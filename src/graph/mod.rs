@@ -11,6 +11,7 @@ mod gt;
 mod lattice;
 mod quadtree;
 mod search;
+pub(crate) use search::NodeSet;
 
 pub use approach::{grid_path, optimistic_passable, optimistically_reachable};
 pub use combined::{disc_free, CombinedGraph, CombinedNode};

@@ -95,10 +95,11 @@ where
 }
 
 /// A node set prepared for searches: the nodes in the caller's order and each node's index.
-/// Shared by a [`SearchSpace`] and the results of its searches.
+/// Shared by a [`SearchSpace`] and the results of its searches (and by conflict resolution's
+/// nearest-node queries).
 #[derive(Debug, Default)]
-struct NodeSet {
-    nodes: Vec<NodeKey>,
+pub(crate) struct NodeSet {
+    pub(crate) nodes: Vec<NodeKey>,
     /// Each node's index: a hash map when the nodes are spread thin over their bounding box,
     /// else (empty map) `dense`.
     index: HashMap<NodeKey, u32>,
@@ -108,10 +109,12 @@ struct NodeSet {
     origin: NodeKey,
     cols: i32,
     rows: i32,
+    /// The nodes' bounding box, `(lo, hi)` inclusive; `None` when empty.
+    pub(crate) bounds: Option<(NodeKey, NodeKey)>,
 }
 
 impl NodeSet {
-    fn new(nodes: &[NodeKey]) -> Self {
+    pub(crate) fn new(nodes: &[NodeKey]) -> Self {
         let (mut lo, mut hi) = ((i32::MAX, i32::MAX), (i32::MIN, i32::MIN));
         for &(x, y) in nodes {
             lo = (lo.0.min(x), lo.1.min(y));
@@ -131,11 +134,13 @@ impl NodeSet {
                 dense[(x - lo.0) as usize * rows as usize + (y - lo.1) as usize] = i as u32;
             }
         }
-        NodeSet { nodes: nodes.to_vec(), index, dense, origin: lo, cols, rows }
+        let bounds = (!nodes.is_empty()).then_some((lo, hi));
+        NodeSet { nodes: nodes.to_vec(), index, dense, origin: lo, cols, rows, bounds }
     }
 
+    /// `k`'s index in the node order, if it is in the set.
     #[inline(always)]
-    fn get(&self, k: NodeKey) -> Option<u32> {
+    pub(crate) fn get(&self, k: NodeKey) -> Option<u32> {
         if self.dense.is_empty() {
             return self.index.get(&k).copied();
         }
@@ -187,13 +192,6 @@ impl DijkstraResult {
     /// The distance to `k` ([`UNREACHED`] when unreached or not in the node set).
     pub fn dist_to(&self, k: NodeKey) -> f64 {
         self.set.get(k).and_then(|i| self.dist.get(i as usize).copied()).unwrap_or(UNREACHED)
-    }
-
-    /// `k`'s predecessor on its shortest path, if it has one.
-    pub fn prev_of(&self, k: NodeKey) -> Option<NodeKey> {
-        let i = self.set.get(k)?;
-        let p = *self.prev.get(i as usize)?;
-        (p != u32::MAX).then(|| self.set.nodes[p as usize])
     }
 
     /// The tree path to `end` without its first node, as the reference returns it ([] when
@@ -248,6 +246,11 @@ impl SearchSpace {
             TieBreak::PythonSet => python_set_slots(nodes).into_iter().map(|s| s as u32).collect(),
         };
         SearchSpace { set: std::sync::Arc::new(NodeSet::new(nodes)), rank }
+    }
+
+    /// The nodes, in the order the space was built with.
+    pub fn nodes(&self) -> &[NodeKey] {
+        &self.set.nodes
     }
 
     /// A Dijkstra run from `start` that goes only as far as it is asked ([`Self::first_of`]).

@@ -67,10 +67,12 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
         };
         dir = Some((sin, cos));
         let at = |d: f64| (o.x + d * cos, o.y + d * sin);
-        let teammate = on_teammate(bearing);
+        // The beam's teammate test, looked up only for a beam with a return to test.
+        let teammate = hit.then(|| on_teammate(bearing));
+        let on_teammate = |p| teammate.as_ref().is_some_and(|t| t(p));
         if is_near {
             let p = at(r);
-            if !teammate(p) {
+            if !on_teammate(p) {
                 near.push(p);
             }
         }
@@ -78,7 +80,7 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
         // A return lies on the obstacle's surface; 2 cm further in it falls inside the
         // obstacle's cell even when the surface is exactly a cell border.
         let end = at(if hit { r + 0.02 } else { r });
-        let hit = hit && !teammate(end);
+        let hit = hit && !on_teammate(end);
         let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
         if from > 0.0 {
             // Thinned: the free space before `from` is cleared by the sparser beams.

@@ -24,18 +24,17 @@ pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: 
 /// The greedy planner's move for one agent: the first node of the belief shortest path to
 /// `belief_goal`, or `from` (wait) when there is none.
 pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
-    let order = view.combined.ordered();
-    greedy_step_in(view, &order, &SearchSpace::new(&order, TieBreak::NodeOrder), from, to)
+    greedy_step_in(view, &SearchSpace::new(&view.combined.ordered(), TieBreak::NodeOrder), from, to)
 }
 
-/// [`greedy_step`] with the combined graph's node order and its search space already at hand
-/// (one per team decision instead of one per agent).
-pub fn greedy_step_in(view: &TeamView, order: &[NodeKey], space: &SearchSpace, from: NodeKey, to: NodeKey) -> NodeKey {
+/// [`greedy_step`] with the combined graph's search space (its nodes in node order) already
+/// at hand (one per team decision instead of one per agent).
+pub fn greedy_step_in(view: &TeamView, space: &SearchSpace, from: NodeKey, to: NodeKey) -> NodeKey {
     // The search may stop once it settles the target: the target's path is final then, and
     // when the target is unreachable it runs to the end as a full search would.
     let target: rustc_hash::FxHashSet<NodeKey> = [to].into_iter().collect();
     let tree = space.dijkstra_until(from, &target, |k| view.combined.neighbors(k));
-    let goal = belief_goal(order, &tree, from, to);
+    let goal = belief_goal(space.nodes(), &tree, from, to);
     tree.path_to(goal).first().copied().unwrap_or(from)
 }
 
@@ -55,11 +54,10 @@ impl Planner for GreedyPlanner {
         StageRules::SingleStage
     }
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
-        let order = view.combined.ordered();
-        let space = SearchSpace::new(&order, TieBreak::NodeOrder);
+        let space = SearchSpace::new(&view.combined.ordered(), TieBreak::NodeOrder);
         Ok(agents
             .iter()
-            .map(|&a| Decision::goto(greedy_step_in(view, &order, &space, view.positions[a], view.targets[a])))
+            .map(|&a| Decision::goto(greedy_step_in(view, &space, view.positions[a], view.targets[a])))
             .collect())
     }
 }
