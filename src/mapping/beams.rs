@@ -40,9 +40,8 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
     // Consecutive beams' bearings differ by a constant step (the sweep's increment plus its
     // share of the turn): directions are rotated from the last one computed, recomputed
     // exactly every 32 beams and after any skipped beam.
-    let (start, end) = (scan.sensor_pose, scan.sensor_pose_end);
-    let turn = crate::world::wrap_angle(end.yaw - start.yaw);
-    let step = scan.angle_increment + if n > 1 { turn / (n - 1) as f64 } else { 0.0 };
+    let origins = scan.origins();
+    let step = scan.angle_increment + if n > 1 { origins.turn() / (n - 1) as f64 } else { 0.0 };
     let (step_sin, step_cos) = step.sin_cos();
     let mut dir: Option<(f64, f64)> = None;
     for i in 0..n {
@@ -59,7 +58,7 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
             dir = None;
             continue;
         }
-        let o = scan.beam_origin(i);
+        let o = origins.at(i);
         let bearing = o.yaw + scan.angle(i);
         let (sin, cos) = match dir {
             Some((s0, c0)) if i % 32 != 0 => (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin),

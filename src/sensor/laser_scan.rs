@@ -72,8 +72,47 @@ impl LaserScan {
 
     /// The laser pose in `map` when beam `i` was measured (interpolated along the sweep).
     pub fn beam_origin(&self, i: usize) -> Pose2 {
+        self.origins().at(i)
+    }
+
+    /// The beams' origins ([`Self::beam_origin`]), with the sweep's constants worked out once.
+    pub fn origins(&self) -> BeamOrigins {
+        let (a, b) = (self.sensor_pose, self.sensor_pose_end);
         let n = self.ranges.len();
-        let t = if n > 1 { i as f64 / (n - 1) as f64 } else { 0.0 };
-        self.sensor_pose.interpolate(&self.sensor_pose_end, t)
+        BeamOrigins {
+            start: a,
+            delta: (b.x - a.x, b.y - a.y, crate::world::wrap_angle(b.yaw - a.yaw)),
+            last: if n > 1 { (n - 1) as f64 } else { 0.0 },
+        }
+    }
+}
+
+/// Where each beam of a sweep starts: [`Pose2::interpolate`] from the first beam's pose to the
+/// last's at `t = i/(n − 1)`, the same values, with the differences of the two poses computed
+/// once per sweep.
+#[derive(Clone, Copy, Debug)]
+pub struct BeamOrigins {
+    start: Pose2,
+    /// End minus start: x, y and the wrapped turn.
+    delta: (f64, f64, f64),
+    /// `n − 1` (0 for a single beam).
+    last: f64,
+}
+
+impl BeamOrigins {
+    #[inline]
+    pub fn at(&self, i: usize) -> Pose2 {
+        let t = if self.last > 0.0 { i as f64 / self.last } else { 0.0 };
+        let s = self.start;
+        Pose2 {
+            x: s.x + self.delta.0 * t,
+            y: s.y + self.delta.1 * t,
+            yaw: crate::world::wrap_angle(s.yaw + self.delta.2 * t),
+        }
+    }
+
+    /// The turn (rad, wrapped) from the first beam's pose to the last's.
+    pub fn turn(&self) -> f64 {
+        self.delta.2
     }
 }

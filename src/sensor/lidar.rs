@@ -1,12 +1,10 @@
 //! Casting one LiDAR sweep against the physics scene.
 
-use super::RayScene;
-use super::{LaserScan, LidarNoise, NoHit};
+use super::{LaserScan, LidarNoise, NoHit, RayScene, SweepRays};
 use crate::robot::LidarSpec;
 use crate::world::Pose2;
 use rand::{Rng, RngExt};
 use rand_distr::StandardNormal;
-use rapier2d::prelude::{Ray, Vector};
 
 /// The geometry and timing of a LiDAR (from the URDF's ray sensor, possibly overridden).
 /// Beams are spread over `[angle_min, angle_max]` inclusive, as Gazebo's ray sensor does:
@@ -118,62 +116,82 @@ pub fn scan<S: RayScene + ?Sized>(
     let draw_range = noise.gaussian_sigma > 0.0 || noise.proportional > 0.0;
     let step = inc + if noise.motion_distortion { dyaw / n as f64 } else { 0.0 };
     let (step_sin, step_cos) = step.sin_cos();
-    let mut dir = (0.0, 1.0);
     let inv_resolution = if noise.resolution > 0.0 { 1.0 / noise.resolution } else { 0.0 };
-    // Pass 1: every beam's draws (the order per beam is fixed) and ray. Pass 2: the whole
-    // sweep is cast at once. Pass 3: the noise models applied to the true ranges.
-    let mut draws = Vec::with_capacity(n);
-    let mut rays = Vec::with_capacity(n);
-    let mut bearings = Vec::with_capacity(n);
-    for i in 0..n {
-        let (ox, oy, oyaw) = if noise.motion_distortion {
-            let t = (i + 1) as f64 / n as f64;
-            (laser_prev.x + dx * t, laser_prev.y + dy * t, laser_prev.yaw + dyaw * t)
-        } else {
-            (laser_end.x, laser_end.y, laser_end.yaw)
-        };
-        let z_ang: f64 = if draw_jitter { rng.sample(StandardNormal) } else { 0.0 };
-        let u_drop: f64 = if draw_drop { rng.random() } else { 1.0 };
-        let (u_spur, u_spur_r): (f64, f64) = if draw_spur { (rng.random(), rng.random()) } else { (1.0, 0.0) };
-        let z_rng: f64 = if draw_range { rng.sample(StandardNormal) } else { 0.0 };
-        let bearing = oyaw + cfg.angle_min + i as f64 * inc + noise.angular_sigma * z_ang;
-        // Without jitter consecutive bearings differ by a constant step: rotate the previous
-        // direction (recomputed exactly every 32 beams) instead of evaluating sin/cos.
-        let (sin, cos) = if draw_jitter || i % 32 == 0 {
-            bearing.sin_cos()
-        } else {
-            let (s0, c0) = dir;
-            (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
-        };
-        dir = (sin, cos);
-        rays.push(Ray::new(Vector::new(ox as f32, oy as f32), Vector::new(cos as f32, sin as f32)));
-        bearings.push(bearing);
-        draws.push((u_drop, u_spur, u_spur_r, z_rng));
-    }
-    let max = cfg.range_max as f32;
-    let hits = query.cast_sweep(&rays, &bearings, max);
-    let mut ranges = Vec::with_capacity(n);
-    for (&toi, &(u_drop, u_spur, u_spur_r, z_rng)) in hits.iter().zip(&draws) {
-        let truth = (toi < max).then_some(toi as f64);
-        let mut r = if u_drop < noise.dropout { None } else { truth };
-        if u_spur < noise.spurious {
-            let hi = r.unwrap_or(cfg.range_max);
-            r = Some(cfg.range_min + u_spur_r * (hi - cfg.range_min).max(0.0));
-        } else if let Some(d) = r {
-            let sigma = if noise.proportional > 0.0 {
-                combined_sigma(noise.gaussian_sigma, noise.proportional, d)
+    // In passes over parallel arrays, each with few live values: 1. every beam's draws (the
+    // order per beam is fixed); 2. the beams' origins and bearings; 3. their directions;
+    // 4. the whole sweep cast at once; 5. the noise models applied to the true ranges.
+    let draws: Vec<Draws> = (0..n)
+        .map(|_| Draws {
+            z_ang: if draw_jitter { rng.sample(StandardNormal) } else { 0.0 },
+            u_drop: if draw_drop { rng.random() } else { 1.0 },
+            u_spur: if draw_spur { rng.random() } else { 1.0 },
+            u_spur_r: if draw_spur { rng.random() } else { 0.0 },
+            z_rng: if draw_range { rng.sample(StandardNormal) } else { 0.0 },
+        })
+        .collect();
+    let jitter = |i: usize| noise.angular_sigma * draws[i].z_ang;
+    let (ox, oy, bearings): (Vec<f32>, Vec<f32>, Vec<f64>) = if noise.motion_distortion {
+        let t: Vec<f64> = (0..n).map(|i| (i + 1) as f64 / n as f64).collect();
+        (
+            t.iter().map(|t| (laser_prev.x + dx * t) as f32).collect(),
+            t.iter().map(|t| (laser_prev.y + dy * t) as f32).collect(),
+            t.iter()
+                .enumerate()
+                .map(|(i, t)| laser_prev.yaw + dyaw * t + cfg.angle_min + i as f64 * inc + jitter(i))
+                .collect(),
+        )
+    } else {
+        (
+            vec![laser_end.x as f32; n],
+            vec![laser_end.y as f32; n],
+            (0..n).map(|i| laser_end.yaw + cfg.angle_min + i as f64 * inc + jitter(i)).collect(),
+        )
+    };
+    // Without jitter consecutive bearings differ by a constant step: the previous direction
+    // is rotated (and recomputed exactly every 32 beams) instead of evaluating sin/cos.
+    let mut last = (0.0, 1.0);
+    let dir = bearings
+        .iter()
+        .enumerate()
+        .map(|(i, &bearing)| {
+            let (sin, cos) = if draw_jitter || i % 32 == 0 {
+                bearing.sin_cos()
             } else {
-                noise.gaussian_sigma
+                let (s0, c0) = last;
+                (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
             };
-            r = Some(d + noise.bias + sigma * z_rng);
-        }
-        if let Some(d) = r {
-            if noise.resolution > 0.0 {
-                r = Some(round_half_away(d * inv_resolution) * noise.resolution);
+            last = (sin, cos);
+            [cos as f32, sin as f32]
+        })
+        .collect();
+    let rays = SweepRays { ox, oy, dir, bearings };
+    let max = cfg.range_max as f32;
+    let hits = query.cast_sweep(&rays, max);
+    let ranges = hits
+        .iter()
+        .zip(&draws)
+        .map(|(&toi, &Draws { u_drop, u_spur, u_spur_r, z_rng, .. })| {
+            let truth = (toi < max).then_some(toi as f64);
+            let mut r = if u_drop < noise.dropout { None } else { truth };
+            if u_spur < noise.spurious {
+                let hi = r.unwrap_or(cfg.range_max);
+                r = Some(cfg.range_min + u_spur_r * (hi - cfg.range_min).max(0.0));
+            } else if let Some(d) = r {
+                let sigma = if noise.proportional > 0.0 {
+                    combined_sigma(noise.gaussian_sigma, noise.proportional, d)
+                } else {
+                    noise.gaussian_sigma
+                };
+                r = Some(d + noise.bias + sigma * z_rng);
             }
-        }
-        ranges.push(encode(r, cfg, noise.no_hit));
-    }
+            if let Some(d) = r {
+                if noise.resolution > 0.0 {
+                    r = Some(round_half_away(d * inv_resolution) * noise.resolution);
+                }
+            }
+            encode(r, cfg, noise.no_hit)
+        })
+        .collect();
     LaserScan {
         stamp,
         frame_id: cfg.frame_id.clone(),
@@ -188,6 +206,16 @@ pub fn scan<S: RayScene + ?Sized>(
         sensor_pose: laser_start,
         sensor_pose_end: laser_end,
     }
+}
+
+/// One beam's random draws (the value a noise model does not draw for when it is off).
+#[derive(Clone, Copy)]
+struct Draws {
+    z_ang: f64,
+    u_drop: f64,
+    u_spur: f64,
+    u_spur_r: f64,
+    z_rng: f64,
 }
 
 /// σ of range noise with a range-proportional part. Kept out of line so that the beam loop

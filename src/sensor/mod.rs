@@ -7,9 +7,9 @@ mod rng;
 mod scene;
 mod unit;
 
-pub use laser_scan::{BeamReturn, LaserScan};
+pub use laser_scan::{BeamOrigins, BeamReturn, LaserScan};
 pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
-pub use scene::{BinnedScene, RayScene};
+pub use scene::{BinnedScene, RayScene, SweepRays};
 pub use unit::{cast_sweep, LidarUnit};

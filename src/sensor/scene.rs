@@ -3,24 +3,50 @@
 
 use crate::physics::{box_of, PhysicsSim, Prim, RobotHandle, StaticIndex};
 use parry2d::query::RayCast;
-use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray};
+use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray, Vector};
 use std::f64::consts::{PI, TAU};
+
+/// One sweep's rays as parallel arrays: origins and unit directions in `f32` (the values the
+/// casts read) and each ray's direction angle (rad, any branch), which the caller knows.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SweepRays {
+    pub ox: Vec<f32>,
+    pub oy: Vec<f32>,
+    /// Unit directions (x, y).
+    pub dir: Vec<[f32; 2]>,
+    pub bearings: Vec<f64>,
+}
+
+impl SweepRays {
+    pub fn len(&self) -> usize {
+        self.ox.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ox.is_empty()
+    }
+
+    /// Ray `i` as parry casts it.
+    #[inline]
+    pub fn ray(&self, i: usize) -> Ray {
+        Ray::new(Vector::new(self.ox[i], self.oy[i]), Vector::new(self.dir[i][0], self.dir[i][1]))
+    }
+}
 
 /// A scene that answers, for every beam of a sweep, "how far along this ray is the first
 /// surface, if closer than `max`". Both implementations run parry's ray cast of each
 /// collider's own shape at its own pose (or, for boxes at rotation exactly zero, the same
 /// arithmetic on the same values), so they return the same value for the same ray.
 pub trait RayScene {
-    /// `rays[i]` with direction angle `bearings[i]` (rad, any branch), which the caller
-    /// knows. Returns per beam the distance of the first hit, or `max` where nothing is hit
-    /// closer than `max`.
-    fn cast_sweep(&self, rays: &[Ray], bearings: &[f64], max: f32) -> Vec<f32>;
+    /// Per ray of `rays`, the distance of the first hit, or `max` where nothing is hit closer
+    /// than `max`.
+    fn cast_sweep(&self, rays: &SweepRays, max: f32) -> Vec<f32>;
 }
 
 /// The rapier query pipeline: its bounding-volume tree is walked for every ray.
 impl RayScene for QueryPipeline<'_> {
-    fn cast_sweep(&self, rays: &[Ray], _bearings: &[f64], max: f32) -> Vec<f32> {
-        rays.iter().map(|ray| self.cast_ray(ray, max, true).map_or(max, |(_, toi)| toi.min(max))).collect()
+    fn cast_sweep(&self, rays: &SweepRays, max: f32) -> Vec<f32> {
+        (0..rays.len()).map(|i| self.cast_ray(&rays.ray(i), max, true).map_or(max, |(_, toi)| toi.min(max))).collect()
     }
 }
 
@@ -67,13 +93,14 @@ struct Beam {
 }
 
 impl Part<'_> {
+    /// Beam `i` of `lanes` against this shape, with `max` as the farthest hit that counts.
     #[inline]
-    fn cast(&self, ray: &Ray, beam: &Beam, max: f32) -> Option<f32> {
+    fn cast(&self, lanes: &Lanes, i: usize, max: f32) -> Option<f32> {
         match self {
-            Part::Prim(Prim::Aligned { center, half }) => aligned_cast(center, half, beam, max),
-            Part::Prim(Prim::Cuboid(c, pose)) => c.cast_ray(pose, ray, max, true),
-            Part::Prim(Prim::Ball(b, pose)) => b.cast_ray(pose, ray, max, true),
-            Part::Other(co) => co.shape().cast_ray(co.position(), ray, max, true),
+            Part::Prim(Prim::Aligned { center, half }) => aligned_cast(center, half, &lanes.beam(i), max),
+            Part::Prim(Prim::Cuboid(c, pose)) => c.cast_ray(pose, &lanes.rays.ray(i), max, true),
+            Part::Prim(Prim::Ball(b, pose)) => b.cast_ray(pose, &lanes.rays.ray(i), max, true),
+            Part::Other(co) => co.shape().cast_ray(co.position(), &lanes.rays.ray(i), max, true),
         }
     }
 }
@@ -278,14 +305,11 @@ fn fast_atan2(y: f64, x: f64) -> f64 {
 }
 
 impl RayScene for BinnedScene<'_> {
-    fn cast_sweep(&self, rays: &[Ray], bearings: &[f64], max: f32) -> Vec<f32> {
+    fn cast_sweep(&self, rays: &SweepRays, max: f32) -> Vec<f32> {
         let n = rays.len();
-        let beams: Vec<Beam> = rays
-            .iter()
-            .map(|r| Beam { o: [r.origin.x, r.origin.y], d: [r.dir.x, r.dir.y], inv: [1.0 / r.dir.x, 1.0 / r.dir.y] })
-            .collect();
+        let lanes = Lanes::of(rays);
         let mut best = vec![max; n];
-        if let Some((b0, step)) = linear_bearings(bearings) {
+        if let Some((b0, step)) = linear_bearings(&rays.bearings) {
             // Bearings b0 + i·step (no angular jitter): a collider's beams are index ranges,
             // one per turn of the circle its bearing interval can be shifted by into the
             // sweep, widened by two beams against rounding.
@@ -293,10 +317,10 @@ impl RayScene for BinnedScene<'_> {
             // Boxes at rotation zero are cast over whole index ranges at once (a loop the
             // compiler vectorises) when no beam direction has a zero component (parry's
             // slab test then takes no special case).
-            let lanes = (!beams.iter().any(|b| b.d[0] == 0.0 || b.d[1] == 0.0)).then(|| Lanes::of(&beams));
+            let whole_ranges = !rays.dir.iter().any(|d| d[0] == 0.0 || d[1] == 0.0);
             for (part, dmin, span) in &self.colliders {
-                let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match (part, &lanes) {
-                    (Part::Prim(Prim::Aligned { center, half }), Some(lanes)) => {
+                let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match part {
+                    Part::Prim(Prim::Aligned { center, half }) if whole_ranges => {
                         // Occluded along the whole range (every beam's best hit is no farther
                         // than the box can be): the cast would change nothing.
                         if farthest(&best[range.clone()]) > *dmin {
@@ -305,7 +329,7 @@ impl RayScene for BinnedScene<'_> {
                     }
                     _ => range.for_each(|i| {
                         if *dmin < best[i] {
-                            if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
+                            if let Some(toi) = part.cast(&lanes, i, best[i]) {
                                 best[i] = best[i].min(toi);
                             }
                         }
@@ -332,7 +356,7 @@ impl RayScene for BinnedScene<'_> {
         }
         let mut cast = |part: &Part, dmin: f32, i: usize| {
             if dmin < best[i] {
-                if let Some(toi) = part.cast(&rays[i], &beams[i], best[i]) {
+                if let Some(toi) = part.cast(&lanes, i, best[i]) {
                     best[i] = best[i].min(toi);
                 }
             }
@@ -341,7 +365,7 @@ impl RayScene for BinnedScene<'_> {
         // `order[start[b]..start[b + 1]]`), each collider cast along the bins its interval
         // covers.
         let bins = self.bins;
-        let bin_of: Vec<u32> = bearings.iter().map(|&a| crate::world::bearing_bin(a, bins) as u32).collect();
+        let bin_of: Vec<u32> = rays.bearings.iter().map(|&a| crate::world::bearing_bin(a, bins) as u32).collect();
         let mut start = vec![0u32; bins + 1];
         for &b in &bin_of {
             start[b as usize + 1] += 1;
@@ -375,23 +399,29 @@ impl RayScene for BinnedScene<'_> {
     }
 }
 
-/// A sweep's beams as parallel arrays (origin, reciprocal direction), for casts over ranges
-/// of consecutive beams.
-struct Lanes {
-    ox: Vec<f32>,
-    oy: Vec<f32>,
+/// A sweep's beams as the casts read them: the rays' parallel arrays and their directions'
+/// reciprocals (`1.0 / d`, as parry computes them per cast), for casts over ranges of
+/// consecutive beams.
+struct Lanes<'r> {
+    rays: &'r SweepRays,
     ix: Vec<f32>,
     iy: Vec<f32>,
 }
 
-impl Lanes {
-    fn of(beams: &[Beam]) -> Self {
+impl<'r> Lanes<'r> {
+    fn of(rays: &'r SweepRays) -> Self {
         Lanes {
-            ox: beams.iter().map(|b| b.o[0]).collect(),
-            oy: beams.iter().map(|b| b.o[1]).collect(),
-            ix: beams.iter().map(|b| b.inv[0]).collect(),
-            iy: beams.iter().map(|b| b.inv[1]).collect(),
+            rays,
+            ix: rays.dir.iter().map(|d| 1.0 / d[0]).collect(),
+            iy: rays.dir.iter().map(|d| 1.0 / d[1]).collect(),
         }
+    }
+
+    /// Beam `i` as the scalar slab test reads it.
+    #[inline]
+    fn beam(&self, i: usize) -> Beam {
+        let r = self.rays;
+        Beam { o: [r.ox[i], r.oy[i]], d: r.dir[i], inv: [self.ix[i], self.iy[i]] }
     }
 
     /// [`aligned_cast`] of one box along beams `range`, each with its best hit so far as the
@@ -409,7 +439,8 @@ impl Lanes {
         best: &mut [f32],
     ) {
         let (a, b) = (*range.start(), *range.end() + 1);
-        let (ox, oy, ix, iy, best) = (&self.ox[a..b], &self.oy[a..b], &self.ix[a..b], &self.iy[a..b], &mut best[a..b]);
+        let (ox, oy) = (&self.rays.ox[a..b], &self.rays.oy[a..b]);
+        let (ix, iy, best) = (&self.ix[a..b], &self.iy[a..b], &mut best[a..b]);
         for i in 0..best.len() {
             let (nx, fx) = slab(ox[i], ix[i], center[0], half[0]);
             let (ny, fy) = slab(oy[i], iy[i], center[1], half[1]);
