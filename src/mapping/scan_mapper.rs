@@ -116,8 +116,15 @@ impl ScanMapper {
     pub fn integrate(&mut self, maps: &mut BeliefMaps, beams: &[Beam]) {
         let (w, h) = (maps.width(), maps.height());
         for b in beams {
-            let (x0, y0) = maps.cell_of(b.origin.0, b.origin.1);
             let (x1, y1) = maps.cell_of(b.end.0, b.end.1);
+            if b.origin == b.end {
+                // A return whose free space other beams clear (beam thinning): its one cell.
+                if x1 >= 0 && y1 >= 0 && (x1 as usize) < w && (y1 as usize) < h {
+                    self.integrate_walk(maps, std::iter::once((y1 as usize * w + x1 as usize, true)), b.hit);
+                }
+                continue;
+            }
+            let (x0, y0) = maps.cell_of(b.origin.0, b.origin.1);
             match GridWalk::new(x0, y0, x1, y1, w, h) {
                 Some(walk) => self.integrate_walk(maps, walk, b.hit),
                 None => self.integrate_walk(
@@ -162,6 +169,32 @@ mod tests {
 
     fn maps() -> BeliefMaps {
         BeliefMaps::new(Grid::filled(50, 10, codes::FREE), 0.2, 0.2, 0.4)
+    }
+
+    #[test]
+    fn a_beam_that_is_only_its_end_gives_evidence_to_that_cell_alone() {
+        let mut m = maps();
+        let mut mapper = ScanMapper::new(&m, EvidenceParams::default(), 0.0);
+        let at = (6.02, 1.0);
+        let one = Beam { origin: at, end: at, hit: true };
+        mapper.integrate(&mut m, &[one]);
+        let (c, r) = m.cell_of(at.0, at.1);
+        assert_eq!(m.current.get(c as usize, r as usize), codes::UNKNOWN, "one return is not yet an obstacle");
+        mapper.integrate(&mut m, &[one]);
+        assert_eq!(m.current.get(c as usize, r as usize), codes::OCCUPIED);
+        let others = (0..m.width() * m.height()).filter(|&i| m.current.data[i] != codes::UNKNOWN).count();
+        assert_eq!(others, 1, "only the end cell was written");
+        // The same evidence as a walk whose two ends share that cell.
+        let mut walked = maps();
+        let mut mapper2 = ScanMapper::new(&walked, EvidenceParams::default(), 0.0);
+        let same_cell = Beam { origin: (6.05, 1.03), end: at, hit: true };
+        mapper2.integrate(&mut walked, &[same_cell, same_cell]);
+        assert_eq!(walked.current.data, m.current.data);
+        assert_eq!(mapper2.logodds, mapper.logodds);
+        // Off the map: nothing.
+        let off = Beam { origin: (-3.0, 1.0), end: (-3.0, 1.0), hit: true };
+        mapper.integrate(&mut m, &[off, off]);
+        assert_eq!(m.current.data, walked.current.data);
     }
 
     #[test]

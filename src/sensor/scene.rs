@@ -246,7 +246,11 @@ impl<'a> BinnedScene<'a> {
                 let lo = fast_atan2(a.1 - py, a.0 - px);
                 let d = fast_atan2(b.1 - py, b.0 - px) - lo;
                 let width = if d < 0.0 { d + TAU } else { d };
-                let widen = if pad > 0.0 { (pad / dist).min(1.0).asin() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
+                // A shift of the origin by up to `pad` at distance `dist` turns a bearing by at
+                // most asin(pad/dist) ≤ tan(asin(pad/dist)) = x/√(1 − x²) (x = pad/dist < 1
+                // here), which needs no libm call.
+                let x = pad / dist;
+                let widen = if pad > 0.0 { x / (1.0 - x * x).sqrt() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
                 (width + 2.0 * widen < PI).then_some((lo - widen, lo + width + widen))
             };
             found.push((part, dmin.max(0.0), span));
