@@ -4,7 +4,7 @@
 //! quadratic in the team size).
 
 use crate::robot::Footprint;
-use crate::world::{PointGrid, Pose2};
+use crate::world::{fast_atan2, PointGrid, Pose2, ATAN2_ERR};
 use parry2d::query::{cast_shapes, ShapeCastOptions};
 use parry2d::shape::{Ball, Cuboid, Shape};
 use rapier2d::prelude::{Pose, Vector};
@@ -223,15 +223,19 @@ impl Traffic {
             .map(|&j| {
                 let q = &self.poses[j];
                 let r = self.radii[j] + TEAMMATE_MARGIN;
-                let d = (q.x - centre.0).hypot(q.y - centre.1);
+                let (ex, ey) = (q.x - centre.0, q.y - centre.1);
+                let d = (ex * ex + ey * ey).sqrt();
                 // Seen from within `pad`, a point within `r` of the teammate lies within
                 // asin(r / (d − pad)) of the bearing from that origin to it, which lies within
-                // asin(pad / d) of the bearing from `centre`.
+                // asin(pad / d) of the bearing from `centre`. Both ratios are below 1 here, and
+                // asin(x) ≤ x/√(1 − x²); the bearing comes from `fast_atan2`, whose error is
+                // added: bins that hold the true ones, without libm calls.
                 if d <= r + pad + 1e-3 {
                     return (0, BINS);
                 }
-                let half = (r / (d - pad)).min(1.0).asin() + (pad / d).min(1.0).asin() + 1e-6 + bin_width;
-                let mid = (q.y - centre.1).atan2(q.x - centre.0);
+                let asin_bound = |x: f64| x / (1.0 - x * x).sqrt();
+                let half = asin_bound(r / (d - pad)) + asin_bound(pad / d) + 1e-6 + ATAN2_ERR + bin_width;
+                let mid = fast_atan2(ey, ex);
                 let first = crate::world::bearing_bin(mid - half, BINS);
                 let count = ((2.0 * half) / bin_width).ceil() as usize + 1;
                 (first, count.min(BINS))

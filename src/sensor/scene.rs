@@ -2,6 +2,7 @@
 //! pre-sorted by bearing around the sensor for one sweep.
 
 use crate::physics::{box_of, PhysicsSim, Prim, RobotHandle, StaticIndex};
+use crate::world::{fast_atan2, ATAN2_ERR};
 use parry2d::query::RayCast;
 use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray, Vector};
 use std::f64::consts::{PI, TAU};
@@ -271,43 +272,6 @@ impl<'a> BinnedScene<'a> {
     }
 }
 
-/// The largest error (rad) of [`fast_atan2`] against `f64::atan2` (tested on a dense set).
-const ATAN2_ERR: f64 = 1e-7;
-
-/// `y.atan2(x)` within [`ATAN2_ERR`] (the same branch: (−π, π], −π for `y = −0.0, x < 0`),
-/// without the libm call: an odd polynomial on |z| ≤ tan(π/8) after folding by octant.
-/// Bearing intervals only need to contain the true ones; the error is added to their
-/// widening.
-fn fast_atan2(y: f64, x: f64) -> f64 {
-    use std::f64::consts::FRAC_PI_2;
-    use std::f64::consts::FRAC_PI_4;
-    const TAN_PI_8: f64 = 0.414_213_562_373_095_03;
-    let (ax, ay) = (x.abs(), y.abs());
-    let (num, den) = if ay <= ax { (ay, ax) } else { (ax, ay) };
-    if den == 0.0 {
-        return y.atan2(x);
-    }
-    let z = num / den;
-    let poly = |z: f64| {
-        let z2 = z * z;
-        z * (0.999_999_927_833_033_5
-            + z2 * (-0.333_324_075_736_204_04
-                + z2 * (0.199_668_467_672_499_43 + z2 * (-0.137_972_966_022_693_96 + z2 * 0.078_559_536_528_760_85))))
-    };
-    let mut a = if z > TAN_PI_8 { FRAC_PI_4 + poly((z - 1.0) / (z + 1.0)) } else { poly(z) };
-    if ay > ax {
-        a = FRAC_PI_2 - a;
-    }
-    if x < 0.0 {
-        a = PI - a;
-    }
-    if y.is_sign_negative() {
-        -a
-    } else {
-        a
-    }
-}
-
 impl RayScene for BinnedScene<'_> {
     fn cast_sweep(&self, rays: &SweepRays, max: f32) -> Vec<f32> {
         let n = rays.len();
@@ -474,27 +438,4 @@ fn linear_bearings(bearings: &[f64]) -> Option<(f64, f64)> {
     let step = (bearings[n - 1] - b0) / (n - 1) as f64;
     let linear = step > 1e-6 && bearings.iter().enumerate().all(|(i, &a)| (a - (b0 + i as f64 * step)).abs() < 1e-9);
     linear.then_some((b0, step))
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn fast_atan2_is_within_its_stated_error_on_the_same_branch() {
-        let mut worst: f64 = 0.0;
-        let n = 200_000;
-        for k in 0..n {
-            let t = k as f64 / n as f64 * TAU - PI;
-            for r in [1e-3, 0.7, 25.0] {
-                let (x, y) = (r * t.cos(), r * t.sin());
-                worst = worst.max((fast_atan2(y, x) - y.atan2(x)).abs());
-            }
-        }
-        for (y, x) in [(0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, 1.0), (-2.0, -2.0)] {
-            worst = worst.max((fast_atan2(y, x) - f64::atan2(y, x)).abs());
-        }
-        assert!(worst < ATAN2_ERR, "worst error {worst:e}");
-        assert!(worst > 0.0, "the polynomial is an approximation: the bound is exercised");
-    }
 }

@@ -85,6 +85,41 @@ pub fn wrap_angle(a: f64) -> f64 {
     r
 }
 
+/// The largest error (rad) of [`fast_atan2`] against `f64::atan2` (tested on a dense set).
+pub const ATAN2_ERR: f64 = 1e-7;
+
+/// `y.atan2(x)` within [`ATAN2_ERR`] (the same branch: (−π, π], −π for `y = −0.0, x < 0`),
+/// without the libm call: an odd polynomial on |z| ≤ tan(π/8) after folding by octant.
+/// For bounds that only need to contain the true bearing: add the error to their slack.
+pub fn fast_atan2(y: f64, x: f64) -> f64 {
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+    const TAN_PI_8: f64 = 0.414_213_562_373_095_03;
+    let (ax, ay) = (x.abs(), y.abs());
+    let (num, den) = if ay <= ax { (ay, ax) } else { (ax, ay) };
+    if den == 0.0 {
+        return y.atan2(x);
+    }
+    let z = num / den;
+    let poly = |z: f64| {
+        let z2 = z * z;
+        z * (0.999_999_927_833_033_5
+            + z2 * (-0.333_324_075_736_204_04
+                + z2 * (0.199_668_467_672_499_43 + z2 * (-0.137_972_966_022_693_96 + z2 * 0.078_559_536_528_760_85))))
+    };
+    let mut a = if z > TAN_PI_8 { FRAC_PI_4 + poly((z - 1.0) / (z + 1.0)) } else { poly(z) };
+    if ay > ax {
+        a = FRAC_PI_2 - a;
+    }
+    if x < 0.0 {
+        a = PI - a;
+    }
+    if y.is_sign_negative() {
+        -a
+    } else {
+        a
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -109,5 +144,23 @@ mod tests {
         for a in cases {
             assert_eq!(wrap_angle(a).to_bits(), plain(a).to_bits(), "{a:e}");
         }
+    }
+
+    #[test]
+    fn fast_atan2_is_within_its_stated_error_on_the_same_branch() {
+        let mut worst: f64 = 0.0;
+        let n = 200_000;
+        for k in 0..n {
+            let t = k as f64 / n as f64 * std::f64::consts::TAU - std::f64::consts::PI;
+            for r in [1e-3, 0.7, 25.0] {
+                let (x, y) = (r * t.cos(), r * t.sin());
+                worst = worst.max((fast_atan2(y, x) - y.atan2(x)).abs());
+            }
+        }
+        for (y, x) in [(0.0, 1.0), (0.0, -1.0), (-0.0, -1.0), (1.0, 0.0), (-1.0, 0.0), (1.0, 1.0), (-2.0, -2.0)] {
+            worst = worst.max((fast_atan2(y, x) - f64::atan2(y, x)).abs());
+        }
+        assert!(worst < ATAN2_ERR, "worst error {worst:e}");
+        assert!(worst > 0.0, "the polynomial is an approximation: the bound is exercised");
     }
 }
