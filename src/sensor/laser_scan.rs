@@ -1,6 +1,6 @@
 //! The LaserScan-like output of one LiDAR sweep (sensor_msgs/LaserScan fields, SI units).
 
-use crate::world::Pose2;
+use crate::world::{Pose2, PoseSpan};
 
 /// One sweep, laid out like `sensor_msgs/LaserScan`. Beam `i` points at
 /// `angle_min + i·angle_increment` in the laser frame and was measured at
@@ -77,24 +77,19 @@ impl LaserScan {
 
     /// The beams' origins ([`Self::beam_origin`]), with the sweep's constants worked out once.
     pub fn origins(&self) -> BeamOrigins {
-        let (a, b) = (self.sensor_pose, self.sensor_pose_end);
         let n = self.ranges.len();
         BeamOrigins {
-            start: a,
-            delta: (b.x - a.x, b.y - a.y, crate::world::wrap_angle(b.yaw - a.yaw)),
+            span: PoseSpan::between(&self.sensor_pose, &self.sensor_pose_end),
             last: if n > 1 { (n - 1) as f64 } else { 0.0 },
         }
     }
 }
 
-/// Where each beam of a sweep starts: [`Pose2::interpolate`] from the first beam's pose to the
-/// last's at `t = i/(n − 1)`, the same values, with the differences of the two poses computed
-/// once per sweep.
+/// Where each beam of a sweep starts: the first beam's pose interpolated towards the last's
+/// ([`Pose2::interpolate`]) at `t = i/(n − 1)`.
 #[derive(Clone, Copy, Debug)]
 pub struct BeamOrigins {
-    start: Pose2,
-    /// End minus start: x, y and the wrapped turn.
-    delta: (f64, f64, f64),
+    span: PoseSpan,
     /// `n − 1` (0 for a single beam).
     last: f64,
 }
@@ -102,17 +97,11 @@ pub struct BeamOrigins {
 impl BeamOrigins {
     #[inline]
     pub fn at(&self, i: usize) -> Pose2 {
-        let t = if self.last > 0.0 { i as f64 / self.last } else { 0.0 };
-        let s = self.start;
-        Pose2 {
-            x: s.x + self.delta.0 * t,
-            y: s.y + self.delta.1 * t,
-            yaw: crate::world::wrap_angle(s.yaw + self.delta.2 * t),
-        }
+        self.span.at(if self.last > 0.0 { i as f64 / self.last } else { 0.0 })
     }
 
     /// The turn (rad, wrapped) from the first beam's pose to the last's.
     pub fn turn(&self) -> f64 {
-        self.delta.2
+        self.span.turn()
     }
 }

@@ -8,7 +8,8 @@ use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray, Vector};
 use std::f64::consts::{PI, TAU};
 
 /// One sweep's rays as parallel arrays: origins and unit directions in `f32` (the values the
-/// casts read) and each ray's direction angle (rad, any branch), which the caller knows.
+/// casts read) and each ray's direction angle (rad, any branch), which the caller knows; one
+/// entry per ray in each.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct SweepRays {
     pub ox: Vec<f32>,

@@ -33,11 +33,7 @@ impl Pose2 {
     /// Linear interpolation of position and shortest-arc interpolation of heading; `t` in [0, 1].
     /// Used to place each LiDAR beam along the sweep (motion distortion).
     pub fn interpolate(&self, other: &Pose2, t: f64) -> Pose2 {
-        Pose2 {
-            x: self.x + (other.x - self.x) * t,
-            y: self.y + (other.y - self.y) * t,
-            yaw: wrap_angle(self.yaw + wrap_angle(other.yaw - self.yaw) * t),
-        }
+        PoseSpan::between(self, other).at(t)
     }
 
     /// Euclidean distance between the positions.
@@ -83,6 +79,34 @@ pub fn wrap_angle(a: f64) -> f64 {
         r -= 2.0 * PI;
     }
     r
+}
+
+/// The way from one pose to another ([`Pose2::interpolate`]), with the differences of the two
+/// poses computed once, for interpolating many times between the same two (a sweep's beam
+/// origins).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseSpan {
+    start: Pose2,
+    /// End minus start: x, y and the shortest-arc turn.
+    delta: (f64, f64, f64),
+}
+
+impl PoseSpan {
+    pub fn between(start: &Pose2, end: &Pose2) -> Self {
+        PoseSpan { start: *start, delta: (end.x - start.x, end.y - start.y, wrap_angle(end.yaw - start.yaw)) }
+    }
+
+    /// The pose at `t` in [0, 1]: linear in position, at a constant turn rate in heading.
+    #[inline]
+    pub fn at(&self, t: f64) -> Pose2 {
+        let s = self.start;
+        Pose2 { x: s.x + self.delta.0 * t, y: s.y + self.delta.1 * t, yaw: wrap_angle(s.yaw + self.delta.2 * t) }
+    }
+
+    /// The turn (rad, wrapped to (−π, π]) from start to end.
+    pub fn turn(&self) -> f64 {
+        self.delta.2
+    }
 }
 
 /// The largest error (rad) of [`fast_atan2`] against `f64::atan2` (tested on a dense set).
