@@ -23,6 +23,13 @@ impl Default for EvidenceParams {
     }
 }
 
+/// One cell's log-odds evidence and confirmed state (0 unknown, 1 free, 2 occupied).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+struct Evidence {
+    logodds: f32,
+    state: u8,
+}
+
 /// One beam in map coordinates: sensor origin, direction end point, and whether it hit.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Beam {
@@ -45,9 +52,9 @@ pub struct Beam {
 #[derive(Clone, Debug)]
 pub struct ScanMapper {
     pub params: EvidenceParams,
-    logodds: Vec<f32>,
-    /// Confirmed state of each real cell: 0 unknown, 1 free, 2 occupied.
-    state: Vec<u8>,
+    /// Each real cell's evidence and confirmed state, side by side (a beam's walk reads and
+    /// writes both).
+    cells: Vec<Evidence>,
     /// Confirmed obstacle cells within the inflation radius of each cell.
     near_obstacles: Vec<u16>,
     disc: Vec<(i64, i64)>,
@@ -70,28 +77,21 @@ impl ScanMapper {
         if disc.is_empty() {
             disc.push((0, 0));
         }
-        ScanMapper { params, logodds: vec![0.0; n], state: vec![0; n], near_obstacles: vec![0; n], disc }
+        ScanMapper { params, cells: vec![Evidence::default(); n], near_obstacles: vec![0; n], disc }
     }
 
     fn write(&self, maps: &mut BeliefMaps, idx: usize) {
         if self.near_obstacles[idx] > 0 {
             maps.observe_cell(idx, codes::OCCUPIED);
-        } else if self.state[idx] == 1 {
+        } else if self.cells[idx].state == 1 {
             maps.observe_cell(idx, codes::FREE);
-        }
-    }
-
-    #[inline(always)]
-    fn set_state(&mut self, maps: &mut BeliefMaps, idx: usize, new: u8) {
-        if self.state[idx] != new {
-            self.change_state(maps, idx, new);
         }
     }
 
     #[inline(never)]
     fn change_state(&mut self, maps: &mut BeliefMaps, idx: usize, new: u8) {
-        let old = self.state[idx];
-        self.state[idx] = new;
+        let old = self.cells[idx].state;
+        self.cells[idx].state = new;
         let (w, h) = (maps.width() as i64, maps.height() as i64);
         let (c, r) = ((idx as i64) % w, (idx as i64) / w);
         if old == 2 || new == 2 {
@@ -144,16 +144,22 @@ impl ScanMapper {
             // A beam without a return says "nothing within range"; where it meets a
             // confirmed obstacle that is contradicted (a dropout reads the same), so it
             // clears nothing from there on.
-            if !hit && self.state[idx] == 2 {
+            let cell = &mut self.cells[idx];
+            if !hit && cell.state == 2 {
                 break;
             }
             let delta = if end && hit { p.hit } else { p.miss };
-            let l = (self.logodds[idx] + delta).clamp(-p.clamp, p.clamp);
-            self.logodds[idx] = l;
-            if l > p.occupied_above {
-                self.set_state(maps, idx, 2);
+            let l = (cell.logodds + delta).clamp(-p.clamp, p.clamp);
+            cell.logodds = l;
+            let new = if l > p.occupied_above {
+                2
             } else if l < p.free_below {
-                self.set_state(maps, idx, 1);
+                1
+            } else {
+                cell.state
+            };
+            if new != cell.state {
+                self.change_state(maps, idx, new);
             }
             if end {
                 break;
@@ -190,7 +196,7 @@ mod tests {
         let same_cell = Beam { origin: (6.05, 1.03), end: at, hit: true };
         mapper2.integrate(&mut walked, &[same_cell, same_cell]);
         assert_eq!(walked.current.data, m.current.data);
-        assert_eq!(mapper2.logodds, mapper.logodds);
+        assert_eq!(mapper2.cells, mapper.cells);
         // Off the map: nothing.
         let off = Beam { origin: (-3.0, 1.0), end: (-3.0, 1.0), hit: true };
         mapper.integrate(&mut m, &[off, off]);
