@@ -186,77 +186,15 @@ impl<'a> BinnedScene<'a> {
         bins: usize,
     ) -> Self {
         // In any order: the scene sorts them by distance, and a beam keeps the least.
-        let mut near: Vec<(Part<'a>, [f64; 4])> = Vec::new();
-        index.for_each_near(center, range + pad, |&(h, b, prim)| match prim {
-            Some(p) => near.push((Part::Prim(p), b)),
-            None => near.extend(colliders.get(h).map(|co| (Part::Other(co), b))),
-        });
-        let moving = others.map(|co| (Part::of(co), box_of(&co.compute_aabb())));
-        Self::from_colliders(near.into_iter().chain(moving), center, pad, range, bins)
-    }
-
-    fn from_colliders(
-        colliders: impl Iterator<Item = (Part<'a>, [f64; 4])>,
-        center: (f64, f64),
-        pad: f64,
-        range: f64,
-        bins: usize,
-    ) -> Self {
-        let bins = bins.max(1);
         let mut found: Vec<Found<'a>> = Vec::new();
-        for (part, [x0, y0, x1, y1]) in colliders {
-            let dx = (x0 - center.0).max(0.0).max(center.0 - x1);
-            let dy = (y0 - center.1).max(0.0).max(center.1 - y1);
-            let dist = (dx * dx + dy * dy).sqrt();
-            let dmin = dist - pad - 1e-3;
-            if dmin > range {
-                continue;
-            }
-            // Seen from within `pad` of the centre (or from inside the box) it may cover any
-            // bearing; otherwise the bearings between its two silhouette corners, widened by
-            // what a `pad` shift of the origin changes.
-            let span = if dist <= pad + 1e-3 {
-                None
-            } else {
-                let (px, py) = center;
-                let col = if px < x0 {
-                    0
-                } else if px > x1 {
-                    2
-                } else {
-                    1
-                };
-                let row = if py < y0 {
-                    0
-                } else if py > y1 {
-                    2
-                } else {
-                    1
-                };
-                let (a, b) = match (col, row) {
-                    (0, 0) => ((x1, y0), (x0, y1)),
-                    (1, 0) => ((x1, y0), (x0, y0)),
-                    (2, 0) => ((x1, y1), (x0, y0)),
-                    (0, 1) => ((x0, y0), (x0, y1)),
-                    (2, 1) => ((x1, y1), (x1, y0)),
-                    (0, 2) => ((x0, y0), (x1, y1)),
-                    (1, 2) => ((x0, y1), (x1, y1)),
-                    _ => ((x0, y1), (x1, y0)),
-                };
-                // `a` then `b` counter-clockwise, less than π apart. The bearings come from
-                // `fast_atan2` (within ATAN2_ERR); the interval is widened by that too.
-                let lo = fast_atan2(a.1 - py, a.0 - px);
-                let d = fast_atan2(b.1 - py, b.0 - px) - lo;
-                let width = if d < 0.0 { d + TAU } else { d };
-                // A shift of the origin by up to `pad` at distance `dist` turns a bearing by at
-                // most asin(pad/dist) ≤ tan(asin(pad/dist)) = x/√(1 − x²) (x = pad/dist < 1
-                // here), which needs no libm call.
-                let x = pad / dist;
-                let widen = if pad > 0.0 { x / (1.0 - x * x).sqrt() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
-                (width + 2.0 * widen < PI).then_some((lo - widen, lo + width + widen))
+        index.for_each_near(center, range + pad, |&(h, b, prim)| {
+            let part = match prim {
+                Some(p) => Some(Part::Prim(p)),
+                None => colliders.get(h).map(Part::Other),
             };
-            found.push((part, dmin.max(0.0), span));
-        }
+            found.extend(part.and_then(|part| Self::found(part, b, center, pad, range)));
+        });
+        found.extend(others.filter_map(|co| Self::found(Part::of(co), box_of(&co.compute_aabb()), center, pad, range)));
         // Nearest first (the order of equal distances does not matter: a beam keeps the
         // least distance of any collider it hits). Sorted as (distance, index) pairs rather
         // than moving the shapes.
@@ -269,7 +207,69 @@ impl<'a> BinnedScene<'a> {
                 (part, d as f32, span)
             })
             .collect();
-        BinnedScene { colliders, bins }
+        BinnedScene { colliders, bins: bins.max(1) }
+    }
+
+    /// A collider with box `[x0, y0, x1, y1]`, if it may lie within `range` of a beam origin
+    /// (within `pad` of `center`): its shape, a lower bound on its distance, and its bearings.
+    fn found(
+        part: Part<'a>,
+        [x0, y0, x1, y1]: [f64; 4],
+        center: (f64, f64),
+        pad: f64,
+        range: f64,
+    ) -> Option<Found<'a>> {
+        let dx = (x0 - center.0).max(0.0).max(center.0 - x1);
+        let dy = (y0 - center.1).max(0.0).max(center.1 - y1);
+        let dist = (dx * dx + dy * dy).sqrt();
+        let dmin = dist - pad - 1e-3;
+        if dmin > range {
+            return None;
+        }
+        // Seen from within `pad` of the centre (or from inside the box) it may cover any
+        // bearing; otherwise the bearings between its two silhouette corners, widened by
+        // what a `pad` shift of the origin changes.
+        let span = if dist <= pad + 1e-3 {
+            None
+        } else {
+            let (px, py) = center;
+            let col = if px < x0 {
+                0
+            } else if px > x1 {
+                2
+            } else {
+                1
+            };
+            let row = if py < y0 {
+                0
+            } else if py > y1 {
+                2
+            } else {
+                1
+            };
+            let (a, b) = match (col, row) {
+                (0, 0) => ((x1, y0), (x0, y1)),
+                (1, 0) => ((x1, y0), (x0, y0)),
+                (2, 0) => ((x1, y1), (x0, y0)),
+                (0, 1) => ((x0, y0), (x0, y1)),
+                (2, 1) => ((x1, y1), (x1, y0)),
+                (0, 2) => ((x0, y0), (x1, y1)),
+                (1, 2) => ((x0, y1), (x1, y1)),
+                _ => ((x0, y1), (x1, y0)),
+            };
+            // `a` then `b` counter-clockwise, less than π apart. The bearings come from
+            // `fast_atan2` (within ATAN2_ERR); the interval is widened by that too.
+            let lo = fast_atan2(a.1 - py, a.0 - px);
+            let d = fast_atan2(b.1 - py, b.0 - px) - lo;
+            let width = if d < 0.0 { d + TAU } else { d };
+            // A shift of the origin by up to `pad` at distance `dist` turns a bearing by at
+            // most asin(pad/dist) ≤ tan(asin(pad/dist)) = x/√(1 − x²) (x = pad/dist < 1
+            // here), which needs no libm call.
+            let x = pad / dist;
+            let widen = if pad > 0.0 { x / (1.0 - x * x).sqrt() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
+            (width + 2.0 * widen < PI).then_some((lo - widen, lo + width + widen))
+        };
+        Some((part, dmin.max(0.0), span))
     }
 }
 
