@@ -4,7 +4,7 @@
 //! quadratic in the team size).
 
 use crate::robot::Footprint;
-use crate::world::{fast_atan2, PointGrid, Pose2, ATAN2_ERR};
+use crate::world::{asin_upper, fast_atan2, PointGrid, Pose2, ATAN2_ERR};
 use parry2d::query::{cast_shapes, ShapeCastOptions};
 use parry2d::shape::{Ball, Cuboid, Shape};
 use rapier2d::prelude::{Pose, Vector};
@@ -227,14 +227,13 @@ impl Traffic {
                 let d = (ex * ex + ey * ey).sqrt();
                 // Seen from within `pad`, a point within `r` of the teammate lies within
                 // asin(r / (d − pad)) of the bearing from that origin to it, which lies within
-                // asin(pad / d) of the bearing from `centre`. Both ratios are below 1 here, and
-                // asin(x) ≤ x/√(1 − x²); the bearing comes from `fast_atan2`, whose error is
-                // added: bins that hold the true ones, without libm calls.
+                // asin(pad / d) of the bearing from `centre`. Both ratios are below 1 here; the
+                // asin bounds and the bearing (`fast_atan2`, whose error is added) need no libm
+                // call, and give bins that hold the true ones.
                 if d <= r + pad + 1e-3 {
                     return (0, BINS);
                 }
-                let asin_bound = |x: f64| x / (1.0 - x * x).sqrt();
-                let half = asin_bound(r / (d - pad)) + asin_bound(pad / d) + 1e-6 + ATAN2_ERR + bin_width;
+                let half = asin_upper(r / (d - pad)) + asin_upper(pad / d) + 1e-6 + ATAN2_ERR + bin_width;
                 let mid = fast_atan2(ey, ex);
                 let first = crate::world::bearing_bin(mid - half, BINS);
                 let count = ((2.0 * half) / bin_width).ceil() as usize + 1;

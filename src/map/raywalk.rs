@@ -99,9 +99,7 @@ impl GridWalk {
             step_y: if y1 > y0 { w as isize } else { -(w as isize) },
         })
     }
-}
 
-impl GridWalk {
     /// Whether `blocked` holds for none of the cells before the end (the end itself is not
     /// tested), stopping at the first that it holds for: a counted loop without the end test.
     #[inline(always)]

@@ -2,7 +2,7 @@
 //! pre-sorted by bearing around the sensor for one sweep.
 
 use crate::physics::{box_of, PhysicsSim, Prim, RobotHandle, StaticIndex};
-use crate::world::{fast_atan2, ATAN2_ERR};
+use crate::world::{asin_upper, fast_atan2, ATAN2_ERR};
 use parry2d::query::RayCast;
 use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray, Vector};
 use std::f64::consts::{PI, TAU};
@@ -263,10 +263,8 @@ impl<'a> BinnedScene<'a> {
             let d = fast_atan2(b.1 - py, b.0 - px) - lo;
             let width = if d < 0.0 { d + TAU } else { d };
             // A shift of the origin by up to `pad` at distance `dist` turns a bearing by at
-            // most asin(pad/dist) ≤ tan(asin(pad/dist)) = x/√(1 − x²) (x = pad/dist < 1
-            // here), which needs no libm call.
-            let x = pad / dist;
-            let widen = if pad > 0.0 { x / (1.0 - x * x).sqrt() } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
+            // most asin(pad/dist) (pad/dist < 1 here).
+            let widen = if pad > 0.0 { asin_upper(pad / dist) } else { 0.0 } + ANGLE_EPS + ATAN2_ERR;
             (width + 2.0 * widen < PI).then_some((lo - widen, lo + width + widen))
         };
         Some((part, dmin.max(0.0), span))

@@ -19,7 +19,7 @@ pub use generate::{aisle_centres, cross_aisle_centres, warehouse_layout, warehou
 pub use merge::merge_occupied;
 pub use perturb::{perturb, Perturbation, PerturbationReport};
 pub use point_grid::PointGrid;
-pub use pose::{bearing_bin, fast_atan2, wrap_angle, Pose2, PoseSpan, ATAN2_ERR};
+pub use pose::{asin_upper, bearing_bin, fast_atan2, wrap_angle, Pose2, PoseSpan, ATAN2_ERR};
 pub use raster::{rasterize, DEFAULT_RESOLUTION};
 pub use rect::Rect;
 pub use world::{Bounds, StartArea, World};

@@ -109,6 +109,13 @@ impl PoseSpan {
     }
 }
 
+/// An upper bound on `x.asin()` for `0 ≤ x < 1` without the libm call: tan(asin x) =
+/// x/√(1 − x²) ≥ asin x. For bearing bounds that only need to contain the true angle.
+#[inline]
+pub fn asin_upper(x: f64) -> f64 {
+    x / (1.0 - x * x).sqrt()
+}
+
 /// The largest error (rad) of [`fast_atan2`] against `f64::atan2` (tested on a dense set).
 pub const ATAN2_ERR: f64 = 1e-7;
 
@@ -167,6 +174,18 @@ mod tests {
         cases.extend([(2.0 * PI).next_down(), (-2.0 * PI).next_up(), (2.0 * PI).next_up(), (-2.0 * PI).next_down()]);
         for a in cases {
             assert_eq!(wrap_angle(a).to_bits(), plain(a).to_bits(), "{a:e}");
+        }
+    }
+
+    #[test]
+    fn asin_upper_bounds_asin_from_above_and_stays_close_for_small_ratios() {
+        for k in 0..100_000 {
+            let x = k as f64 / 100_000.0;
+            let (b, a) = (asin_upper(x), x.asin());
+            assert!(b >= a, "x {x}: {b} < {a}");
+            if x <= 0.1 {
+                assert!(b - a <= x * x * x / 2.0 + 1e-15, "x {x}: {b} is loose against {a}");
+            }
         }
     }
 
