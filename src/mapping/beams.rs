@@ -9,7 +9,22 @@ use crate::sensor::{BeamReturn, LaserScan};
 /// `MappingSettings::thin_beams`): 0 for every 8th beam; for the others the range at which
 /// the beams of the next sparser set (every 8th, 4th or 2nd) are one cell apart.
 pub fn clear_from(i: usize, increment: f64, cell: f64) -> f64 {
-    let rank = if i == 0 { 3 } else { i.trailing_zeros().min(3) };
+    clear_from_rank(thin_rank(i), increment, cell)
+}
+
+/// Which thinning set beam `i` belongs to: 3 for every 8th beam, else how many times 2 divides
+/// `i` (0 for odd beams).
+#[inline]
+fn thin_rank(i: usize) -> usize {
+    if i == 0 {
+        3
+    } else {
+        i.trailing_zeros().min(3) as usize
+    }
+}
+
+/// [`clear_from`] for the beams of one thinning set.
+fn clear_from_rank(rank: usize, increment: f64, cell: f64) -> f64 {
     if rank >= 3 || increment <= 0.0 {
         0.0
     } else {
@@ -44,7 +59,19 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
     let step = scan.angle_increment + if n > 1 { origins.turn() / (n - 1) as f64 } else { 0.0 };
     let (step_sin, step_cos) = step.sin_cos();
     let mut dir: Option<(f64, f64)> = None;
+    // `clear_from` of each thinning set, worked out once per scan.
+    let from_of_rank: [f64; 4] = std::array::from_fn(|rank| match map {
+        Some((true, cell)) => clear_from_rank(rank, inc, cell),
+        _ => 0.0,
+    });
     for i in 0..n {
+        // A scan that is not mapped gives only its near returns: any beam that does not read
+        // closer than `range` (NaN, ±inf and far returns alike) is passed over before it is
+        // decoded.
+        if beams.is_none() && !((scan.ranges[i] as f64) < range) {
+            dir = None;
+            continue;
+        }
         let (r, hit) = match scan.beam(i) {
             BeamReturn::Hit(r) => (r, true),
             BeamReturn::NoReturn => (scan.range_max, false),
@@ -80,7 +107,8 @@ pub fn scan_evidence<T: Fn((f64, f64)) -> bool>(
         // obstacle's cell even when the surface is exactly a cell border.
         let end = at(if hit { r + 0.02 } else { r });
         let hit = hit && !on_teammate(end);
-        let from = if thin { clear_from(i, inc, cell) } else { 0.0 };
+        let from = if thin { from_of_rank[thin_rank(i)] } else { 0.0 };
+        debug_assert_eq!(from, if thin { clear_from(i, inc, cell) } else { 0.0 });
         if from > 0.0 {
             // Thinned: the free space before `from` is cleared by the sparser beams.
             if r > from {

@@ -129,23 +129,21 @@ pub fn scan<S: RayScene + ?Sized>(
             z_rng: if draw_range { rng.sample(StandardNormal) } else { 0.0 },
         })
         .collect();
-    let jitter = |i: usize| noise.angular_sigma * draws[i].z_ang;
+    // Beam i's bearing is its heading plus `angle_min + i·inc` plus its jitter, summed in that
+    // order. Without jitter draws every beam's jitter is the same σ·0, so the bearings are one
+    // pass over the beam indices that does not read the draws.
+    let jitter = draw_jitter.then(|| (noise.angular_sigma, &draws[..]));
+    let no_jitter = noise.angular_sigma * 0.0;
     let (ox, oy, bearings): (Vec<f32>, Vec<f32>, Vec<f64>) = if noise.motion_distortion {
-        let t: Vec<f64> = (0..n).map(|i| (i + 1) as f64 / n as f64).collect();
+        let t: Vec<f64> = (0..n).map(|i| beam_index(i + 1) / n as f64).collect();
         (
             t.iter().map(|t| (laser_prev.x + dx * t) as f32).collect(),
             t.iter().map(|t| (laser_prev.y + dy * t) as f32).collect(),
-            t.iter()
-                .enumerate()
-                .map(|(i, t)| laser_prev.yaw + dyaw * t + cfg.angle_min + i as f64 * inc + jitter(i))
-                .collect(),
+            beam_bearings(t.iter().map(|t| laser_prev.yaw + dyaw * t), cfg.angle_min, inc, jitter, no_jitter),
         )
     } else {
-        (
-            vec![laser_end.x as f32; n],
-            vec![laser_end.y as f32; n],
-            (0..n).map(|i| laser_end.yaw + cfg.angle_min + i as f64 * inc + jitter(i)).collect(),
-        )
+        let bearings = beam_bearings(std::iter::repeat_n(laser_end.yaw, n), cfg.angle_min, inc, jitter, no_jitter);
+        (vec![laser_end.x as f32; n], vec![laser_end.y as f32; n], bearings)
     };
     // Without jitter consecutive bearings differ by a constant step: the previous direction
     // is rotated (and recomputed exactly every 32 beams) instead of evaluating sin/cos.
@@ -205,6 +203,32 @@ pub fn scan<S: RayScene + ?Sized>(
         ranges,
         sensor_pose: laser_start,
         sensor_pose_end: laser_end,
+    }
+}
+
+/// A beam index (or count) as f64, the value `i as f64` gives: through u32, which converts in
+/// one instruction where a u64 does not (sweeps hold at most MAX_LIDAR_SAMPLES beams).
+#[inline]
+fn beam_index(i: usize) -> f64 {
+    debug_assert!(i <= u32::MAX as usize);
+    i as u32 as f64
+}
+
+/// The beams' bearings: `heading_i + angle_min + i·inc + jitter_i`, added in that order, where
+/// `headings` gives each beam's heading and `jitter_i` is σ times beam i's angular draw, or
+/// `no_jitter` for every beam when there are no angular draws (`jitter` is `None`).
+#[inline]
+fn beam_bearings(
+    headings: impl Iterator<Item = f64>,
+    angle_min: f64,
+    inc: f64,
+    jitter: Option<(f64, &[Draws])>,
+    no_jitter: f64,
+) -> Vec<f64> {
+    let nominal = headings.enumerate().map(|(i, h)| h + angle_min + beam_index(i) * inc);
+    match jitter {
+        Some((sigma, draws)) => nominal.zip(draws).map(|(b, d)| b + sigma * d.z_ang).collect(),
+        None => nominal.map(|b| b + no_jitter).collect(),
     }
 }
 
