@@ -147,21 +147,11 @@ pub fn scan<S: RayScene + ?Sized>(
     };
     // Without jitter consecutive bearings differ by a constant step: the previous direction
     // is rotated (and recomputed exactly every 32 beams) instead of evaluating sin/cos.
-    let mut last = (0.0, 1.0);
-    let dir = bearings
-        .iter()
-        .enumerate()
-        .map(|(i, &bearing)| {
-            let (sin, cos) = if draw_jitter || i % 32 == 0 {
-                bearing.sin_cos()
-            } else {
-                let (s0, c0) = last;
-                (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
-            };
-            last = (sin, cos);
-            [cos as f32, sin as f32]
-        })
-        .collect();
+    let dir = if draw_jitter {
+        bearings.iter().map(|b| b.sin_cos()).map(|(sin, cos)| [cos as f32, sin as f32]).collect()
+    } else {
+        rotated_directions(&bearings, step_sin, step_cos)
+    };
     let rays = SweepRays { ox, oy, dir, bearings };
     let max = cfg.range_max as f32;
     let hits = query.cast_sweep(&rays, max);
@@ -232,6 +222,48 @@ fn beam_bearings(
     }
 }
 
+/// Beams per block of [`rotated_directions`]: each block's first direction is evaluated, the
+/// others are rotated from the one before.
+const ROTATED_BLOCK: usize = 32;
+
+/// The directions `[cos, sin]` of bearings that grow by a constant step: within each block of
+/// [`ROTATED_BLOCK`] beams, the first from `sin_cos` of its bearing, each next one the one
+/// before rotated by the step (`s·cos δ + c·sin δ`, `c·cos δ − s·sin δ`). The whole blocks are
+/// rotated side by side, one lane each, which is the same arithmetic per beam in an order
+/// the compiler vectorises; the last, shorter block on its own.
+fn rotated_directions(bearings: &[f64], step_sin: f64, step_cos: f64) -> Vec<[f32; 2]> {
+    let n = bearings.len();
+    let full = n / ROTATED_BLOCK;
+    let mut dir = vec![[0f32; 2]; n];
+    let (mut s, mut c): (Vec<f64>, Vec<f64>) =
+        (0..full).map(|k| bearings[k * ROTATED_BLOCK].sin_cos()).unzip();
+    for j in 0..ROTATED_BLOCK.min(n) {
+        if j > 0 {
+            for (s, c) in s.iter_mut().zip(c.iter_mut()) {
+                let (s0, c0) = (*s, *c);
+                *s = s0 * step_cos + c0 * step_sin;
+                *c = c0 * step_cos - s0 * step_sin;
+            }
+        }
+        for (k, (&s, &c)) in s.iter().zip(&c).enumerate() {
+            dir[k * ROTATED_BLOCK + j] = [c as f32, s as f32];
+        }
+    }
+    let rest = full * ROTATED_BLOCK;
+    let mut last = (0.0, 1.0);
+    for (i, d) in dir.iter_mut().enumerate().skip(rest) {
+        let (sin, cos) = if i == rest {
+            bearings[i].sin_cos()
+        } else {
+            let (s0, c0) = last;
+            (s0 * step_cos + c0 * step_sin, c0 * step_cos - s0 * step_sin)
+        };
+        last = (sin, cos);
+        *d = [cos as f32, sin as f32];
+    }
+    dir
+}
+
 /// One beam's random draws (the value a noise model does not draw for when it is off).
 #[derive(Clone, Copy)]
 struct Draws {
@@ -274,5 +306,41 @@ fn encode(r: Option<f64>, cfg: &LidarConfig, no_hit: NoHit) -> f32 {
             NoHit::Nan => f32::NAN,
             NoHit::MaxRange => cfg.range_max as f32,
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rotated_directions_are_the_serial_rotation_bit_for_bit() {
+        for n in [1usize, 2, 31, 32, 33, 64, 100, 720, 1081] {
+            let inc = std::f64::consts::TAU / n as f64 + 1e-4;
+            let (step_sin, step_cos) = inc.sin_cos();
+            let bearings: Vec<f64> = (0..n).map(|i| -2.9 + i as f64 * inc).collect();
+            // Beam by beam, as the definition reads: every 32nd evaluated, the others rotated.
+            let mut last = (0.0, 1.0);
+            let serial: Vec<[f32; 2]> = bearings
+                .iter()
+                .enumerate()
+                .map(|(i, &b)| {
+                    let (s, c) = if i % ROTATED_BLOCK == 0 {
+                        b.sin_cos()
+                    } else {
+                        (last.0 * step_cos + last.1 * step_sin, last.1 * step_cos - last.0 * step_sin)
+                    };
+                    last = (s, c);
+                    [c as f32, s as f32]
+                })
+                .collect();
+            let blocked = rotated_directions(&bearings, step_sin, step_cos);
+            let bits = |v: &[[f32; 2]]| v.iter().flat_map(|d| [d[0].to_bits(), d[1].to_bits()]).collect::<Vec<_>>();
+            assert_eq!(bits(&blocked), bits(&serial), "n = {n}");
+            // And the rotation stays on the true directions.
+            for (d, b) in blocked.iter().zip(&bearings) {
+                assert!((d[0] as f64 - b.cos()).abs() < 1e-6 && (d[1] as f64 - b.sin()).abs() < 1e-6);
+            }
+        }
     }
 }
