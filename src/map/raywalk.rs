@@ -104,10 +104,18 @@ impl GridWalk {
     /// tested), stopping at the first that it holds for: a counted loop without the end test.
     #[inline(always)]
     pub fn none_before_end(self, mut blocked: impl FnMut(usize) -> bool) -> bool {
+        self.until_end(|idx| !blocked(idx)).is_some()
+    }
+
+    /// Gives `each` the cells before the end in walk order, while it returns true; then the
+    /// end cell, or `None` when `each` stopped the walk. The same cells as the iterator, in a
+    /// counted loop without the end test per cell.
+    #[inline(always)]
+    pub fn until_end(self, mut each: impl FnMut(usize) -> bool) -> Option<usize> {
         let GridWalk { mut idx, left, mut err, dx2, dy2, step_x, step_y } = self;
         for _ in 0..left {
-            if blocked(idx) {
-                return false;
+            if !each(idx) {
+                return None;
             }
             if err > 0 {
                 idx = idx.wrapping_add_signed(step_x);
@@ -117,7 +125,7 @@ impl GridWalk {
                 err += dx2;
             }
         }
-        true
+        Some(idx)
     }
 }
 
@@ -179,11 +187,28 @@ mod tests {
                     inside += 1;
                     assert_eq!(g.clone().collect::<Vec<_>>(), walk, "({x0},{y0}) -> ({x1},{y1})");
                     let mut before = Vec::new();
-                    assert!(g.none_before_end(|i| {
+                    assert!(g.clone().none_before_end(|i| {
                         before.push(i);
                         false
                     }));
                     assert_eq!(before, walk[..walk.len() - 1].iter().map(|c| c.0).collect::<Vec<_>>());
+                    let mut each = Vec::new();
+                    let end = g.clone().until_end(|i| {
+                        each.push(i);
+                        true
+                    });
+                    assert_eq!((each, end), (before.clone(), walk.last().map(|c| c.0)));
+                    // Stopped at the k-th cell before the end: those k cells, and no end.
+                    let k = before.len() / 2;
+                    let mut seen = 0;
+                    let stopped = g.clone().until_end(|_| {
+                        seen += 1;
+                        seen <= k
+                    });
+                    assert_eq!(
+                        (stopped, seen),
+                        if k < before.len() { (None, k + 1) } else { (walk.last().map(|c| c.0), k) }
+                    );
                     assert_eq!(walk.last().map(|c| c.1), Some(true));
                 }
                 None => assert!(

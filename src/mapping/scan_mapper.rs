@@ -126,7 +126,13 @@ impl ScanMapper {
             }
             let (x0, y0) = maps.cell_of(b.origin.0, b.origin.1);
             match GridWalk::new(x0, y0, x1, y1, w, h) {
-                Some(walk) => self.integrate_walk(maps, walk, b.hit),
+                // The cells before the end take a miss each (a counted walk), the end its own.
+                Some(walk) => {
+                    let miss = self.params.miss;
+                    if let Some(end) = walk.until_end(|idx| self.visit(maps, idx, miss, b.hit)) {
+                        self.visit(maps, end, if b.hit { self.params.hit } else { miss }, b.hit);
+                    }
+                }
                 None => self.integrate_walk(
                     maps,
                     RayWalk::new(x0, y0, x1, y1, w, h).map(|(x, y, end)| (y as usize * w + x as usize, end)),
@@ -141,30 +147,38 @@ impl ScanMapper {
     fn integrate_walk(&mut self, maps: &mut BeliefMaps, cells: impl Iterator<Item = (usize, bool)>, hit: bool) {
         let p = self.params;
         for (idx, end) in cells {
-            // A beam without a return says "nothing within range"; where it meets a
-            // confirmed obstacle that is contradicted (a dropout reads the same), so it
-            // clears nothing from there on.
-            let cell = &mut self.cells[idx];
-            if !hit && cell.state == 2 {
-                break;
-            }
             let delta = if end && hit { p.hit } else { p.miss };
-            let l = (cell.logodds + delta).clamp(-p.clamp, p.clamp);
-            cell.logodds = l;
-            let new = if l > p.occupied_above {
-                2
-            } else if l < p.free_below {
-                1
-            } else {
-                cell.state
-            };
-            if new != cell.state {
-                self.change_state(maps, idx, new);
-            }
-            if end {
+            if !self.visit(maps, idx, delta, hit) || end {
                 break;
             }
         }
+    }
+
+    /// Adds `delta` to a cell's evidence on a beam's way (`hit`: the beam ends in a return),
+    /// moving its state across the thresholds; false when the beam stops before this cell.
+    #[inline(always)]
+    fn visit(&mut self, maps: &mut BeliefMaps, idx: usize, delta: f32, hit: bool) -> bool {
+        let p = self.params;
+        // A beam without a return says "nothing within range"; where it meets a confirmed
+        // obstacle that is contradicted (a dropout reads the same), so it clears nothing from
+        // there on.
+        let cell = &mut self.cells[idx];
+        if !hit && cell.state == 2 {
+            return false;
+        }
+        let l = (cell.logodds + delta).clamp(-p.clamp, p.clamp);
+        cell.logodds = l;
+        let new = if l > p.occupied_above {
+            2
+        } else if l < p.free_below {
+            1
+        } else {
+            cell.state
+        };
+        if new != cell.state {
+            self.change_state(maps, idx, new);
+        }
+        true
     }
 }
 

@@ -235,8 +235,7 @@ fn rotated_directions(bearings: &[f64], step_sin: f64, step_cos: f64) -> Vec<[f3
     let n = bearings.len();
     let full = n / ROTATED_BLOCK;
     let mut dir = vec![[0f32; 2]; n];
-    let (mut s, mut c): (Vec<f64>, Vec<f64>) =
-        (0..full).map(|k| bearings[k * ROTATED_BLOCK].sin_cos()).unzip();
+    let (mut s, mut c): (Vec<f64>, Vec<f64>) = (0..full).map(|k| bearings[k * ROTATED_BLOCK].sin_cos()).unzip();
     for j in 0..ROTATED_BLOCK.min(n) {
         if j > 0 {
             for (s, c) in s.iter_mut().zip(c.iter_mut()) {
