@@ -15,4 +15,4 @@ pub use map_server::load_map_server;
 pub use orion::{load_orion_pair, read_grey_png, write_grey_png, OrionPair};
 pub use pyfloat::{py_divmod, py_floordiv, round1, round_half_even};
 pub use ray_fan::{ray_fan, RayFan, MAX_FAN_RANGE};
-pub use raywalk::{GridWalk, RayWalk};
+pub use raywalk::{ExitWalk, GridWalk, RayWalk};

@@ -129,6 +129,72 @@ impl GridWalk {
     }
 }
 
+/// A [`RayWalk`] from a start on the grid towards an end off it, as row-major cell indices.
+/// Each step moves one axis towards the end, so the walk leaves the grid when a step would
+/// take x (or y) past the grid's last column (row) in its direction: counting the steps left
+/// on each axis replaces the per-cell bounds and end tests. The same cells, in the same order,
+/// as the `RayWalk` (none of them is its end, which lies off the grid).
+#[derive(Clone, Debug)]
+pub struct ExitWalk {
+    idx: usize,
+    err: i64,
+    dx2: i64,
+    dy2: i64,
+    step_x: isize,
+    step_y: isize,
+    /// Steps along x (y) that stay on the grid.
+    room_x: i64,
+    room_y: i64,
+}
+
+impl ExitWalk {
+    /// `None` unless `(x0, y0)` lies in `[0, width) × [0, height)` and `(x1, y1)` does not.
+    #[inline]
+    pub fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: usize, height: usize) -> Option<Self> {
+        let (w, h) = (width as i64, height as i64);
+        let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h;
+        if !inside(x0, y0) || inside(x1, y1) {
+            return None;
+        }
+        let (dx, dy) = ((x1 - x0).abs(), (y1 - y0).abs());
+        let (forward_x, forward_y) = (x1 > x0, y1 > y0);
+        Some(ExitWalk {
+            idx: (y0 * w + x0) as usize,
+            err: dx - dy,
+            dx2: 2 * dx,
+            dy2: 2 * dy,
+            step_x: if forward_x { 1 } else { -1 },
+            step_y: if forward_y { w as isize } else { -(w as isize) },
+            room_x: if forward_x { w - 1 - x0 } else { x0 },
+            room_y: if forward_y { h - 1 - y0 } else { y0 },
+        })
+    }
+
+    /// Gives `each` the walk's cells in order while it returns true, until the walk leaves
+    /// the grid.
+    #[inline(always)]
+    pub fn until_exit(self, mut each: impl FnMut(usize) -> bool) {
+        let ExitWalk { mut idx, mut err, dx2, dy2, step_x, step_y, mut room_x, mut room_y } = self;
+        while each(idx) {
+            if err > 0 {
+                if room_x == 0 {
+                    return;
+                }
+                room_x -= 1;
+                idx = idx.wrapping_add_signed(step_x);
+                err -= dy2;
+            } else {
+                if room_y == 0 {
+                    return;
+                }
+                room_y -= 1;
+                idx = idx.wrapping_add_signed(step_y);
+                err += dx2;
+            }
+        }
+    }
+}
+
 impl Iterator for GridWalk {
     type Item = (usize, bool);
 
@@ -224,5 +290,48 @@ mod tests {
             }
         }
         assert!(inside > 5_000, "{inside}");
+    }
+
+    #[test]
+    fn exit_walk_gives_the_ray_walks_cells_from_a_start_on_the_grid_to_an_end_off_it() {
+        let (w, h) = (37usize, 23usize);
+        let mut state = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |lo: i64, hi: i64| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            lo + (state % (hi - lo) as u64) as i64
+        };
+        let mut leaving = 0;
+        for _ in 0..20_000 {
+            let (x0, y0) = (next(-2, w as i64 + 2), next(-2, h as i64 + 2));
+            let (x1, y1) = (next(-60, w as i64 + 60), next(-60, h as i64 + 60));
+            let walk: Vec<usize> =
+                RayWalk::new(x0, y0, x1, y1, w, h).map(|(x, y, _)| (y * w as i64 + x) as usize).collect();
+            let start_in = x0 >= 0 && y0 >= 0 && x0 < w as i64 && y0 < h as i64;
+            let end_in = x1 >= 0 && y1 >= 0 && x1 < w as i64 && y1 < h as i64;
+            match ExitWalk::new(x0, y0, x1, y1, w, h) {
+                Some(e) => {
+                    assert!(start_in && !end_in);
+                    leaving += 1;
+                    let mut cells = Vec::new();
+                    e.clone().until_exit(|i| {
+                        cells.push(i);
+                        true
+                    });
+                    assert_eq!(cells, walk, "({x0},{y0}) -> ({x1},{y1})");
+                    // Stopped by `each`: the cells up to and including the one it refused.
+                    let k = walk.len() / 2;
+                    let mut seen = Vec::new();
+                    e.until_exit(|i| {
+                        seen.push(i);
+                        seen.len() <= k
+                    });
+                    assert_eq!(seen, walk[..(k + 1).min(walk.len())]);
+                }
+                None => assert!(!start_in || end_in),
+            }
+        }
+        assert!(leaving > 5_000, "{leaving}");
     }
 }

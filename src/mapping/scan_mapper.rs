@@ -1,5 +1,5 @@
 use super::team_maps::BeliefMaps;
-use crate::map::{codes, GridWalk, RayWalk};
+use crate::map::{codes, ExitWalk, GridWalk};
 
 /// Evidence parameters of the scan mapper (log-odds).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -120,7 +120,8 @@ impl ScanMapper {
             if b.origin == b.end {
                 // A return whose free space other beams clear (beam thinning): its one cell.
                 if x1 >= 0 && y1 >= 0 && (x1 as usize) < w && (y1 as usize) < h {
-                    self.integrate_walk(maps, std::iter::once((y1 as usize * w + x1 as usize, true)), b.hit);
+                    let delta = if b.hit { self.params.hit } else { self.params.miss };
+                    self.visit(maps, y1 as usize * w + x1 as usize, delta, b.hit);
                 }
                 continue;
             }
@@ -133,23 +134,14 @@ impl ScanMapper {
                         self.visit(maps, end, if b.hit { self.params.hit } else { miss }, b.hit);
                     }
                 }
-                None => self.integrate_walk(
-                    maps,
-                    RayWalk::new(x0, y0, x1, y1, w, h).map(|(x, y, end)| (y as usize * w + x as usize, end)),
-                    b.hit,
-                ),
-            }
-        }
-    }
-
-    /// One beam's evidence along its cells (`(index, is_end)`, in walk order).
-    #[inline(always)]
-    fn integrate_walk(&mut self, maps: &mut BeliefMaps, cells: impl Iterator<Item = (usize, bool)>, hit: bool) {
-        let p = self.params;
-        for (idx, end) in cells {
-            let delta = if end && hit { p.hit } else { p.miss };
-            if !self.visit(maps, idx, delta, hit) || end {
-                break;
+                // An end off the grid: the cells up to the grid's edge, each a miss. (A start off
+                // the grid walks no cell at all.)
+                None => {
+                    if let Some(walk) = ExitWalk::new(x0, y0, x1, y1, w, h) {
+                        let miss = self.params.miss;
+                        walk.until_exit(|idx| self.visit(maps, idx, miss, b.hit));
+                    }
+                }
             }
         }
     }
