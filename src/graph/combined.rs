@@ -658,9 +658,11 @@ impl CombinedGraph {
     }
 }
 
-/// Which blocks of `BLOCK`×`BLOCK` cells hold a changed cell.
+/// Which blocks of `BLOCK`×`BLOCK` cells hold a changed cell, as running counts: `sums[(r + 1)
+/// · (cols + 1) + c + 1]` is the number of marked blocks in rows `0..=r` and columns `0..=c`,
+/// so any box of blocks is tested with four reads.
 struct ChangedBlocks {
-    marked: Vec<bool>,
+    sums: Vec<u32>,
     cols: usize,
     rows: usize,
 }
@@ -676,7 +678,21 @@ impl ChangedBlocks {
             let (c, r) = (f as usize % w, f as usize / w);
             marked[(r / BLOCK) * cols + c / BLOCK] = true;
         }
-        ChangedBlocks { marked, cols, rows }
+        let mut sums = vec![0u32; (cols + 1) * (rows + 1)];
+        for r in 0..rows {
+            let mut row = 0;
+            for c in 0..cols {
+                row += marked[r * cols + c] as u32;
+                sums[(r + 1) * (cols + 1) + c + 1] = sums[r * (cols + 1) + c + 1] + row;
+            }
+        }
+        ChangedBlocks { sums, cols, rows }
+    }
+
+    /// Whether a block in rows `r0..=r1` and columns `c0..=c1` holds a changed cell.
+    fn any_in(&self, (c0, c1): (usize, usize), (r0, r1): (usize, usize)) -> bool {
+        let at = |r: usize, c: usize| self.sums[r * (self.cols + 1) + c];
+        at(r1 + 1, c1 + 1) + at(r0, c0) > at(r0, c1 + 1) + at(r1 + 1, c0)
     }
 
     /// Whether a changed cell may lie within `pad` (m) of the segment a–b (its bounding box).
@@ -686,7 +702,7 @@ impl ChangedBlocks {
         let clamp = |v: i64, n: usize| (v.max(0) as usize / BLOCK).min(n - 1);
         let (bc0, bc1) = (clamp(c0 - 1, self.cols), clamp(c1 + 1, self.cols));
         let (br0, br1) = (clamp(r0 - 1, self.rows), clamp(r1 + 1, self.rows));
-        (br0..=br1).any(|br| (bc0..=bc1).any(|bc| self.marked[br * self.cols + bc]))
+        self.any_in((bc0, bc1), (br0, br1))
     }
 }
 
@@ -763,6 +779,26 @@ mod tests {
     use super::*;
     use crate::map::Grid;
     use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn changed_blocks_answer_every_box_as_a_scan_of_its_blocks_would() {
+        let maps = BeliefMaps::new(Grid::filled(93, 61, codes::FREE), 0.0, 0.0, 0.4);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (w, h) = (maps.width(), maps.height());
+        for marks in [0usize, 1, 5, 40] {
+            let changed: Vec<u32> = (0..marks).map(|_| rng.random_range(0..(w * h) as u32)).collect();
+            let blocks = ChangedBlocks::new(&maps, &changed);
+            let marked = |bc: usize, br: usize| {
+                changed.iter().any(|&f| (f as usize % w) / BLOCK == bc && (f as usize / w) / BLOCK == br)
+            };
+            for _ in 0..500 {
+                let (c0, r0) = (rng.random_range(0..blocks.cols), rng.random_range(0..blocks.rows));
+                let (c1, r1) = (rng.random_range(c0..blocks.cols), rng.random_range(r0..blocks.rows));
+                let scan = (r0..=r1).any(|br| (c0..=c1).any(|bc| marked(bc, br)));
+                assert_eq!(blocks.any_in((c0, c1), (r0, r1)), scan, "{marks} marks, box {c0}..={c1} x {r0}..={r1}");
+            }
+        }
+    }
 
     /// The reference for `refresh_around`: every lattice point re-examined and every node's
     /// edges re-checked, whatever changed.

@@ -54,7 +54,9 @@ pub fn bearing_bin(a: f64, bins: usize) -> usize {
         let t = ((a + PI) * (bins as f64 / TAU)).floor() as i64;
         return t.rem_euclid(bins as i64) as usize;
     }
-    let mut t = u as usize;
+    // 0 ≤ u < 16·bins: truncation through i64 is one instruction (to usize it is not) and
+    // gives the same integer.
+    let mut t = u as i64 as usize;
     while t >= bins {
         t -= bins;
     }
