@@ -63,15 +63,17 @@ impl Iterator for RayWalk {
     }
 }
 
-/// A [`RayWalk`] whose two ends both lie in the grid, as row-major cell indices: the whole walk
-/// then stays in the ends' bounding box (so in the grid) and reaches the end after exactly
-/// `dx + dy` steps (each step moves one axis towards it, never past it), so neither the bounds
-/// nor the end are tested per cell. Yields `(index, is_end)`, the same cells in the same order
-/// as the `RayWalk`.
+/// Whether cell `(x, y)` lies in `[0, width) × [0, height)`.
+#[inline(always)]
+fn on_grid(x: i64, y: i64, width: usize, height: usize) -> bool {
+    x >= 0 && y >= 0 && x < width as i64 && y < height as i64
+}
+
+/// The stepping of a [`RayWalk`] as row-major cell indices, from a start on the grid: the
+/// current cell and the error term that picks each step's axis.
 #[derive(Clone, Debug)]
-pub struct GridWalk {
+struct IndexSteps {
     idx: usize,
-    left: i64,
     err: i64,
     dx2: i64,
     dy2: i64,
@@ -79,25 +81,62 @@ pub struct GridWalk {
     step_y: isize,
 }
 
-impl GridWalk {
-    /// `None` when either end lies outside `[0, width) × [0, height)`.
+impl IndexSteps {
+    /// From `(x0, y0)` (on a grid `width` cells wide) towards `(x1, y1)`; `(dx, dy)` the
+    /// distances along each axis.
     #[inline]
-    pub fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: usize, height: usize) -> Option<Self> {
-        let (w, h) = (width as i64, height as i64);
-        let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h;
-        if !(inside(x0, y0) && inside(x1, y1)) {
-            return None;
-        }
+    fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: i64) -> (Self, (i64, i64)) {
         let (dx, dy) = ((x1 - x0).abs(), (y1 - y0).abs());
-        Some(GridWalk {
-            idx: (y0 * w + x0) as usize,
-            left: dx + dy,
+        let steps = IndexSteps {
+            idx: (y0 * width + x0) as usize,
             err: dx - dy,
             dx2: 2 * dx,
             dy2: 2 * dy,
             step_x: if x1 > x0 { 1 } else { -1 },
-            step_y: if y1 > y0 { w as isize } else { -(w as isize) },
-        })
+            step_y: if y1 > y0 { width as isize } else { -(width as isize) },
+        };
+        (steps, (dx, dy))
+    }
+
+    /// Whether the next step moves along x (else along y).
+    #[inline(always)]
+    fn along_x(&self) -> bool {
+        self.err > 0
+    }
+
+    /// Moves to the next cell.
+    #[inline(always)]
+    fn advance(&mut self) {
+        if self.err > 0 {
+            self.idx = self.idx.wrapping_add_signed(self.step_x);
+            self.err -= self.dy2;
+        } else {
+            self.idx = self.idx.wrapping_add_signed(self.step_y);
+            self.err += self.dx2;
+        }
+    }
+}
+
+/// A [`RayWalk`] whose two ends both lie in the grid, as row-major cell indices: the whole walk
+/// then stays in the ends' bounding box (so in the grid) and reaches the end after exactly
+/// `dx + dy` steps (each step moves one axis towards it, never past it), so neither the bounds
+/// nor the end are tested per cell. Yields `(index, is_end)`, the same cells in the same order
+/// as the `RayWalk`.
+#[derive(Clone, Debug)]
+pub struct GridWalk {
+    steps: IndexSteps,
+    left: i64,
+}
+
+impl GridWalk {
+    /// `None` when either end lies outside `[0, width) × [0, height)`.
+    #[inline]
+    pub fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: usize, height: usize) -> Option<Self> {
+        if !(on_grid(x0, y0, width, height) && on_grid(x1, y1, width, height)) {
+            return None;
+        }
+        let (steps, (dx, dy)) = IndexSteps::new(x0, y0, x1, y1, width as i64);
+        Some(GridWalk { steps, left: dx + dy })
     }
 
     /// Whether `blocked` holds for none of the cells before the end (the end itself is not
@@ -112,20 +151,14 @@ impl GridWalk {
     /// counted loop without the end test per cell.
     #[inline(always)]
     pub fn until_end(self, mut each: impl FnMut(usize) -> bool) -> Option<usize> {
-        let GridWalk { mut idx, left, mut err, dx2, dy2, step_x, step_y } = self;
+        let GridWalk { mut steps, left } = self;
         for _ in 0..left {
-            if !each(idx) {
+            if !each(steps.idx) {
                 return None;
             }
-            if err > 0 {
-                idx = idx.wrapping_add_signed(step_x);
-                err -= dy2;
-            } else {
-                idx = idx.wrapping_add_signed(step_y);
-                err += dx2;
-            }
+            steps.advance();
         }
-        Some(idx)
+        Some(steps.idx)
     }
 }
 
@@ -136,12 +169,7 @@ impl GridWalk {
 /// as the `RayWalk` (none of them is its end, which lies off the grid).
 #[derive(Clone, Debug)]
 pub struct ExitWalk {
-    idx: usize,
-    err: i64,
-    dx2: i64,
-    dy2: i64,
-    step_x: isize,
-    step_y: isize,
+    steps: IndexSteps,
     /// Steps along x (y) that stay on the grid.
     room_x: i64,
     room_y: i64,
@@ -151,22 +179,15 @@ impl ExitWalk {
     /// `None` unless `(x0, y0)` lies in `[0, width) × [0, height)` and `(x1, y1)` does not.
     #[inline]
     pub fn new(x0: i64, y0: i64, x1: i64, y1: i64, width: usize, height: usize) -> Option<Self> {
-        let (w, h) = (width as i64, height as i64);
-        let inside = |x: i64, y: i64| x >= 0 && y >= 0 && x < w && y < h;
-        if !inside(x0, y0) || inside(x1, y1) {
+        if !on_grid(x0, y0, width, height) || on_grid(x1, y1, width, height) {
             return None;
         }
-        let (dx, dy) = ((x1 - x0).abs(), (y1 - y0).abs());
-        let (forward_x, forward_y) = (x1 > x0, y1 > y0);
+        let (w, h) = (width as i64, height as i64);
+        let (steps, _) = IndexSteps::new(x0, y0, x1, y1, w);
         Some(ExitWalk {
-            idx: (y0 * w + x0) as usize,
-            err: dx - dy,
-            dx2: 2 * dx,
-            dy2: 2 * dy,
-            step_x: if forward_x { 1 } else { -1 },
-            step_y: if forward_y { w as isize } else { -(w as isize) },
-            room_x: if forward_x { w - 1 - x0 } else { x0 },
-            room_y: if forward_y { h - 1 - y0 } else { y0 },
+            steps,
+            room_x: if x1 > x0 { w - 1 - x0 } else { x0 },
+            room_y: if y1 > y0 { h - 1 - y0 } else { y0 },
         })
     }
 
@@ -174,23 +195,20 @@ impl ExitWalk {
     /// the grid.
     #[inline(always)]
     pub fn until_exit(self, mut each: impl FnMut(usize) -> bool) {
-        let ExitWalk { mut idx, mut err, dx2, dy2, step_x, step_y, mut room_x, mut room_y } = self;
-        while each(idx) {
-            if err > 0 {
+        let ExitWalk { mut steps, mut room_x, mut room_y } = self;
+        while each(steps.idx) {
+            if steps.along_x() {
                 if room_x == 0 {
                     return;
                 }
                 room_x -= 1;
-                idx = idx.wrapping_add_signed(step_x);
-                err -= dy2;
             } else {
                 if room_y == 0 {
                     return;
                 }
                 room_y -= 1;
-                idx = idx.wrapping_add_signed(step_y);
-                err += dx2;
             }
+            steps.advance();
         }
     }
 }
@@ -203,15 +221,9 @@ impl Iterator for GridWalk {
         if self.left < 0 {
             return None;
         }
-        let out = (self.idx, self.left == 0);
+        let out = (self.steps.idx, self.left == 0);
         self.left -= 1;
-        if self.err > 0 {
-            self.idx = self.idx.wrapping_add_signed(self.step_x);
-            self.err -= self.dy2;
-        } else {
-            self.idx = self.idx.wrapping_add_signed(self.step_y);
-            self.err += self.dx2;
-        }
+        self.steps.advance();
         Some(out)
     }
 }
