@@ -115,30 +115,30 @@ impl ScanMapper {
     /// Integrates beams; cells crossing a threshold are written to `maps.current`.
     pub fn integrate(&mut self, maps: &mut BeliefMaps, beams: &[Beam]) {
         let (w, h) = (maps.width(), maps.height());
+        let miss = self.params.miss;
         for b in beams {
+            // Every cell a beam passes takes a miss; its end cell a hit when it is a return.
+            let at_end = if b.hit { self.params.hit } else { miss };
             let (x1, y1) = maps.cell_of(b.end.0, b.end.1);
             if b.origin == b.end {
                 // A return whose free space other beams clear (beam thinning): its one cell.
                 if x1 >= 0 && y1 >= 0 && (x1 as usize) < w && (y1 as usize) < h {
-                    let delta = if b.hit { self.params.hit } else { self.params.miss };
-                    self.visit(maps, y1 as usize * w + x1 as usize, delta, b.hit);
+                    self.visit(maps, y1 as usize * w + x1 as usize, at_end, b.hit);
                 }
                 continue;
             }
             let (x0, y0) = maps.cell_of(b.origin.0, b.origin.1);
             match GridWalk::new(x0, y0, x1, y1, w, h) {
-                // The cells before the end take a miss each (a counted walk), the end its own.
+                // The cells before the end in a counted walk, then the end.
                 Some(walk) => {
-                    let miss = self.params.miss;
                     if let Some(end) = walk.until_end(|idx| self.visit(maps, idx, miss, b.hit)) {
-                        self.visit(maps, end, if b.hit { self.params.hit } else { miss }, b.hit);
+                        self.visit(maps, end, at_end, b.hit);
                     }
                 }
                 // An end off the grid: the cells up to the grid's edge, each a miss. (A start off
                 // the grid walks no cell at all.)
                 None => {
                     if let Some(walk) = ExitWalk::new(x0, y0, x1, y1, w, h) {
-                        let miss = self.params.miss;
                         walk.until_exit(|idx| self.visit(maps, idx, miss, b.hit));
                     }
                 }
@@ -207,6 +207,28 @@ mod tests {
         let off = Beam { origin: (-3.0, 1.0), end: (-3.0, 1.0), hit: true };
         mapper.integrate(&mut m, &[off, off]);
         assert_eq!(m.current.data, walked.current.data);
+    }
+
+    #[test]
+    fn a_beam_that_leaves_the_map_clears_the_cells_up_to_its_edge_and_nothing_else() {
+        // 50 × 10 cells of 0.4 m: the map ends at x = 19.8 m.
+        let mut m = maps();
+        let mut mapper = ScanMapper::new(&m, EvidenceParams::default(), 0.0);
+        let out = Beam { origin: (1.0, 2.0), end: (30.02, 2.0), hit: true };
+        mapper.integrate(&mut m, &[out, out]);
+        let (_, r) = m.cell_of(1.0, 2.0);
+        let (c0, _) = m.cell_of(1.0, 2.0);
+        for c in 0..m.width() {
+            let want = if c >= c0 as usize { codes::FREE } else { codes::UNKNOWN };
+            assert_eq!(m.current.get(c, r as usize), want, "cell {c}: a return off the map marks no obstacle");
+        }
+        let written = (0..m.width() * m.height()).filter(|&i| m.current.data[i] != codes::UNKNOWN).count();
+        assert_eq!(written, m.width() - c0 as usize, "only the beam's row, from its origin to the edge");
+        // A beam from off the map walks nothing.
+        let outside = Beam { origin: (-3.0, 2.0), end: (5.0, 3.0), hit: true };
+        let before = m.current.data.clone();
+        mapper.integrate(&mut m, &[outside, outside]);
+        assert_eq!(m.current.data, before);
     }
 
     #[test]

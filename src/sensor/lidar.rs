@@ -197,7 +197,8 @@ pub fn scan<S: RayScene + ?Sized>(
 }
 
 /// A beam index (or count) as f64, the value `i as f64` gives: through u32, which converts in
-/// one instruction where a u64 does not (sweeps hold at most MAX_LIDAR_SAMPLES beams).
+/// one instruction where a u64 does not (sweeps hold at most
+/// [`crate::limits::MAX_LIDAR_SAMPLES`] beams).
 #[inline]
 fn beam_index(i: usize) -> f64 {
     debug_assert!(i <= u32::MAX as usize);
