@@ -260,6 +260,18 @@ fn bench_loop_runs_a_scenario_and_reports_the_split() {
 }
 
 #[test]
+fn bench_loop_refuses_more_robots_than_the_world_has_free_start_points() {
+    // The 30 m × 10 m office holds a few dozen free 4 m lattice points: 5000 robots are
+    // refused with the world named, before any row is measured (never a run with fewer).
+    let scenario = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("scenarios/office_rehearsal.toml");
+    let mut cmd = bin();
+    cmd.args(["bench", "loop", "--robots", "3,5000", "--seconds", "1", "--scenario"]).arg(&scenario);
+    expect_input_error(&mut cmd, &["office_30x10.toml", "--robots 5000", "free start points"]);
+    let out = cmd.output().unwrap();
+    assert!(out.stdout.is_empty(), "nothing measured: {}", String::from_utf8_lossy(&out.stdout));
+}
+
+#[test]
 fn unwritable_outputs_are_refused_before_the_work() {
     let maps = maps();
     // The shipped training config names the full map set beside the checkout; this one names

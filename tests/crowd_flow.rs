@@ -13,7 +13,7 @@ use std::path::Path;
 fn crowd(seed: u64) -> orion_sim::episode::PhysicsResult {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/warehouse_10robots.toml");
     let base = Scenario::load_all(&path).unwrap();
-    let loaded = scenario_with(&base, 100, seed, false);
+    let loaded = scenario_with(&base, 100, seed, false).unwrap();
     assert_eq!(loaded.scenario.robots.len(), 100);
     let mut ep = PhysicsEpisode::new(loaded).unwrap();
     ep.check_flow_size().unwrap();

@@ -3,6 +3,7 @@
 
 use super::bench_physics::thread_cpu_time;
 use crate::episode::{PhysicsEpisode, StepProfile};
+use crate::error::InputError;
 use crate::planner::PlannerSpec;
 use crate::scenario::{RobotSpec, Scenario};
 use crate::sensor::stream_rng;
@@ -23,7 +24,8 @@ pub struct LoopArgs {
     pub world: Option<PathBuf>,
     /// Robot counts, comma-separated. A count equal to the scenario's robots runs the scenario
     /// as written; any other count places that many robots of its first URDF on free lattice
-    /// points (seeded), each with another free lattice point as target.
+    /// points (seeded), each with another free lattice point as target; a world with fewer
+    /// free points than the count is refused (exit 2).
     #[arg(long, value_delimiter = ',', default_value = "10,100")]
     pub robots: Vec<usize>,
     /// Simulated seconds per measurement (a run also ends when every robot has arrived).
@@ -83,15 +85,16 @@ fn resident_mb() -> Option<f64> {
 
 /// `base` with `n` robots of its first model (the scenario as written when `n` is its own
 /// count and `own_world` is false): starts and targets on free 4 m lattice points of its world,
-/// shuffled by `seed`, no robot's target its own start.
+/// shuffled by `seed`, no robot's target its own start. A world with fewer free points than
+/// `n` is an input error (naming the world file), never a run with fewer robots.
 pub fn scenario_with(
     base: &crate::scenario::LoadedScenario,
     n: usize,
     seed: u64,
     own_world: bool,
-) -> crate::scenario::LoadedScenario {
+) -> Result<crate::scenario::LoadedScenario, InputError> {
     if n == base.scenario.robots.len() && !own_world {
-        return base.clone();
+        return Ok(base.clone());
     }
     let mut l = base.clone();
     let model = base.models[0].clone();
@@ -109,12 +112,22 @@ pub fn scenario_with(
         }
         x += 4.0;
     }
+    if n > points.len() {
+        return Err(InputError::new(
+            &base.scenario.world,
+            format!(
+                "--robots {n}: the world has {} free start points (4 m lattice points with {:.2} m clear around them), \
+                 fewer than the robots asked for; use a larger world (`orion-sim generate warehouse --size`) or fewer robots",
+                points.len(),
+                radius + 0.6
+            ),
+        ));
+    }
     let mut rng = stream_rng(seed, 0, "bench-loop");
     let mut starts = points.clone();
     starts.shuffle(&mut rng);
     let mut targets = points;
     targets.shuffle(&mut rng);
-    let n = n.min(starts.len());
     l.scenario.robots = (0..n)
         .map(|i| {
             let s = starts[i];
@@ -129,7 +142,7 @@ pub fn scenario_with(
         })
         .collect();
     l.models = vec![model; n];
-    l
+    Ok(l)
 }
 
 fn measure(
@@ -208,6 +221,10 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         base.world = crate::world::load_world(w)?;
         base.scenario.world = w.clone();
     }
+    // Every count is checked against the world before anything runs.
+    for &n in &args.robots {
+        scenario_with(&base, n, args.seed, args.world.is_some())?;
+    }
     let s = &base.scenario;
     let lidar = s.lidar_config(&base.models[0]);
     println!(
@@ -250,7 +267,7 @@ pub fn run_loop(args: LoopArgs) -> anyhow::Result<()> {
         for (&pipeline, threads) in variants.iter().flat_map(|p| args.threads.iter().map(move |&t| (p, t as usize))) {
             run_no += 1;
             let plot = args.plot.as_deref().filter(|_| run_no == runs);
-            let l = scenario_with(&base, n, args.seed, args.world.is_some());
+            let l = scenario_with(&base, n, args.seed, args.world.is_some())?;
             let m = measure(l, args.seconds, pipeline, threads, plot, args.flow)?;
             let per = |x: f64| x / m.sim * 1e3;
             let cpu = m.cpu.unwrap_or(m.wall);
