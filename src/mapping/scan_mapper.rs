@@ -216,8 +216,7 @@ mod tests {
         let mut mapper = ScanMapper::new(&m, EvidenceParams::default(), 0.0);
         let out = Beam { origin: (1.0, 2.0), end: (30.02, 2.0), hit: true };
         mapper.integrate(&mut m, &[out, out]);
-        let (_, r) = m.cell_of(1.0, 2.0);
-        let (c0, _) = m.cell_of(1.0, 2.0);
+        let (c0, r) = m.cell_of(1.0, 2.0);
         for c in 0..m.width() {
             let want = if c >= c0 as usize { codes::FREE } else { codes::UNKNOWN };
             assert_eq!(m.current.get(c, r as usize), want, "cell {c}: a return off the map marks no obstacle");
