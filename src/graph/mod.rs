@@ -27,5 +27,5 @@ pub use quadtree::QuadOrder;
 pub(crate) use search::MinItem;
 pub use search::{
     dijkstra, dijkstra_ties, dijkstra_until, py_tuple_hash, python_set_slots, round2, ucs_path, DijkstraResult,
-    Resumable, SearchSpace, TieBreak, UNREACHED,
+    GraphSpace, Resumable, SearchSpace, TieBreak, UNREACHED,
 };

@@ -325,16 +325,33 @@ impl SearchSpace {
     where
         F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
     {
+        let nodes = &self.set.nodes;
+        self.run_until(
+            start,
+            interest,
+            |i| interest.contains(&nodes[i as usize]),
+            |run, i, d| self.relax(run, i, d, &mut neighbours),
+        )
+    }
+
+    /// The search of [`Self::dijkstra_until`]: `hit(i)` says whether node `i` is of `interest`,
+    /// and `relax` relaxes a settled node's edges.
+    fn run_until(
+        &self,
+        start: NodeKey,
+        interest: &HashSet<NodeKey>,
+        hit: impl Fn(u32) -> bool,
+        mut relax: impl FnMut(&mut Resumable, u32, f64),
+    ) -> DijkstraResult {
         let mut run = self.resumable(start);
         let mut found = None;
         if run.started {
             while let Some((i, d)) = self.settle_next(&mut run) {
-                let u = self.set.nodes[i as usize];
-                if interest.contains(&u) {
-                    found = Some(u);
+                if hit(i) {
+                    found = Some(self.set.nodes[i as usize]);
                     break;
                 }
-                self.relax(&mut run, i, d, &mut neighbours);
+                relax(&mut run, i, d);
             }
             if found.is_none() && !interest.is_empty() {
                 found = (0..self.set.nodes.len())
@@ -381,6 +398,78 @@ impl SearchSpace {
                 run.prev[ju] = i;
                 debug_assert!(alt >= 0.0);
                 run.heap.push(std::cmp::Reverse((alt.to_bits(), self.rank[ju], j)));
+            }
+        }
+    }
+}
+
+/// A [`SearchSpace`] with its graph's edges laid out by node index, for many searches over
+/// one graph: a search then reads contiguous index arrays instead of looking every settled
+/// node up in the graph's map (the greedy planner's searches over a large combined graph).
+/// Its searches equal [`SearchSpace::dijkstra_until`] with the `neighbours` it was built from,
+/// bit for bit: the same edges in the same order, with the same rounded lengths.
+#[derive(Clone, Debug)]
+pub struct GraphSpace {
+    space: SearchSpace,
+    /// Node `i`'s edges are `to[first[i]..first[i + 1]]` (the neighbours in the node set, in
+    /// the order the graph lists them), their rounded lengths in `len`.
+    first: Vec<u32>,
+    to: Vec<u32>,
+    len: Vec<f64>,
+}
+
+impl GraphSpace {
+    pub fn new<'a, F>(nodes: &[NodeKey], ties: TieBreak, mut neighbours: F) -> Self
+    where
+        F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+    {
+        let space = SearchSpace::new(nodes, ties);
+        let (mut first, mut to, mut len) = (Vec::with_capacity(nodes.len() + 1), Vec::new(), Vec::new());
+        first.push(0);
+        for &u in nodes {
+            for &v in neighbours(u).unwrap_or(&[]) {
+                if let Some(j) = space.set.get(v) {
+                    to.push(j);
+                    len.push(rounded_edge_len(u, v));
+                }
+            }
+            first.push(u32::try_from(to.len()).expect("fewer than 2^32 edges"));
+        }
+        GraphSpace { space, first, to, len }
+    }
+
+    /// The nodes, in the order the space was built with.
+    pub fn nodes(&self) -> &[NodeKey] {
+        self.space.nodes()
+    }
+
+    /// [`SearchSpace::dijkstra_until`] over the graph the space was built from.
+    pub fn dijkstra_until(&self, start: NodeKey, interest: &HashSet<NodeKey>) -> DijkstraResult {
+        let set = &self.space.set;
+        let mut wanted = vec![false; set.nodes.len()];
+        for &k in interest {
+            if let Some(i) = set.get(k) {
+                wanted[i as usize] = true;
+            }
+        }
+        self.space.run_until(start, interest, |i| wanted[i as usize], |run, i, d| self.relax(run, i, d))
+    }
+
+    /// [`SearchSpace::relax`] on the laid-out edges.
+    #[inline]
+    fn relax(&self, run: &mut Resumable, i: u32, d: f64) {
+        let (a, b) = (self.first[i as usize] as usize, self.first[i as usize + 1] as usize);
+        for (&j, &w) in self.to[a..b].iter().zip(&self.len[a..b]) {
+            let ju = j as usize;
+            if run.settled_at[ju] != u32::MAX {
+                continue;
+            }
+            let alt = d + w;
+            if alt < run.dist[ju] {
+                run.dist[ju] = alt;
+                run.prev[ju] = i;
+                debug_assert!(alt >= 0.0);
+                run.heap.push(std::cmp::Reverse((alt.to_bits(), self.space.rank[ju], j)));
             }
         }
     }
@@ -601,5 +690,55 @@ mod tests {
             }
         }
         assert!(checked > 1500 && fallbacks > 5, "{checked} queries, {fallbacks} unreachable");
+    }
+
+    /// A search over laid-out edges equals the search over the graph's neighbour lists, bit
+    /// for bit (distances, paths, the node found), for every tie order: random lattice graphs
+    /// with equal-length routes, self-loops, unreachable parts, neighbours and interest sets
+    /// partly outside the node set.
+    #[test]
+    fn a_graph_space_searches_as_the_neighbour_lists_do() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let (mut checked, mut unreached) = (0, 0);
+        for _ in 0..40 {
+            let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
+            let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
+            let keep = rng.random_range(0.2..0.9);
+            let mut adj: HashMap<NodeKey, Vec<NodeKey>> = nodes.iter().map(|&k| (k, vec![k])).collect();
+            for &a in &nodes {
+                for &b in &nodes {
+                    if a < b && (a.0 - b.0).abs() <= 2 && (a.1 - b.1).abs() <= 2 && rng.random_range(0.0..1.0) < keep {
+                        adj.get_mut(&a).unwrap().push(b);
+                        adj.get_mut(&b).unwrap().push(a);
+                    }
+                }
+            }
+            // An edge to a node outside the set, and a node without a neighbour list.
+            adj.get_mut(&(0, 0)).unwrap().push((-1, 0));
+            adj.remove(&(w - 1, h - 1));
+            let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
+            for ties in [TieBreak::PythonSet, TieBreak::NodeOrder, TieBreak::ReverseNodeOrder] {
+                let space = SearchSpace::new(&nodes, ties);
+                let graph = GraphSpace::new(&nodes, ties, nb);
+                assert_eq!(graph.nodes(), space.nodes());
+                for _ in 0..8 {
+                    let start = (rng.random_range(-1..w), rng.random_range(0..h));
+                    let interest: HashSet<NodeKey> = (0..rng.random_range(0..4))
+                        .map(|_| (rng.random_range(-1..w + 1), rng.random_range(0..h)))
+                        .collect();
+                    let want = space.dijkstra_until(start, &interest, nb);
+                    let got = graph.dijkstra_until(start, &interest);
+                    assert_eq!(got.found, want.found, "{ties:?} {start:?} {interest:?}");
+                    for &k in &nodes {
+                        assert_eq!(got.dist_to(k).to_bits(), want.dist_to(k).to_bits(), "{ties:?} {start:?} {k:?}");
+                        assert_eq!(got.path_to(k), want.path_to(k), "{ties:?} {start:?} {k:?}");
+                        unreached += (want.dist_to(k) >= UNREACHED) as usize;
+                    }
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked == 960 && unreached > 500, "{checked} searches, {unreached} unreached nodes");
     }
 }

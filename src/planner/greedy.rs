@@ -1,5 +1,5 @@
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::{node_coords, DijkstraResult, NodeKey, SearchSpace, TieBreak, UNREACHED};
+use crate::graph::{node_coords, DijkstraResult, GraphSpace, NodeKey, TieBreak, UNREACHED};
 
 /// The node a belief-graph planner aims for: the target when the combined graph reaches it,
 /// else the reachable node nearest (Euclidean) to the target. `tree` is a Dijkstra run from
@@ -24,16 +24,21 @@ pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: 
 /// The greedy planner's move for one agent: the first node of the belief shortest path to
 /// `belief_goal`, or `from` (wait) when there is none.
 pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
-    greedy_step_in(view, &SearchSpace::new(&view.combined.ordered(), TieBreak::NodeOrder), from, to)
+    greedy_step_in(&combined_space(view), from, to)
 }
 
-/// [`greedy_step`] with the combined graph's search space (its nodes in node order) already
-/// at hand (one per team decision instead of one per agent).
-pub fn greedy_step_in(view: &TeamView, space: &SearchSpace, from: NodeKey, to: NodeKey) -> NodeKey {
+/// The combined graph laid out for searches: its nodes in node order, with their edges.
+pub fn combined_space(view: &TeamView) -> GraphSpace {
+    GraphSpace::new(&view.combined.ordered(), TieBreak::NodeOrder, |k| view.combined.neighbors(k))
+}
+
+/// [`greedy_step`] on the combined graph's [`combined_space`], already at hand (one per team
+/// decision instead of one per agent).
+pub fn greedy_step_in(space: &GraphSpace, from: NodeKey, to: NodeKey) -> NodeKey {
     // The search may stop once it settles the target: the target's path is final then, and
     // when the target is unreachable it runs to the end as a full search would.
     let target: rustc_hash::FxHashSet<NodeKey> = [to].into_iter().collect();
-    let tree = space.dijkstra_until(from, &target, |k| view.combined.neighbors(k));
+    let tree = space.dijkstra_until(from, &target);
     let goal = belief_goal(space.nodes(), &tree, from, to);
     tree.path_to(goal).first().copied().unwrap_or(from)
 }
@@ -54,10 +59,10 @@ impl Planner for GreedyPlanner {
         StageRules::SingleStage
     }
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
-        let space = SearchSpace::new(&view.combined.ordered(), TieBreak::NodeOrder);
+        let space = combined_space(view);
         Ok(agents
             .iter()
-            .map(|&a| Decision::goto(greedy_step_in(view, &space, view.positions[a], view.targets[a])))
+            .map(|&a| Decision::goto(greedy_step_in(&space, view.positions[a], view.targets[a])))
             .collect())
     }
 }

@@ -98,7 +98,13 @@ impl World {
         if x - radius < b.min_x || x + radius > b.max_x || y - radius < b.min_y || y + radius > b.max_y {
             return false;
         }
-        self.truth().all(|r| r.distance_to_point(x, y) > radius)
+        self.truth().all(|r| {
+            // A rectangle whose centre lies farther along an axis than the radius plus
+            // (size_x + size_y) / 2 (at least its half-diagonal) is clear of the disc without
+            // its exact distance; the 1 µm margin keeps the verdict the exact distance's.
+            let reach = radius + 0.5 * (r.size_x.abs() + r.size_y.abs()) + 1e-6;
+            (x - r.cx).abs() > reach || (y - r.cy).abs() > reach || r.distance_to_point(x, y) > radius
+        })
     }
 
     /// Whether a robot footprint at `pose` lies inside the bounds and clear of every
