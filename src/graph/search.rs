@@ -403,39 +403,31 @@ impl SearchSpace {
     }
 }
 
-/// A [`SearchSpace`] with its graph's edges laid out by node index, for many searches over
-/// one graph: a search then reads contiguous index arrays instead of looking every settled
-/// node up in the graph's map (the greedy planner's searches over a large combined graph).
-/// Its searches equal [`SearchSpace::dijkstra_until`] with the `neighbours` it was built from,
-/// bit for bit: the same edges in the same order, with the same rounded lengths.
-#[derive(Clone, Debug)]
-pub struct GraphSpace {
+/// A [`SearchSpace`] over one graph that lays each node's edges out by node index the first
+/// time a search settles the node, for many searches over that graph: later searches read
+/// contiguous index arrays instead of looking the node up in the graph's map (the greedy
+/// planner's searches over a large combined graph), and a single search costs what it did.
+/// Its searches equal [`SearchSpace::dijkstra_until`] with its `neighbours`, bit for bit: the
+/// same edges in the same order, with the same rounded lengths.
+pub struct GraphSpace<F> {
     space: SearchSpace,
-    /// Node `i`'s edges are `to[first[i]..first[i + 1]]` (the neighbours in the node set, in
-    /// the order the graph lists them), their rounded lengths in `len`.
-    first: Vec<u32>,
+    neighbours: F,
+    /// Node `i`'s edges, once laid out, are `to[s..s + n]` with `(s, n) = edges[i]` (the
+    /// neighbours in the node set, in the order the graph lists them), their rounded lengths
+    /// in `len`; `s` is `u32::MAX` until then.
+    edges: Vec<(u32, u32)>,
     to: Vec<u32>,
     len: Vec<f64>,
 }
 
-impl GraphSpace {
-    pub fn new<'a, F>(nodes: &[NodeKey], ties: TieBreak, mut neighbours: F) -> Self
-    where
-        F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
-    {
+impl<'a, F> GraphSpace<F>
+where
+    F: FnMut(NodeKey) -> Option<&'a [NodeKey]>,
+{
+    pub fn new(nodes: &[NodeKey], ties: TieBreak, neighbours: F) -> Self {
         let space = SearchSpace::new(nodes, ties);
-        let (mut first, mut to, mut len) = (Vec::with_capacity(nodes.len() + 1), Vec::new(), Vec::new());
-        first.push(0);
-        for &u in nodes {
-            for &v in neighbours(u).unwrap_or(&[]) {
-                if let Some(j) = space.set.get(v) {
-                    to.push(j);
-                    len.push(rounded_edge_len(u, v));
-                }
-            }
-            first.push(u32::try_from(to.len()).expect("fewer than 2^32 edges"));
-        }
-        GraphSpace { space, first, to, len }
+        let edges = vec![(u32::MAX, 0); nodes.len()];
+        GraphSpace { space, neighbours, edges, to: Vec::new(), len: Vec::new() }
     }
 
     /// The nodes, in the order the space was built with.
@@ -443,35 +435,53 @@ impl GraphSpace {
         self.space.nodes()
     }
 
-    /// [`SearchSpace::dijkstra_until`] over the graph the space was built from.
-    pub fn dijkstra_until(&self, start: NodeKey, interest: &HashSet<NodeKey>) -> DijkstraResult {
-        let set = &self.space.set;
+    /// [`SearchSpace::dijkstra_until`] over the space's graph.
+    pub fn dijkstra_until(&mut self, start: NodeKey, interest: &HashSet<NodeKey>) -> DijkstraResult {
+        let GraphSpace { space, neighbours, edges, to, len } = self;
+        let set = &*space.set;
+        let rank = &space.rank;
+        let relax = |run: &mut Resumable, i: u32, d: f64| {
+            let iu = i as usize;
+            if edges[iu].0 == u32::MAX {
+                let u = set.nodes[iu];
+                let s = to.len();
+                for &v in neighbours(u).unwrap_or(&[]) {
+                    if let Some(j) = set.get(v) {
+                        to.push(j);
+                        len.push(rounded_edge_len(u, v));
+                    }
+                }
+                let n = to.len() - s;
+                edges[iu] = (u32::try_from(s).expect("fewer than 2^32 edges"), n as u32);
+            }
+            let (s, n) = (edges[iu].0 as usize, edges[iu].1 as usize);
+            // As `SearchSpace::relax`.
+            for (&j, &w) in to[s..s + n].iter().zip(&len[s..s + n]) {
+                let ju = j as usize;
+                if run.settled_at[ju] != u32::MAX {
+                    continue;
+                }
+                let alt = d + w;
+                if alt < run.dist[ju] {
+                    run.dist[ju] = alt;
+                    run.prev[ju] = i;
+                    debug_assert!(alt >= 0.0);
+                    run.heap.push(std::cmp::Reverse((alt.to_bits(), rank[ju], j)));
+                }
+            }
+        };
+        // One node of interest (the planners' targets) is one comparison per settled node.
+        if interest.len() == 1 {
+            let t = interest.iter().find_map(|&k| set.get(k)).unwrap_or(u32::MAX);
+            return space.run_until(start, interest, |i| i == t, relax);
+        }
         let mut wanted = vec![false; set.nodes.len()];
         for &k in interest {
             if let Some(i) = set.get(k) {
                 wanted[i as usize] = true;
             }
         }
-        self.space.run_until(start, interest, |i| wanted[i as usize], |run, i, d| self.relax(run, i, d))
-    }
-
-    /// [`SearchSpace::relax`] on the laid-out edges.
-    #[inline]
-    fn relax(&self, run: &mut Resumable, i: u32, d: f64) {
-        let (a, b) = (self.first[i as usize] as usize, self.first[i as usize + 1] as usize);
-        for (&j, &w) in self.to[a..b].iter().zip(&self.len[a..b]) {
-            let ju = j as usize;
-            if run.settled_at[ju] != u32::MAX {
-                continue;
-            }
-            let alt = d + w;
-            if alt < run.dist[ju] {
-                run.dist[ju] = alt;
-                run.prev[ju] = i;
-                debug_assert!(alt >= 0.0);
-                run.heap.push(std::cmp::Reverse((alt.to_bits(), self.space.rank[ju], j)));
-            }
-        }
+        space.run_until(start, interest, |i| wanted[i as usize], relax)
     }
 }
 
@@ -692,7 +702,7 @@ mod tests {
         assert!(checked > 1500 && fallbacks > 5, "{checked} queries, {fallbacks} unreachable");
     }
 
-    /// A search over laid-out edges equals the search over the graph's neighbour lists, bit
+    /// Searches over laid-out edges equal the searches over the graph's neighbour lists, bit
     /// for bit (distances, paths, the node found), for every tie order: random lattice graphs
     /// with equal-length routes, self-loops, unreachable parts, neighbours and interest sets
     /// partly outside the node set.
@@ -720,7 +730,8 @@ mod tests {
             let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
             for ties in [TieBreak::PythonSet, TieBreak::NodeOrder, TieBreak::ReverseNodeOrder] {
                 let space = SearchSpace::new(&nodes, ties);
-                let graph = GraphSpace::new(&nodes, ties, nb);
+                // Searches in a row: later ones read the edges earlier ones laid out.
+                let mut graph = GraphSpace::new(&nodes, ties, nb);
                 assert_eq!(graph.nodes(), space.nodes());
                 for _ in 0..8 {
                     let start = (rng.random_range(-1..w), rng.random_range(0..h));

@@ -1,5 +1,5 @@
 use super::traits::{Decision, Planner, StageRules, TeamView};
-use crate::graph::{node_coords, DijkstraResult, GraphSpace, NodeKey, TieBreak, UNREACHED};
+use crate::graph::{node_coords, DijkstraResult, GraphSpace, NodeKey, SearchSpace, TieBreak, UNREACHED};
 
 /// The node a belief-graph planner aims for: the target when the combined graph reaches it,
 /// else the reachable node nearest (Euclidean) to the target. `tree` is a Dijkstra run from
@@ -24,22 +24,37 @@ pub fn belief_goal(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: 
 /// The greedy planner's move for one agent: the first node of the belief shortest path to
 /// `belief_goal`, or `from` (wait) when there is none.
 pub fn greedy_step(view: &TeamView, from: NodeKey, to: NodeKey) -> NodeKey {
-    greedy_step_in(&combined_space(view), from, to)
+    let space = SearchSpace::new(&view.combined.ordered(), TieBreak::NodeOrder);
+    let tree = space.dijkstra_until(from, &target_set(to), |k| view.combined.neighbors(k));
+    first_step(space.nodes(), &tree, from, to)
 }
 
-/// The combined graph laid out for searches: its nodes in node order, with their edges.
-pub fn combined_space(view: &TeamView) -> GraphSpace {
-    GraphSpace::new(&view.combined.ordered(), TieBreak::NodeOrder, |k| view.combined.neighbors(k))
+/// The combined graph prepared for many searches: its nodes in node order, with their edges
+/// laid out as searches reach them.
+pub fn combined_space<'v>(view: &TeamView<'v>) -> GraphSpace<impl FnMut(NodeKey) -> Option<&'v [NodeKey]> + 'v> {
+    let combined = view.combined;
+    GraphSpace::new(&combined.ordered(), TieBreak::NodeOrder, move |k| combined.neighbors(k))
 }
 
-/// [`greedy_step`] on the combined graph's [`combined_space`], already at hand (one per team
-/// decision instead of one per agent).
-pub fn greedy_step_in(space: &GraphSpace, from: NodeKey, to: NodeKey) -> NodeKey {
-    // The search may stop once it settles the target: the target's path is final then, and
-    // when the target is unreachable it runs to the end as a full search would.
-    let target: rustc_hash::FxHashSet<NodeKey> = [to].into_iter().collect();
-    let tree = space.dijkstra_until(from, &target);
-    let goal = belief_goal(space.nodes(), &tree, from, to);
+/// [`greedy_step`] in the combined graph's [`combined_space`], already at hand (one per team
+/// decision instead of one per agent); the same move.
+pub fn greedy_step_in<'a>(
+    space: &mut GraphSpace<impl FnMut(NodeKey) -> Option<&'a [NodeKey]>>,
+    from: NodeKey,
+    to: NodeKey,
+) -> NodeKey {
+    let tree = space.dijkstra_until(from, &target_set(to));
+    first_step(space.nodes(), &tree, from, to)
+}
+
+/// The search may stop once it settles the target: the target's path is final then, and when
+/// the target is unreachable it runs to the end as a full search would.
+fn target_set(to: NodeKey) -> rustc_hash::FxHashSet<NodeKey> {
+    [to].into_iter().collect()
+}
+
+fn first_step(order: &[NodeKey], tree: &DijkstraResult, from: NodeKey, to: NodeKey) -> NodeKey {
+    let goal = belief_goal(order, tree, from, to);
     tree.path_to(goal).first().copied().unwrap_or(from)
 }
 
@@ -59,10 +74,12 @@ impl Planner for GreedyPlanner {
         StageRules::SingleStage
     }
     fn decide(&mut self, view: &TeamView, agents: &[usize]) -> anyhow::Result<Vec<Decision>> {
-        let space = combined_space(view);
-        Ok(agents
-            .iter()
-            .map(|&a| Decision::goto(greedy_step_in(&space, view.positions[a], view.targets[a])))
-            .collect())
+        // One search needs no edges laid out.
+        if let [a] = *agents {
+            return Ok(vec![Decision::goto(greedy_step(view, view.positions[a], view.targets[a]))]);
+        }
+        let mut space = combined_space(view);
+        let mut step = |a: usize| Decision::goto(greedy_step_in(&mut space, view.positions[a], view.targets[a]));
+        Ok(agents.iter().map(|&a| step(a)).collect())
     }
 }
