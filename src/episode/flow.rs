@@ -39,7 +39,44 @@ pub struct FlowGraph {
     index: FxHashMap<NodeKey, usize>,
     pos: Vec<(f64, f64)>,
     adj: Vec<Vec<usize>>,
-    fields: FxHashMap<NodeKey, Vec<f64>>,
+    fields: FxHashMap<NodeKey, Field>,
+    /// `adj` as index arrays for the distance searches (node `u`'s neighbours are
+    /// `to[first[u]..first[u + 1]]`), laid out at the first search.
+    csr: Option<(Vec<u32>, Vec<u32>)>,
+    /// What the lattice was fitted to ([`FlowGraph::relaned`]).
+    built: Built,
+}
+
+/// The combined map and clearance a lane lattice was fitted to.
+struct Built {
+    clearance: f64,
+    cell_size: f64,
+    origin: (f64, f64),
+    width: usize,
+    combined: Vec<u8>,
+}
+
+/// The distances (m) to one target over the lane lattice: a breadth-first search from the
+/// target, run only as far as the nodes asked about need ([`FlowGraph::reach`]) and resumed
+/// when a node beyond it is asked about. Every edge is one lane spacing long, so a node's
+/// distance is final when the search first labels it, and a search stopped and resumed labels
+/// every node as one run to the end would (∞ where the target is not reached).
+struct Field {
+    /// Each node's distance in lane spacings (`u32::MAX`: not labelled yet, or unreached).
+    hops: Vec<u32>,
+    /// Labelled nodes not yet expanded, in the order the search labelled them.
+    queue: std::collections::VecDeque<u32>,
+}
+
+impl Field {
+    /// Node `i`'s distance (m): its hops times [`LANE_SPACING`], the sum a search adding one
+    /// spacing per edge gives (whole numbers of spacings are exact); ∞ where unlabelled.
+    fn dist(&self, i: usize) -> f64 {
+        match self.hops[i] {
+            u32::MAX => f64::INFINITY,
+            h => h as f64 * LANE_SPACING,
+        }
+    }
 }
 
 impl FlowGraph {
@@ -52,11 +89,25 @@ impl FlowGraph {
     /// is clear for `clearance`. Keys are lane indices: cell (i, j) is centred on
     /// (2i + 1, 2j + 1).
     pub fn lanes(maps: &BeliefMaps, clearance: f64) -> Self {
+        Self::fit(maps, clearance, None)
+    }
+
+    /// The lattice [`Self::lanes`] gives for `maps` and `clearance` now, from this one: only
+    /// the lane cells and edges near cells of the combined map that changed since this one was
+    /// fitted are fitted again (the others read none of them), so it equals a fresh
+    /// [`Self::lanes`]. Its distance fields start empty.
+    pub fn relaned(&self, maps: &BeliefMaps, clearance: f64) -> Self {
+        Self::fit(maps, clearance, Some(self))
+    }
+
+    /// [`Self::lanes`], reusing what `old` fitted where nothing it read has changed.
+    fn fit(maps: &BeliefMaps, clearance: f64, old: Option<&FlowGraph>) -> Self {
         let grid = &maps.combined;
         let x_max = maps.origin_x + grid.width as f64 * maps.cell_size;
         let y_max = maps.origin_y + grid.height as f64 * maps.cell_size;
         let lo = |v: f64| ((v - 1.0) / LANE_SPACING).ceil() as i32;
         let hi = |v: f64| ((v - 1.0) / LANE_SPACING).floor() as i32;
+        let (i0, i1, j0, j1) = (lo(maps.origin_x), hi(x_max), lo(maps.origin_y), hi(y_max));
         let clear =
             |a: (f64, f64), b: (f64, f64)| segment_clear(maps, grid, a, b, Blocks::OccupiedFalseNegative, clearance);
         let fits = |p: (f64, f64)| {
@@ -65,6 +116,14 @@ impl FlowGraph {
                 && clear((p.0 - c, p.1), (p.0 + c, p.1))
                 && clear((p.0, p.1 - c), (p.0, p.1 + c))
         };
+        // Lane cells whose fitting or edges may read a changed cell (None: every cell).
+        let changed = old.and_then(|o| o.near_changes(maps, clearance, (i0, i1, j0, j1)));
+        let reused = |k: NodeKey| match (&changed, old) {
+            (Some(near), Some(o)) if !near[((k.0 - i0) as usize) * (j1 - j0 + 1) as usize + (k.1 - j0) as usize] => {
+                Some(o)
+            }
+            _ => None,
+        };
         // Offsets within a cell, nearest to its centre first (ties in a fixed order).
         let steps = (LANE_FIT / LANE_FIT_STEP).round() as i32;
         let mut offsets: Vec<(i32, i32)> =
@@ -72,13 +131,18 @@ impl FlowGraph {
         offsets.sort_by_key(|&(a, b)| (a * a + b * b, a, b));
         let mut nodes = Vec::new();
         let mut pos = Vec::new();
-        for i in lo(maps.origin_x)..=hi(x_max) {
-            for j in lo(maps.origin_y)..=hi(y_max) {
-                let c = lane_pos((i, j));
-                let fitted = offsets
-                    .iter()
-                    .map(|&(a, b)| (c.0 + LANE_FIT_STEP * a as f64, c.1 + LANE_FIT_STEP * b as f64))
-                    .find(|&p| fits(p));
+        for i in i0..=i1 {
+            for j in j0..=j1 {
+                let fitted = match reused((i, j)) {
+                    Some(o) => o.index.get(&(i, j)).map(|&u| o.pos[u]),
+                    None => {
+                        let c = lane_pos((i, j));
+                        offsets
+                            .iter()
+                            .map(|&(a, b)| (c.0 + LANE_FIT_STEP * a as f64, c.1 + LANE_FIT_STEP * b as f64))
+                            .find(|&p| fits(p))
+                    }
+                };
                 if let Some(p) = fitted {
                     nodes.push((i, j));
                     pos.push(p);
@@ -92,14 +156,72 @@ impl FlowGraph {
             .map(|(u, &k)| {
                 let mut v: Vec<usize> = [(1, 0), (-1, 0), (0, 1), (0, -1)]
                     .iter()
-                    .filter_map(|d| index.get(&(k.0 + d.0, k.1 + d.1)).copied())
-                    .filter(|&j| clear(pos[u], pos[j]))
+                    .map(|d| (k.0 + d.0, k.1 + d.1))
+                    .filter_map(|k2| index.get(&k2).map(|&j| (k2, j)))
+                    .filter(|&(k2, j)| match (reused(k), reused(k2)) {
+                        // Both ends as they were, and nothing the way between reads changed.
+                        (Some(o), Some(_)) => o.adj[o.index[&k]].contains(&o.index[&k2]),
+                        _ => clear(pos[u], pos[j]),
+                    })
+                    .map(|(_, j)| j)
                     .collect();
                 v.sort_unstable();
                 v
             })
             .collect();
-        FlowGraph { nodes, index, pos, adj, fields: Default::default() }
+        let built = Built {
+            clearance,
+            cell_size: maps.cell_size,
+            origin: (maps.origin_x, maps.origin_y),
+            width: grid.width,
+            combined: grid.data.clone(),
+        };
+        FlowGraph { nodes, index, pos, adj, fields: Default::default(), csr: None, built }
+    }
+
+    /// For every lane cell of the range `(i0, i1, j0, j1)` (row-major by `i`), whether a cell
+    /// of the combined map that changed since this lattice was fitted lies within
+    /// [`LANE_SPACING`] + 2·[`LANE_FIT`] + `clearance` + 2 cells of its centre along both
+    /// axes: beyond that, neither the cell's fitting (points within `LANE_FIT` of the centre,
+    /// each reading within `clearance` and a cell and a half of itself) nor its edges (to the
+    /// neighbouring cells' nodes, each reading within as much of the way) read it. `None`
+    /// when the lattice was fitted to another map or clearance.
+    fn near_changes(
+        &self,
+        maps: &BeliefMaps,
+        clearance: f64,
+        (i0, i1, j0, j1): (i32, i32, i32, i32),
+    ) -> Option<Vec<bool>> {
+        let b = &self.built;
+        let grid = &maps.combined;
+        if b.clearance != clearance
+            || b.cell_size != maps.cell_size
+            || b.origin != (maps.origin_x, maps.origin_y)
+            || b.width != grid.width
+            || b.combined.len() != grid.data.len()
+        {
+            return None;
+        }
+        let (ni, nj) = ((i1 - i0 + 1).max(0) as usize, (j1 - j0 + 1).max(0) as usize);
+        let mut near = vec![false; ni * nj];
+        let reach = LANE_SPACING + 2.0 * LANE_FIT + clearance + 2.0 * maps.cell_size;
+        for (idx, _) in b.combined.iter().zip(&grid.data).enumerate().filter(|(_, (was, now))| was != now) {
+            let (c, r) = (idx % grid.width, idx / grid.width);
+            let x = maps.origin_x + c as f64 * maps.cell_size;
+            let y = maps.origin_y + r as f64 * maps.cell_size;
+            // Lane cell centres 2i + 1 within `reach` of (x, y).
+            let span = |v: f64, lo: i32, hi: i32| {
+                let a = (((v - reach - 1.0) / LANE_SPACING).ceil() as i32).max(lo);
+                let z = (((v + reach - 1.0) / LANE_SPACING).floor() as i32).min(hi);
+                a..=z
+            };
+            for i in span(x, i0, i1) {
+                for j in span(y, j0, j1) {
+                    near[(i - i0) as usize * nj + (j - j0) as usize] = true;
+                }
+            }
+        }
+        Some(near)
     }
 
     /// The lane node nearest to `p` among the cells around it (None when none of them holds
@@ -185,33 +307,59 @@ impl FlowGraph {
     /// Path length (m) from `node` to `target` on this graph (∞ where unreached).
     pub fn distance(&mut self, target: NodeKey, node: NodeKey) -> f64 {
         match self.index.get(&node).copied() {
-            Some(i) => self.field(target)[i],
+            Some(i) => {
+                self.reach(target, &[i]);
+                self.fields[&target].dist(i)
+            }
             None => f64::INFINITY,
         }
     }
 
-    /// Path length (m) from every node to `target` on this graph (∞ where unreached).
-    fn field(&mut self, target: NodeKey) -> &[f64] {
-        if !self.fields.contains_key(&target) {
-            let n = self.nodes.len();
-            let mut dist = vec![f64::INFINITY; n];
-            // Every edge is one lane spacing long: a breadth-first search gives the shortest
-            // paths (in whole spacings, so the sums are exact).
+    /// Runs `target`'s distance search until every node of `at` (indices) is labelled or
+    /// nothing more is reachable.
+    fn reach(&mut self, target: NodeKey, at: &[usize]) {
+        let n = self.nodes.len();
+        let adj = &self.adj;
+        let (first, to) = self.csr.get_or_insert_with(|| {
+            let mut first = Vec::with_capacity(n + 1);
+            first.push(0u32);
+            let mut to = Vec::new();
+            for a in adj {
+                to.extend(a.iter().map(|&v| v as u32));
+                first.push(to.len() as u32);
+            }
+            (first, to)
+        });
+        let field = self.fields.entry(target).or_insert_with(|| {
+            let mut hops = vec![u32::MAX; n];
+            let mut queue = std::collections::VecDeque::new();
             if let Some(&t) = self.index.get(&target) {
-                dist[t] = 0.0;
-                let mut queue = std::collections::VecDeque::from([t]);
-                while let Some(u) = queue.pop_front() {
-                    for &v in &self.adj[u] {
-                        if dist[v] == f64::INFINITY {
-                            dist[v] = dist[u] + LANE_SPACING;
-                            queue.push_back(v);
-                        }
-                    }
+                hops[t] = 0;
+                queue.push_back(t as u32);
+            }
+            Field { hops, queue }
+        });
+        // How many of `at` are still unlabelled (a node labelled once keeps its distance).
+        let mut missing = at.iter().filter(|&&i| field.hops[i] == u32::MAX).count();
+        while missing > 0 {
+            let Some(u) = field.queue.pop_front() else { break };
+            let h = field.hops[u as usize] + 1;
+            for &v in &to[first[u as usize] as usize..first[u as usize + 1] as usize] {
+                if field.hops[v as usize] == u32::MAX {
+                    field.hops[v as usize] = h;
+                    field.queue.push_back(v);
+                    missing -= at.iter().filter(|&&i| i == v as usize).count();
                 }
             }
-            self.fields.insert(target, dist);
         }
-        &self.fields[&target]
+    }
+
+    /// The distances to `target` of every node (∞ where unreached): the search run to the end.
+    #[cfg(test)]
+    fn full_field(&mut self, target: NodeKey) -> Vec<f64> {
+        let all: Vec<usize> = (0..self.nodes.len()).collect();
+        self.reach(target, &all);
+        (0..self.nodes.len()).map(|i| self.fields[&target].dist(i)).collect()
     }
 }
 
@@ -272,9 +420,14 @@ pub fn flow_step(graph: &mut FlowGraph, agents: &[FlowAgent]) -> Vec<NodeKey> {
             }
         }
     }
-    // The still robots' distance fields, computed once per target and kept.
-    for a in agents.iter().filter(|a| a.still) {
-        graph.field(a.target);
+    // The still robots' distances to their targets, from their nodes and the nodes they may
+    // take (all a step reads), computed as far as that needs and kept.
+    for (i, a) in agents.iter().enumerate() {
+        if a.still && at[i] != NONE {
+            let mut reads = graph.adj[at[i]].clone();
+            reads.push(at[i]);
+            graph.reach(a.target, &reads);
+        }
     }
     let graph: &FlowGraph = graph;
     let targets: Vec<NodeKey> = agents.iter().map(|a| a.target).collect();
@@ -312,7 +465,9 @@ impl Step<'_> {
         let mut cands: Vec<usize> = self.graph.adj[here].clone();
         cands.push(here);
         // Nearest to the target first; the own node before a neighbour as far; then node order.
-        cands.sort_by(|&a, &b| field[a].total_cmp(&field[b]).then((b == here).cmp(&(a == here))).then(a.cmp(&b)));
+        cands.sort_by(|&a, &b| {
+            field.dist(a).total_cmp(&field.dist(b)).then((b == here).cmp(&(a == here))).then(a.cmp(&b))
+        });
         for v in cands {
             if self.granted[v] != NONE {
                 continue;
@@ -343,5 +498,131 @@ impl Step<'_> {
             self.granted[here] = i;
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    /// A search stopped at the nodes asked about and resumed for later ones gives every node
+    /// the distance of a breadth-first search run to the end (random lattices with gaps,
+    /// one-way edges and parts the target does not reach).
+    #[test]
+    fn a_field_searched_as_far_as_asked_equals_the_full_search() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let (mut asked, mut unreached) = (0, 0);
+        for _ in 0..30 {
+            let (w, h) = (rng.random_range(2..16), rng.random_range(2..16));
+            let nodes: Vec<NodeKey> = (0..w)
+                .flat_map(|i| (0..h).map(move |j| (i, j)))
+                .filter(|_| rng.random_range(0.0..1.0) < 0.85)
+                .collect();
+            let index: FxHashMap<NodeKey, usize> = nodes.iter().enumerate().map(|(i, &k)| (k, i)).collect();
+            let adj: Vec<Vec<usize>> = nodes
+                .iter()
+                .map(|&k| {
+                    [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                        .iter()
+                        .filter_map(|d| index.get(&(k.0 + d.0, k.1 + d.1)).copied())
+                        .filter(|_| rng.random_range(0.0..1.0) < 0.8)
+                        .collect()
+                })
+                .collect();
+            let pos = nodes.iter().map(|&k| lane_pos(k)).collect();
+            let built = Built { clearance: 0.0, cell_size: 0.0, origin: (0.0, 0.0), width: 0, combined: Vec::new() };
+            let mut g = FlowGraph {
+                nodes: nodes.clone(),
+                index,
+                pos,
+                adj: adj.clone(),
+                fields: Default::default(),
+                csr: None,
+                built,
+            };
+            for _ in 0..4 {
+                let target = (rng.random_range(-1..w), rng.random_range(0..h));
+                // The full search, written out.
+                let mut want = vec![f64::INFINITY; nodes.len()];
+                if let Some(t) = nodes.iter().position(|&k| k == target) {
+                    want[t] = 0.0;
+                    let mut queue = std::collections::VecDeque::from([t]);
+                    while let Some(u) = queue.pop_front() {
+                        for &v in &adj[u] {
+                            if want[v] == f64::INFINITY {
+                                want[v] = want[u] + LANE_SPACING;
+                                queue.push_back(v);
+                            }
+                        }
+                    }
+                }
+                for _ in 0..6 {
+                    let k = nodes[rng.random_range(0..nodes.len())];
+                    let i = nodes.iter().position(|&n| n == k).unwrap();
+                    assert_eq!(g.distance(target, k).to_bits(), want[i].to_bits(), "{target:?} {k:?}");
+                    asked += 1;
+                    unreached += want[i].is_infinite() as usize;
+                }
+                assert_eq!(g.full_field(target), want, "{target:?}");
+            }
+        }
+        assert!(asked == 720 && unreached > 20 && unreached < 600, "{asked} asked, {unreached} unreached");
+    }
+
+    /// A lattice fitted again after changes to the combined map, from the one fitted before,
+    /// equals a fresh fit: the same nodes, at the same points (bit for bit), with the same
+    /// edges (random racks, then random patches of every code, small and large, near and far
+    /// from each other, and lattices fitted several times in a row).
+    #[test]
+    fn a_lattice_fitted_again_after_changes_equals_a_fresh_fit() {
+        use crate::map::{codes, Grid};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let all = [codes::FREE, codes::OCCUPIED, codes::UNKNOWN, codes::FALSE_POSITIVE, codes::FALSE_NEGATIVE];
+        let same = |a: &FlowGraph, b: &FlowGraph| {
+            a.nodes == b.nodes
+                && a.pos
+                    .iter()
+                    .zip(&b.pos)
+                    .all(|(p, q)| p.0.to_bits() == q.0.to_bits() && p.1.to_bits() == q.1.to_bits())
+                && a.adj == b.adj
+        };
+        let (mut refits, mut moved) = (0, 0);
+        for round in 0..30 {
+            let (w, h) = (rng.random_range(40..90), rng.random_range(30..70));
+            let mut grid = Grid::filled(w, h, codes::FREE);
+            for _ in 0..rng.random_range(5..30) {
+                let (c, r) = (rng.random_range(0..w), rng.random_range(0..h));
+                for cc in c..(c + rng.random_range(1..12)).min(w) {
+                    for rr in r..(r + rng.random_range(1..4)).min(h) {
+                        grid.data[rr * w + cc] = codes::OCCUPIED;
+                    }
+                }
+            }
+            let mut maps = BeliefMaps::new(grid, 0.3 * round as f64, -0.1, 0.4);
+            let clearance = [0.3, 0.45][round % 2];
+            let mut lanes = FlowGraph::lanes(&maps, clearance);
+            for _ in 0..12 {
+                for _ in 0..rng.random_range(1..6) {
+                    let (c, r) = (rng.random_range(0..w), rng.random_range(0..h));
+                    let size = [1, 1, 2, 3, 10][rng.random_range(0..5)];
+                    let v = all[rng.random_range(0..all.len())];
+                    for cc in c..(c + rng.random_range(1..=size)).min(w) {
+                        for rr in r..(r + rng.random_range(1..=size)).min(h) {
+                            maps.combined.data[rr * w + cc] = v;
+                        }
+                    }
+                }
+                let fresh = FlowGraph::lanes(&maps, clearance);
+                let again = lanes.relaned(&maps, clearance);
+                assert!(same(&again, &fresh), "round {round}: the refitted lattice differs from a fresh one");
+                moved += (!same(&lanes, &fresh)) as usize;
+                refits += 1;
+                lanes = again;
+            }
+            // Another clearance is a fresh fit.
+            assert!(same(&lanes.relaned(&maps, clearance + 0.1), &FlowGraph::lanes(&maps, clearance + 0.1)));
+        }
+        assert!(refits == 360 && moved > 200, "{refits} refits, {moved} changed the lattice");
     }
 }

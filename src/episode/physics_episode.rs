@@ -484,7 +484,10 @@ impl PhysicsEpisode {
     fn rebuild_lanes(&mut self) {
         let g = &self.belief.combined;
         self.flow_built_for = (g.len(), g.edge_count());
-        self.flow = Some(super::flow::FlowGraph::lanes(&self.belief.maps, g.clearance()));
+        self.flow = Some(match &self.flow {
+            Some(old) => old.relaned(&self.belief.maps, g.clearance()),
+            None => super::flow::FlowGraph::lanes(&self.belief.maps, g.clearance()),
+        });
     }
 
     pub fn profile(&self) -> Option<StepProfile> {
