@@ -654,6 +654,26 @@ mod tests {
         }
     }
 
+    /// A random `w × h` lattice graph: every node joined to itself, and nodes up to two steps
+    /// apart along each axis joined both ways with a random probability (many equal-length
+    /// routes, and parts cut off).
+    fn random_lattice(rng: &mut impl rand::Rng) -> (i32, i32, Vec<NodeKey>, HashMap<NodeKey, Vec<NodeKey>>) {
+        use rand::RngExt;
+        let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
+        let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
+        let keep = rng.random_range(0.2..0.9);
+        let mut adj: HashMap<NodeKey, Vec<NodeKey>> = nodes.iter().map(|&k| (k, vec![k])).collect();
+        for &a in &nodes {
+            for &b in &nodes {
+                if a < b && (a.0 - b.0).abs() <= 2 && (a.1 - b.1).abs() <= 2 && rng.random_range(0.0..1.0) < keep {
+                    adj.get_mut(&a).unwrap().push(b);
+                    adj.get_mut(&b).unwrap().push(a);
+                }
+            }
+        }
+        (w, h, nodes, adj)
+    }
+
     /// A resumable run answers every query of a sequence as a fresh search stopped at the
     /// query's set would, for every tie order (random lattice graphs with equal-length routes,
     /// unreachable parts and sets partly outside the node set).
@@ -663,18 +683,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
         let (mut checked, mut fallbacks) = (0, 0);
         for _ in 0..40 {
-            let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
-            let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
-            let keep = rng.random_range(0.2..0.9);
-            let mut adj: HashMap<NodeKey, Vec<NodeKey>> = nodes.iter().map(|&k| (k, vec![k])).collect();
-            for &a in &nodes {
-                for &b in &nodes {
-                    if a < b && (a.0 - b.0).abs() <= 2 && (a.1 - b.1).abs() <= 2 && rng.random_range(0.0..1.0) < keep {
-                        adj.get_mut(&a).unwrap().push(b);
-                        adj.get_mut(&b).unwrap().push(a);
-                    }
-                }
-            }
+            let (w, h, nodes, adj) = random_lattice(&mut rng);
             let nb = |k: NodeKey| adj.get(&k).map(|v| v.as_slice());
             for ties in [TieBreak::PythonSet, TieBreak::NodeOrder, TieBreak::ReverseNodeOrder] {
                 let space = SearchSpace::new(&nodes, ties);
@@ -712,18 +721,7 @@ mod tests {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
         let (mut checked, mut unreached) = (0, 0);
         for _ in 0..40 {
-            let (w, h) = (rng.random_range(3..14), rng.random_range(3..14));
-            let nodes: Vec<NodeKey> = (0..w).flat_map(|x| (0..h).map(move |y| (x, y))).collect();
-            let keep = rng.random_range(0.2..0.9);
-            let mut adj: HashMap<NodeKey, Vec<NodeKey>> = nodes.iter().map(|&k| (k, vec![k])).collect();
-            for &a in &nodes {
-                for &b in &nodes {
-                    if a < b && (a.0 - b.0).abs() <= 2 && (a.1 - b.1).abs() <= 2 && rng.random_range(0.0..1.0) < keep {
-                        adj.get_mut(&a).unwrap().push(b);
-                        adj.get_mut(&b).unwrap().push(a);
-                    }
-                }
-            }
+            let (w, h, nodes, mut adj) = random_lattice(&mut rng);
             // An edge to a node outside the set, and a node without a neighbour list.
             adj.get_mut(&(0, 0)).unwrap().push((-1, 0));
             adj.remove(&(w - 1, h - 1));
