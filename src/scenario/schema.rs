@@ -704,7 +704,9 @@ impl Scenario {
             let r = ((y - raster.origin_y) / res).floor();
             (c >= 0.0 && r >= 0.0 && (c as usize) < gw && (r as usize) < gh).then(|| r as usize * gw + c as usize)
         };
-        let mut searched: Vec<(f64, Vec<bool>)> = Vec::new();
+        // Per grown footprint: the blocked cells, and the 4-connected components of the others
+        // (one labelling for every robot of that size, instead of one search per robot).
+        let mut searched: Vec<(f64, Vec<bool>, Vec<u32>)> = Vec::new();
         for (i, (r, m)) in self.robots.iter().zip(models).enumerate() {
             let Some((tx, ty)) = r.target else { continue };
             let inner = match m.footprint {
@@ -712,7 +714,7 @@ impl Scenario {
                 Footprint::Rect { size_x, size_y, .. } => 0.5 * size_x.min(size_y),
             };
             let grow = (inner - res * std::f64::consts::SQRT_2).max(0.0);
-            if !searched.iter().any(|(g0, _)| *g0 == grow) {
+            if !searched.iter().any(|(g0, _, _)| *g0 == grow) {
                 // Blocked cells: occupied, or within `grow` of an occupied cell.
                 let k = (grow / res).ceil() as i64;
                 let mut blocked: Vec<bool> = g.data.iter().map(|&v| v == crate::map::codes::OCCUPIED).collect();
@@ -739,40 +741,12 @@ impl Scenario {
                         }
                     }
                 }
-                searched.push((grow, blocked));
+                let component = free_components(&blocked, gw, gh);
+                searched.push((grow, blocked, component));
             }
-            let blocked = &searched.iter().find(|(g0, _)| *g0 == grow).expect("searched").1;
+            let (_, blocked, component) = searched.iter().find(|(g0, _, _)| *g0 == grow).expect("searched");
             let (Some(s), Some(t)) = (cell(r.start.x, r.start.y), cell(tx, ty)) else { continue };
-            let mut seen = vec![false; gw * gh];
-            let mut queue = std::collections::VecDeque::from([s]);
-            seen[s] = true;
-            let mut found = false;
-            while let Some(u) = queue.pop_front() {
-                if u == t {
-                    found = true;
-                    break;
-                }
-                let (ur, uc) = (u / gw, u % gw);
-                let mut push = |v: usize| {
-                    if !seen[v] && !blocked[v] {
-                        seen[v] = true;
-                        queue.push_back(v);
-                    }
-                };
-                if uc > 0 {
-                    push(u - 1);
-                }
-                if uc + 1 < gw {
-                    push(u + 1);
-                }
-                if ur > 0 {
-                    push(u - gw);
-                }
-                if ur + 1 < gh {
-                    push(u + gw);
-                }
-            }
-            if !found {
+            if !walk_reaches(blocked, component, gw, gh, s, t) {
                 return Err(InputError::new(
                     &self.path,
                     format!(
@@ -876,6 +850,47 @@ impl Scenario {
     }
 }
 
+/// Whether a 4-connected walk from cell `s` (blocked or not) through cells that are not
+/// `blocked` reaches cell `t`, from the grid's [`free_components`]: when both are one cell, or
+/// when `t` is free and in the component of `s` or, from a blocked `s`, of a free 4-neighbour
+/// of it.
+fn walk_reaches(blocked: &[bool], component: &[u32], w: usize, h: usize, s: usize, t: usize) -> bool {
+    let joined = |v: usize| !blocked[v] && component[v] == component[t];
+    s == t
+        || (!blocked[t] && if blocked[s] { neighbours4(s, w, h).into_iter().flatten().any(joined) } else { joined(s) })
+}
+
+/// The 4-neighbours of cell `u` of a `w × h` grid (row-major), `None` off the grid.
+fn neighbours4(u: usize, w: usize, h: usize) -> [Option<usize>; 4] {
+    let (ur, uc) = (u / w, u % w);
+    [(uc > 0).then(|| u - 1), (uc + 1 < w).then(|| u + 1), (ur > 0).then(|| u - w), (ur + 1 < h).then(|| u + w)]
+}
+
+/// The 4-connected components of the cells of a `w × h` grid that are not `blocked`: a
+/// component index per free cell (`u32::MAX` for blocked ones).
+fn free_components(blocked: &[bool], w: usize, h: usize) -> Vec<u32> {
+    let mut component = vec![u32::MAX; w * h];
+    let mut next = 0u32;
+    let mut stack = Vec::new();
+    for first in 0..w * h {
+        if blocked[first] || component[first] != u32::MAX {
+            continue;
+        }
+        component[first] = next;
+        stack.push(first);
+        while let Some(u) = stack.pop() {
+            for v in neighbours4(u, w, h).into_iter().flatten() {
+                if !blocked[v] && component[v] == u32::MAX {
+                    component[v] = next;
+                    stack.push(v);
+                }
+            }
+        }
+        next += 1;
+    }
+    component
+}
+
 #[cfg(test)]
 mod edit_tests {
     use super::*;
@@ -936,5 +951,46 @@ mod edit_tests {
         c.scenario.seed += 1;
         c.scenario.jitter_starts(&c.world.clone(), &c.models.clone()).unwrap();
         assert_ne!(c.scenario.robots, a.scenario.robots, "another seed, other starts");
+    }
+
+    /// The component rule answers as a breadth-first walk from the start through free cells
+    /// (the search it replaces, written out) on random grids, from free and blocked starts.
+    #[test]
+    fn free_components_answer_as_the_walk_from_the_start() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(17);
+        let (mut reached, mut not) = (0, 0);
+        for _ in 0..200 {
+            let (w, h) = (rng.random_range(1..20), rng.random_range(1..20));
+            let density = rng.random_range(0.1..0.6);
+            let blocked: Vec<bool> = (0..w * h).map(|_| rng.random_range(0.0..1.0) < density).collect();
+            let component = free_components(&blocked, w, h);
+            for _ in 0..10 {
+                let (s, t) = (rng.random_range(0..w * h), rng.random_range(0..w * h));
+                let mut seen = vec![false; w * h];
+                let mut queue = std::collections::VecDeque::from([s]);
+                seen[s] = true;
+                let mut want = false;
+                while let Some(u) = queue.pop_front() {
+                    if u == t {
+                        want = true;
+                        break;
+                    }
+                    for v in neighbours4(u, w, h).into_iter().flatten() {
+                        if !seen[v] && !blocked[v] {
+                            seen[v] = true;
+                            queue.push_back(v);
+                        }
+                    }
+                }
+                assert_eq!(walk_reaches(&blocked, &component, w, h, s, t), want, "{w}x{h} {s} -> {t}");
+                if want {
+                    reached += 1
+                } else {
+                    not += 1
+                }
+            }
+        }
+        assert!(reached > 300 && not > 300, "{reached} reached, {not} not");
     }
 }
