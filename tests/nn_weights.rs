@@ -55,7 +55,8 @@ fn save(tensors: &HashMap<String, Tensor>, path: &Path) {
 }
 
 fn load_err(path: &Path) -> String {
-    let e = PolicyNet::load(path).expect_err("loading must fail");
+    // (Not `expect_err`: its message would print the whole network.)
+    let Err(e) = PolicyNet::load(path) else { panic!("loading {} must fail", path.display()) };
     assert_eq!(e.path, path, "the error names the file");
     let msg = e.to_string();
     assert!(msg.contains(&path.display().to_string()), "{msg}");
@@ -185,7 +186,9 @@ fn bare_pth_state_dict_is_read_without_entry() {
 #[test]
 fn non_finite_weights_are_refused_by_name() {
     let mut t = policy_tensors();
-    let name = t.keys().find(|k| k.ends_with("weight")).unwrap().clone();
+    // A weight the network reads (the option selector's are ignored), the same one every run
+    // (not the first in the map's random iteration order).
+    let name = t.keys().filter(|k| k.ends_with("weight") && !k.starts_with("option_selector.")).min().unwrap().clone();
     let shape = t[&name].dims().to_vec();
     t.insert(name.clone(), Tensor::full(f32::NAN, shape.as_slice(), &candle_core::Device::Cpu).unwrap());
     let p = scratch("nan").join("nan.safetensors");
