@@ -387,18 +387,26 @@ impl SearchSpace {
         let u = self.set.nodes[i as usize];
         let Some(nbrs) = neighbours(u) else { return };
         for &v in nbrs {
-            let Some(j) = self.set.get(v) else { continue };
-            let ju = j as usize;
-            if run.settled_at[ju] != u32::MAX {
-                continue;
+            if let Some(j) = self.set.get(v) {
+                self.relax_edge(run, i, d, j, || rounded_edge_len(u, v));
             }
-            let alt = d + rounded_edge_len(u, v);
-            if alt < run.dist[ju] {
-                run.dist[ju] = alt;
-                run.prev[ju] = i;
-                debug_assert!(alt >= 0.0);
-                run.heap.push(std::cmp::Reverse((alt.to_bits(), self.rank[ju], j)));
-            }
+        }
+    }
+
+    /// Relaxes the edge from settled node `i` (at distance `d`) to node `j`, whose length
+    /// `len` gives (asked only when `j` is not settled yet).
+    #[inline(always)]
+    fn relax_edge(&self, run: &mut Resumable, i: u32, d: f64, j: u32, len: impl FnOnce() -> f64) {
+        let ju = j as usize;
+        if run.settled_at[ju] != u32::MAX {
+            return;
+        }
+        let alt = d + len();
+        if alt < run.dist[ju] {
+            run.dist[ju] = alt;
+            run.prev[ju] = i;
+            debug_assert!(alt >= 0.0);
+            run.heap.push(std::cmp::Reverse((alt.to_bits(), self.rank[ju], j)));
         }
     }
 }
@@ -438,8 +446,8 @@ where
     /// [`SearchSpace::dijkstra_until`] over the space's graph.
     pub fn dijkstra_until(&mut self, start: NodeKey, interest: &HashSet<NodeKey>) -> DijkstraResult {
         let GraphSpace { space, neighbours, edges, to, len } = self;
+        let space: &SearchSpace = space;
         let set = &*space.set;
-        let rank = &space.rank;
         let relax = |run: &mut Resumable, i: u32, d: f64| {
             let iu = i as usize;
             if edges[iu].0 == u32::MAX {
@@ -455,19 +463,8 @@ where
                 edges[iu] = (u32::try_from(s).expect("fewer than 2^32 edges"), n as u32);
             }
             let (s, n) = (edges[iu].0 as usize, edges[iu].1 as usize);
-            // As `SearchSpace::relax`.
             for (&j, &w) in to[s..s + n].iter().zip(&len[s..s + n]) {
-                let ju = j as usize;
-                if run.settled_at[ju] != u32::MAX {
-                    continue;
-                }
-                let alt = d + w;
-                if alt < run.dist[ju] {
-                    run.dist[ju] = alt;
-                    run.prev[ju] = i;
-                    debug_assert!(alt >= 0.0);
-                    run.heap.push(std::cmp::Reverse((alt.to_bits(), rank[ju], j)));
-                }
+                space.relax_edge(run, i, d, j, || w);
             }
         };
         // One node of interest (the planners' targets) is one comparison per settled node.
