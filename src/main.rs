@@ -1,6 +1,11 @@
 use clap::{Parser, Subcommand};
 use orion_sim::cli;
 
+/// mimalloc: the simulation loop allocates and frees many short-lived vectors per sweep and
+/// per decision round, which glibc's allocator serves more slowly.
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// orion-sim: multi-robot warehouse navigation simulator (ORION pipeline, graph and physics mode).
 #[derive(Parser)]
 #[command(name = "orion-sim", version, about)]
