@@ -190,6 +190,51 @@ fn clearance_is_the_distance_to_the_nearest_obstacle() {
     assert!(sim.min_clearance(a) <= sim.clearance(a));
 }
 
+/// Clearance is the least shape distance to any other collider, capped at the range: against
+/// every collider of the scene, in a crowd of robots among rotated shelves (the clearance
+/// search passes over candidates whose boxes lie farther than the nearest distance found).
+#[test]
+fn clearance_equals_the_least_distance_to_every_other_collider() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+    let shelves: Vec<Rect> = (0..40)
+        .map(|_| {
+            let (x, y) = (rng.random_range(-10.0..10.0), rng.random_range(-10.0..10.0));
+            Rect::new(x, y, rng.random_range(-1.6..1.6), rng.random_range(0.2..3.0), rng.random_range(0.2..1.5))
+        })
+        .collect();
+    let mut sim = PhysicsSim::new(&open_world(shelves), PhysicsConfig::default());
+    let models = [amr(), indoor()];
+    let robots: Vec<_> = (0..60)
+        .map(|i| {
+            let p =
+                Pose2::new(rng.random_range(-11.0..11.0), rng.random_range(-11.0..11.0), rng.random_range(-3.1..3.1));
+            sim.add_robot(&models[i % 2], p)
+        })
+        .collect();
+    let range = PhysicsConfig::default().clearance_range as f32;
+    let (mut capped, mut touching) = (0, 0);
+    for _ in 0..3 {
+        sim.step();
+        for &r in &robots {
+            let body = sim.body(r);
+            let colliders = sim.colliders();
+            let (_, me) = colliders.iter().find(|(_, co)| co.parent() == Some(body)).unwrap();
+            let want = colliders
+                .iter()
+                .filter(|(_, co)| co.parent() != Some(body))
+                .filter_map(|(_, co)| {
+                    parry2d::query::distance(me.position(), me.shape(), co.position(), co.shape()).ok()
+                })
+                .fold(range, |best, d| best.min(d.distance.max(0.0)));
+            assert_eq!(sim.clearance(r), want as f64, "robot {r:?}");
+            capped += (want == range) as usize;
+            touching += (want == 0.0) as usize;
+        }
+    }
+    assert!(capped > 0 && capped < 90 && touching > 0, "{capped} capped, {touching} touching of 180");
+}
+
 #[test]
 fn same_inputs_give_identical_trajectories() {
     let run = || {

@@ -11,16 +11,37 @@ use std::path::Path;
 
 #[test]
 fn binned_scene_ranges_equal_the_query_pipeline_bit_for_bit() {
+    // Robots anywhere clear, some right beside shelves and beside each other.
+    let (beams, hits) = compare_scans(7, 14, (1.0, 69.0), (1.0, 59.0), 0.9, 0);
+    assert!(beams > 100_000 && hits > beams / 2, "{hits} hits of {beams} beams");
+}
+
+/// A crowd: 48 robots within 18 m × 16 m, most seeing a dozen others at a few metres, at every
+/// heading (rotated boxes, cast over beam ranges in each box's frame), a quarter of them
+/// standing still.
+#[test]
+fn binned_scene_ranges_equal_the_query_pipeline_in_a_crowd() {
+    let (beams, hits) = compare_scans(11, 48, (26.0, 44.0), (22.0, 38.0), 0.8, 4);
+    assert!(beams > 300_000 && hits > beams * 3 / 4, "{hits} hits of {beams} beams");
+}
+
+/// Runs `count` robots (placed clear of shelves in the box `xs` × `ys`, at least `apart` m
+/// from each other; every `still`-th one standing) for 150 physics steps in the 70 m × 60 m
+/// warehouse, and checks every sweep of the binned scene against the query pipeline's, bit
+/// for bit. Returns the beams compared and how many of them hit.
+fn compare_scans(seed: u64, count: usize, xs: (f64, f64), ys: (f64, f64), apart: f64, still: usize) -> (usize, usize) {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let world = load_world(&root.join("worlds/warehouse_70x60.toml")).unwrap();
     let model = load_robot(&root.join("robots/amr.urdf")).unwrap();
     let mut sim = PhysicsSim::new(&world, PhysicsConfig::default());
-    let mut rng = ChaCha8Rng::seed_from_u64(7);
-    // Robots anywhere clear, some right beside shelves and beside each other.
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut poses: Vec<Pose2> = Vec::new();
-    while poses.len() < 14 {
-        let (x, y) = (rng.random_range(1.0..69.0), rng.random_range(1.0..59.0));
-        if world.is_clear(x, y, 0.45) && poses.iter().all(|p| (p.x - x).hypot(p.y - y) > 0.9) {
+    let mut tries = 0;
+    while poses.len() < count {
+        tries += 1;
+        assert!(tries < 1_000_000, "only {} robots fit", poses.len());
+        let (x, y) = (rng.random_range(xs.0..xs.1), rng.random_range(ys.0..ys.1));
+        if world.is_clear(x, y, 0.45) && poses.iter().all(|p| (p.x - x).hypot(p.y - y) > apart) {
             poses.push(Pose2::new(x, y, rng.random_range(-3.1..3.1)));
         }
     }
@@ -56,8 +77,12 @@ fn binned_scene_ranges_equal_the_query_pipeline_bit_for_bit() {
         piped.push(LidarUnit::new(cfg.clone(), noise, 3, i, 0.0, *p));
     }
     let tracker = WaypointTracker::new(TrackerParams::for_drive(&model.drive, 0.5));
-    let goals: Vec<(f64, f64)> =
-        (0..poses.len()).map(|_| (rng.random_range(0.0..70.0), rng.random_range(0.0..60.0))).collect();
+    let goals: Vec<(f64, f64)> = (0..poses.len())
+        .map(|i| match still {
+            s if s > 0 && i % s == 0 => (poses[i].x, poses[i].y),
+            _ => (rng.random_range(0.0..70.0), rng.random_range(0.0..60.0)),
+        })
+        .collect();
     let (mut beams, mut hits) = (0usize, 0usize);
     for _ in 0..150 {
         for (i, &h) in handles.iter().enumerate() {
@@ -78,5 +103,5 @@ fn binned_scene_ranges_equal_the_query_pipeline_bit_for_bit() {
             }
         }
     }
-    assert!(beams > 100_000 && hits > beams / 2, "{hits} hits of {beams} beams");
+    (beams, hits)
 }

@@ -92,9 +92,18 @@ pub struct PhysicsSim {
     queries_fresh: bool,
     /// The fixed colliders on a grid, for per-sweep LiDAR scenes.
     statics: super::StaticIndex,
-    /// The robots' collider box centres on a grid, the largest half-diagonal of their boxes,
-    /// and the step they were taken at (rebuilt by [`Self::sync_queries`]).
-    robot_grid: Option<(crate::world::PointGrid, f64, u64)>,
+    /// The robots' collider boxes and shapes at one step (rebuilt by [`Self::sync_queries`]).
+    robot_grid: Option<RobotGrid>,
+}
+
+/// The robots' colliders at one step, for sensor scenes: box centres on a grid, the largest
+/// half-diagonal of a box, and per robot its box and its shape copied out.
+struct RobotGrid {
+    grid: crate::world::PointGrid,
+    half: f64,
+    step: u64,
+    boxes: Vec<[f64; 4]>,
+    prims: Vec<Option<super::Prim>>,
 }
 
 impl PhysicsSim {
@@ -240,12 +249,15 @@ impl PhysicsSim {
             self.rapier.detect_collisions(&(), &());
             self.queries_fresh = true;
         }
-        if self.robot_grid.as_ref().is_none_or(|g| g.2 != self.steps || g.0.len() != self.robots.len()) {
+        if self.robot_grid.as_ref().is_none_or(|g| g.step != self.steps || g.boxes.len() != self.robots.len()) {
+            let colliders = &self.rapier.colliders;
             let boxes: Vec<[f64; 4]> =
-                self.robots.iter().map(|r| super::box_of(&self.rapier.colliders[r.collider].compute_aabb())).collect();
+                self.robots.iter().map(|r| super::box_of(&colliders[r.collider].compute_aabb())).collect();
+            let prims = self.robots.iter().map(|r| super::Prim::of(&colliders[r.collider])).collect();
             let centres: Vec<(f64, f64)> = boxes.iter().map(|b| ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0)).collect();
             let half = boxes.iter().map(|b| 0.5 * (b[2] - b[0]).hypot(b[3] - b[1])).fold(0.0, f64::max);
-            self.robot_grid = Some((crate::world::PointGrid::new(&centres, (4.0 * half).max(2.0)), half, self.steps));
+            let grid = crate::world::PointGrid::new(&centres, (4.0 * half).max(2.0));
+            self.robot_grid = Some(RobotGrid { grid, half, step: self.steps, boxes, prims });
         }
     }
 
@@ -266,26 +278,30 @@ impl PhysicsSim {
     }
 
     /// The colliders of every robot but `robot` whose box may come within `radius` of
-    /// `center` (a superset), at their current poses: through the robot grid when it is
-    /// current ([`Self::sync_queries`] since the last step), else all of them.
-    pub fn other_robot_colliders(
+    /// `center` (a superset), at their current poses, each with its shape copied out
+    /// ([`super::Prim::of`]) and its box: through the robot grid when it is current
+    /// ([`Self::sync_queries`] since the last step, which also took the shapes and boxes),
+    /// else all of them, their shapes and boxes taken now.
+    pub fn other_robots_near(
         &self,
         robot: RobotHandle,
         center: (f64, f64),
         radius: f64,
-    ) -> impl Iterator<Item = &rapier2d::prelude::Collider> + '_ {
+    ) -> impl Iterator<Item = (&rapier2d::prelude::Collider, Option<super::Prim>, [f64; 4])> + '_ {
         let me = self.robots[robot.0].collider;
         let colliders = &self.rapier.colliders;
-        let near: Vec<usize> = match &self.robot_grid {
-            Some((grid, half, step)) if *step == self.steps && grid.len() == self.robots.len() => {
-                grid.within(center, radius + half + 1e-3)
-            }
-            _ => (0..self.robots.len()).collect(),
+        let grid = self.robot_grid.as_ref().filter(|g| g.step == self.steps && g.boxes.len() == self.robots.len());
+        let near: Vec<usize> = match grid {
+            Some(g) => g.grid.within(center, radius + g.half + 1e-3),
+            None => (0..self.robots.len()).collect(),
         };
-        near.into_iter()
-            .map(move |i| &self.robots[i])
-            .filter(move |r| r.collider != me)
-            .map(move |r| &colliders[r.collider])
+        near.into_iter().filter(move |&i| self.robots[i].collider != me).map(move |i| {
+            let co = &colliders[self.robots[i].collider];
+            match grid {
+                Some(g) => (co, g.prims[i], g.boxes[i]),
+                None => (co, super::Prim::of(co), super::box_of(&co.compute_aabb())),
+            }
+        })
     }
 
     /// Advances by one step of `config.dt`.
@@ -357,10 +373,22 @@ impl PhysicsSim {
             let (body, collider) = (self.robots[i].body, self.robots[i].collider);
             let co = &self.rapier.colliders[collider];
             let (pos, shape) = (*co.position(), co.shape());
-            let aabb: Aabb = shape.compute_aabb(&pos).loosened(range);
+            let own: Aabb = shape.compute_aabb(&pos);
             let q = self.rapier.query_pipeline_with_filter(QueryFilter::default().exclude_rigid_body(body));
+            // The candidates by the gap between their boxes and the robot's, a lower bound on
+            // their distance: once a gap exceeds the least distance so far by more than any
+            // rounding of the distances (1 cm), neither it nor any later one can lower it, and
+            // the search stops there with the same result.
+            let mut near: Vec<(f32, &rapier2d::prelude::Collider)> = q
+                .intersect_aabb_conservative(own.loosened(range))
+                .map(|(_, other)| (aabb_gap(&own, &other.compute_aabb()), other))
+                .collect();
+            near.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
             let mut best = range;
-            for (_, other) in q.intersect_aabb_conservative(aabb) {
+            for (gap, other) in near {
+                if gap > best + CLEARANCE_SKIP_MARGIN {
+                    break;
+                }
                 if let Ok(d) = query::distance(&pos, shape, other.position(), other.shape()) {
                     best = best.min(d.distance.max(0.0));
                 }
@@ -370,4 +398,16 @@ impl PhysicsSim {
             r.min_clearance = r.min_clearance.min(best as f64);
         }
     }
+}
+
+/// How far a box gap must exceed the least distance found before [`PhysicsSim`]'s clearance
+/// search passes over the rest (m): far more than the rounding of a shape distance in `f32`
+/// at warehouse coordinates (≈1e-4 m at 1 km).
+const CLEARANCE_SKIP_MARGIN: f32 = 0.01;
+
+/// The distance between two boxes (0 when they overlap).
+fn aabb_gap(a: &Aabb, b: &Aabb) -> f32 {
+    let dx = (b.mins.x - a.maxs.x).max(a.mins.x - b.maxs.x).max(0.0);
+    let dy = (b.mins.y - a.maxs.y).max(a.mins.y - b.maxs.y).max(0.0);
+    (dx * dx + dy * dy).sqrt()
 }

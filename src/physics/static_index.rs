@@ -54,6 +54,11 @@ pub struct StaticIndex {
     large: Vec<Fixed>,
     /// Largest half-diagonal of a gridded box (m).
     slack: f64,
+    /// Tells this index from every other one built in the process (for views of it kept
+    /// across sweeps).
+    id: u64,
+    /// Whether every indexed collider's shape is copied out ([`Prim::of`] is `Some`).
+    all_copied: bool,
 }
 
 impl StaticIndex {
@@ -74,7 +79,21 @@ impl StaticIndex {
         let centres: Vec<(f64, f64)> =
             items.iter().map(|(_, b, _)| ((b[0] + b[2]) / 2.0, (b[1] + b[3]) / 2.0)).collect();
         let slack = items.iter().map(|(_, b, _)| 0.5 * (b[2] - b[0]).hypot(b[3] - b[1])).fold(0.0, f64::max);
-        StaticIndex { grid: PointGrid::new(&centres, cell), items, large, slack }
+        static NEXT_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let id = NEXT_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let all_copied = items.iter().chain(&large).all(|f| f.2.is_some());
+        StaticIndex { grid: PointGrid::new(&centres, cell), items, large, slack, id, all_copied }
+    }
+
+    /// This index's identity: no other index built in the process has it.
+    pub fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// Whether every indexed collider's shape is copied out ([`Prim::of`] is `Some`), so that
+    /// the colliders near a point can be kept without references into the collider set.
+    pub fn all_copied(&self) -> bool {
+        self.all_copied
     }
 
     /// Every indexed collider whose box may come within `radius` of `center` (a superset),

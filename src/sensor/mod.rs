@@ -11,5 +11,5 @@ pub use laser_scan::{BeamOrigins, BeamReturn, LaserScan};
 pub use lidar::{scan, LidarConfig, Sweep};
 pub use noise::{LidarNoise, NoHit};
 pub use rng::stream_rng;
-pub use scene::{BinnedScene, RayScene, SweepRays};
+pub use scene::{BinnedScene, RayScene, StaticView, SweepRays, VIEW_SLACK};
 pub use unit::{cast_sweep, LidarUnit};

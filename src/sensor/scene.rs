@@ -1,7 +1,7 @@
 //! What a LiDAR sweep casts its beams into: the rapier scene query, or the same colliders
 //! pre-sorted by bearing around the sensor for one sweep.
 
-use crate::physics::{box_of, PhysicsSim, Prim, RobotHandle, StaticIndex};
+use crate::physics::{PhysicsSim, Prim, RobotHandle, StaticIndex};
 use crate::world::{asin_upper, fast_atan2, ATAN2_ERR};
 use parry2d::query::RayCast;
 use rapier2d::prelude::{Collider, ColliderSet, QueryPipeline, Ray, Vector};
@@ -79,9 +79,44 @@ enum Part<'a> {
     Other(&'a Collider),
 }
 
-impl<'a> Part<'a> {
-    fn of(co: &'a Collider) -> Self {
-        Prim::of(co).map_or(Part::Other(co), Part::Prim)
+/// How far from the sensor position a [`StaticView`] is found, beyond the spread of the sweep
+/// it is found for (m): a robot that stands or creeps keeps its view for several sweeps.
+pub const VIEW_SLACK: f64 = 0.05;
+
+/// The fixed colliders a LiDAR saw in a sweep, kept for the next ones: each as its shape, a
+/// lower bound on its distance from any point within `pad` of `anchor`, and the bearings it
+/// may cover from there (`None`: any), nearest first; found in the static index `key.0` for
+/// the range `key.1`. It serves any later sweep whose beam origins lie within `pad` of
+/// `anchor` (its own spread plus its distance from `anchor`): its bounds and intervals hold
+/// for every origin within `pad` of `anchor`, which is all [`BinnedScene`] needs of them.
+#[derive(Clone, Debug, Default)]
+pub struct StaticView {
+    key: Option<(u64, f64)>,
+    anchor: (f64, f64),
+    pad: f64,
+    entries: Vec<(Prim, f32, Option<(f64, f64)>)>,
+}
+
+impl StaticView {
+    /// Whether this view serves a sweep from `center` with origins spread `pad` (m).
+    fn covers(&self, index: u64, range: f64, center: (f64, f64), pad: f64) -> bool {
+        self.key == Some((index, range)) && (center.0 - self.anchor.0).hypot(center.1 - self.anchor.1) + pad <= self.pad
+    }
+
+    /// Finds the view again: the colliders of `index` (every one with its shape copied out)
+    /// within `range` of a point within `pad` of `center`.
+    fn refresh(&mut self, index: &StaticIndex, center: (f64, f64), pad: f64, range: f64) {
+        let mut found: Vec<(Prim, f64, Option<(f64, f64)>)> = Vec::with_capacity(self.entries.len());
+        index.for_each_near(center, range + pad, |&(_, b, prim)| {
+            if let Some(prim) = prim {
+                let f = BinnedScene::found(Part::Prim(prim), b, center, pad, range);
+                found.extend(f.map(|(_, d, span)| (prim, d, span)));
+            }
+        });
+        found.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
+        self.entries.clear();
+        self.entries.extend(found.into_iter().map(|(prim, d, span)| (prim, d as f32, span)));
+        (self.key, self.anchor, self.pad) = (Some((index.id(), range)), center, pad);
     }
 }
 
@@ -168,18 +203,63 @@ impl<'a> BinnedScene<'a> {
         bins: usize,
     ) -> Self {
         let colliders = sim.colliders();
-        let others = sim.other_robot_colliders(robot, center, range + pad + 1e-3);
+        let others = sim.other_robots_near(robot, center, range + pad + 1e-3);
         Self::build_indexed(sim.static_index(), colliders, others, center, pad, range, bins)
     }
 
+    /// [`Self::for_robot`], with the fixed colliders taken from `view` when it covers this
+    /// sweep (found from a point near enough, for origins spread at least this far; see
+    /// [`StaticView`]), else found again into `view`, from `center` with [`VIEW_SLACK`] to
+    /// spare. The same ranges: a sweep's ranges do not depend on the order of the colliders,
+    /// nor on how wide their bearing intervals are, as long as each holds its true bearings.
+    pub fn for_robot_in(
+        sim: &'a PhysicsSim,
+        robot: RobotHandle,
+        center: (f64, f64),
+        pad: f64,
+        range: f64,
+        bins: usize,
+        view: &mut StaticView,
+    ) -> Self {
+        let index = sim.static_index();
+        if !index.all_copied() {
+            return Self::for_robot(sim, robot, center, pad, range, bins);
+        }
+        if !view.covers(index.id(), range, center, pad) {
+            view.refresh(index, center, pad + VIEW_SLACK, range);
+        }
+        let others = sim.other_robots_near(robot, center, range + pad + 1e-3);
+        let mut movers: Vec<Found<'a>> = others
+            .filter_map(|(co, prim, b)| Self::found(prim.map_or(Part::Other(co), Part::Prim), b, center, pad, range))
+            .collect();
+        movers.sort_unstable_by(|a, b| a.1.total_cmp(&b.1));
+        // Both lists nearest first: merged, nearest first.
+        let mut colliders = Vec::with_capacity(view.entries.len() + movers.len());
+        let mut fixed = view.entries.iter().peekable();
+        for (part, d, span) in movers {
+            let d = d as f32;
+            while let Some(&&(prim, fd, fspan)) = fixed.peek() {
+                if fd > d {
+                    break;
+                }
+                colliders.push((Part::Prim(prim), fd, fspan));
+                fixed.next();
+            }
+            colliders.push((part, d, span));
+        }
+        colliders.extend(fixed.map(|&(prim, d, span)| (Part::Prim(prim), d, span)));
+        BinnedScene { colliders, bins: bins.max(1) }
+    }
+
     /// The scene from a [`StaticIndex`] of the fixed colliders (their boxes computed once) plus
-    /// the moving colliders `others` (the robots other than the scanning one). `center`: a
+    /// the moving colliders `others` (the robots other than the scanning one), each with its
+    /// shape as copied out ([`Prim::of`]) and its box. `center`: a
     /// sensor position; `pad`: how far any beam origin of the sweep may lie from it (m);
     /// `range`: the largest range that matters (m); `bins`: bearing bins over the circle.
     pub fn build_indexed(
         index: &'a StaticIndex,
         colliders: &'a ColliderSet,
-        others: impl Iterator<Item = &'a Collider>,
+        others: impl Iterator<Item = (&'a Collider, Option<Prim>, [f64; 4])>,
         center: (f64, f64),
         pad: f64,
         range: f64,
@@ -194,7 +274,11 @@ impl<'a> BinnedScene<'a> {
             };
             found.extend(part.and_then(|part| Self::found(part, b, center, pad, range)));
         });
-        found.extend(others.filter_map(|co| Self::found(Part::of(co), box_of(&co.compute_aabb()), center, pad, range)));
+        found.extend(
+            others.filter_map(|(co, prim, b)| {
+                Self::found(prim.map_or(Part::Other(co), Part::Prim), b, center, pad, range)
+            }),
+        );
         // Nearest first (the order of equal distances does not matter: a beam keeps the
         // least distance of any collider it hits). Sorted as (distance, index) pairs rather
         // than moving the shapes.
@@ -286,21 +370,33 @@ impl RayScene for BinnedScene<'_> {
             // slab test then takes no special case).
             let whole_ranges = !rays.dir.iter().any(|d| d[0] == 0.0 || d[1] == 0.0);
             for (part, dmin, span) in &self.colliders {
-                let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match part {
-                    Part::Prim(Prim::Aligned { center, half }) if whole_ranges => {
-                        // Occluded along the whole range (every beam's best hit is no farther
-                        // than the box can be): the cast would change nothing.
-                        if farthest(&best[range.clone()]) > *dmin {
-                            lanes.cast_aligned(center, half, range, best)
-                        }
-                    }
-                    _ => range.for_each(|i| {
+                // Beam by beam: parry's cast of the shape, where the box may lie nearer than
+                // the best hit so far.
+                let each = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| {
+                    range.for_each(|i| {
                         if *dmin < best[i] {
                             if let Some(toi) = part.cast(&lanes, i, best[i]) {
                                 best[i] = best[i].min(toi);
                             }
                         }
-                    }),
+                    })
+                };
+                let run = |range: std::ops::RangeInclusive<usize>, best: &mut [f32]| match part {
+                    // Occluded along the whole range (every beam's best hit is no farther than
+                    // the box can be): the cast would change nothing.
+                    Part::Prim(Prim::Aligned { .. } | Prim::Cuboid(..)) if farthest(&best[range.clone()]) <= *dmin => {}
+                    Part::Prim(Prim::Aligned { center, half }) if whole_ranges => {
+                        lanes.cast_aligned(center, half, range, best)
+                    }
+                    // Rotated boxes (robots): the same in each box's own frame, beam by beam
+                    // where a beam runs exactly along one of its axes.
+                    Part::Prim(Prim::Cuboid(c, pose)) => {
+                        let half = [c.half_extents.x, c.half_extents.y];
+                        if !lanes.cast_rotated(&half, pose, range.clone(), best) {
+                            each(range, best)
+                        }
+                    }
+                    _ => each(range, best),
                 };
                 let Some((lo, hi)) = *span else {
                     run(0..=n - 1, &mut best);
@@ -417,6 +513,50 @@ impl<'r> Lanes<'r> {
                 best[i] = tmin;
             }
         }
+    }
+}
+
+impl Lanes<'_> {
+    /// Parry's solid ray cast of a cuboid with half extents `half` at `pose` along beams
+    /// `range`, each with its best hit so far as the maximum, keeping the nearer hit; `false`
+    /// (and nothing cast) when a beam's direction in the box frame has a zero component, which
+    /// parry's slab test takes as a special case. Step for step as parry: the ray in the box
+    /// frame (`Ray::inverse_transform_by`: origin `R⁻¹(o − t)`, direction `R⁻¹d`, with
+    /// `R⁻¹v = (re·x + im·y, −im·x + re·y)`), then `Aabb::cast_local_ray` over `[−half, half]`,
+    /// without branches as in [`Self::cast_aligned`]; the same bits.
+    #[inline(never)]
+    fn cast_rotated(
+        &self,
+        half: &[f32; 2],
+        pose: &parry2d::math::Pose,
+        range: std::ops::RangeInclusive<usize>,
+        best: &mut [f32],
+    ) -> bool {
+        let (a, b) = (*range.start(), *range.end() + 1);
+        let (re, im) = (pose.rotation.re, pose.rotation.im);
+        let (tx, ty) = (pose.translation.x, pose.translation.y);
+        let local_dir = |d: &[f32; 2]| (re * d[0] + im * d[1], -im * d[0] + re * d[1]);
+        let dirs = &self.rays.dir[a..b];
+        if dirs.iter().any(|d| {
+            let (x, y) = local_dir(d);
+            x == 0.0 || y == 0.0
+        }) {
+            return false;
+        }
+        let (ox, oy, best) = (&self.rays.ox[a..b], &self.rays.oy[a..b], &mut best[a..b]);
+        for i in 0..best.len() {
+            let (px, py) = (ox[i] - tx, oy[i] - ty);
+            let (lx, ly) = (re * px + im * py, -im * px + re * py);
+            let (dx, dy) = local_dir(&dirs[i]);
+            let (nx, fx) = slab(lx, 1.0 / dx, 0.0, half[0]);
+            let (ny, fy) = slab(ly, 1.0 / dy, 0.0, half[1]);
+            let tmin = 0.0f32.max(nx).max(ny);
+            let tmax = best[i].min(fx).min(fy);
+            if tmin <= tmax {
+                best[i] = tmin;
+            }
+        }
+        true
     }
 }
 

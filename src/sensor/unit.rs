@@ -14,6 +14,8 @@ pub struct LidarUnit {
     rng: ChaCha8Rng,
     last_pose: Pose2,
     next_time: f64,
+    /// The fixed colliders of the last sweep's scene, kept while the sensor stands or creeps.
+    view: super::StaticView,
 }
 
 impl LidarUnit {
@@ -33,6 +35,7 @@ impl LidarUnit {
             noise,
             last_pose: start_pose,
             next_time,
+            view: super::StaticView::default(),
         }
     }
 
@@ -63,7 +66,8 @@ impl LidarUnit {
     fn scan_impl(&mut self, sim: &PhysicsSim, robot: RobotHandle, binned: bool) -> LaserScan {
         let now = sim.pose(robot);
         let sweep = Sweep { end_time: sim.time(), base_start: self.last_pose, base_end: now };
-        let s = cast_sweep(sim, robot, &self.config, &self.noise, &sweep, &mut self.rng, binned);
+        let view = binned.then_some(&mut self.view);
+        let s = cast_sweep_in(sim, robot, &self.config, &self.noise, &sweep, &mut self.rng, view);
         self.last_pose = now;
         self.next_time += self.config.scan_time();
         s
@@ -84,10 +88,36 @@ pub fn cast_sweep(
 ) -> LaserScan {
     if binned {
         let (center, pad) = sweep.origin_spread(cfg, noise);
-        let bins = (cfg.samples / 2).clamp(64, 1440);
-        let scene = super::BinnedScene::for_robot(sim, robot, center, pad, cfg.range_max, bins);
+        let scene = super::BinnedScene::for_robot(sim, robot, center, pad, cfg.range_max, scene_bins(cfg));
         scan(cfg, noise, &scene, sweep, rng)
     } else {
         scan(cfg, noise, &sim.query_excluding(robot), sweep, rng)
     }
+}
+
+/// [`cast_sweep`] into the binned scene with the fixed colliders kept in `view` across sweeps
+/// ([`super::BinnedScene::for_robot_in`]), or through the query pipeline when `view` is
+/// `None`; the same ranges either way.
+fn cast_sweep_in(
+    sim: &PhysicsSim,
+    robot: RobotHandle,
+    cfg: &LidarConfig,
+    noise: &LidarNoise,
+    sweep: &Sweep,
+    rng: &mut impl rand::Rng,
+    view: Option<&mut super::StaticView>,
+) -> LaserScan {
+    match view {
+        Some(view) => {
+            let (center, pad) = sweep.origin_spread(cfg, noise);
+            let scene = super::BinnedScene::for_robot_in(sim, robot, center, pad, cfg.range_max, scene_bins(cfg), view);
+            scan(cfg, noise, &scene, sweep, rng)
+        }
+        None => scan(cfg, noise, &sim.query_excluding(robot), sweep, rng),
+    }
+}
+
+/// The binned scene's bearing bins: one per two beams.
+fn scene_bins(cfg: &LidarConfig) -> usize {
+    (cfg.samples / 2).clamp(64, 1440)
 }
