@@ -221,9 +221,10 @@ pub struct Resumable {
     prev: Vec<u32>,
     /// Settle sequence number, `u32::MAX` while unsettled.
     settled_at: Vec<u32>,
-    /// (distance bits, tie rank, index), least first. Distances are non-negative, and the bits
-    /// of non-negative doubles order as the doubles do (`total_cmp`).
-    heap: BinaryHeap<std::cmp::Reverse<(u64, u32, u32)>>,
+    /// (distance bits, tie rank, index) packed into one key ([`heap_key`]), least first.
+    /// Distances are non-negative, and the bits of non-negative doubles order as the doubles do
+    /// (`total_cmp`).
+    heap: BinaryHeap<std::cmp::Reverse<u128>>,
     settled: u32,
     /// Whether the start is in the space (else every query finds nothing).
     started: bool,
@@ -267,7 +268,7 @@ impl SearchSpace {
         if let Some(s) = self.set.get(start) {
             run.started = true;
             run.dist[s as usize] = 0.0;
-            run.heap.push(std::cmp::Reverse((0.0f64.to_bits(), self.rank[s as usize], s)));
+            run.heap.push(std::cmp::Reverse(heap_key(0.0, self.rank[s as usize], s)));
         }
         run
     }
@@ -366,8 +367,8 @@ impl SearchSpace {
     /// Pops the run's next node to settle (skipping stale heap entries) and settles it: its
     /// index and distance, or `None` when the run is exhausted.
     fn settle_next(&self, run: &mut Resumable) -> Option<(u32, f64)> {
-        while let Some(std::cmp::Reverse((bits, _, i))) = run.heap.pop() {
-            let d = f64::from_bits(bits);
+        while let Some(std::cmp::Reverse(key)) = run.heap.pop() {
+            let (d, i) = (f64::from_bits((key >> 64) as u64), key as u32);
             let iu = i as usize;
             if run.settled_at[iu] != u32::MAX || d > run.dist[iu] {
                 continue;
@@ -406,9 +407,17 @@ impl SearchSpace {
             run.dist[ju] = alt;
             run.prev[ju] = i;
             debug_assert!(alt >= 0.0);
-            run.heap.push(std::cmp::Reverse((alt.to_bits(), self.rank[ju], j)));
+            run.heap.push(std::cmp::Reverse(heap_key(alt, self.rank[ju], j)));
         }
     }
+}
+
+/// A heap entry of a Dijkstra run: distance `d` (non-negative), tie rank and node index as one
+/// integer that orders as the triple (distance bits, rank, index) does, compared in one step
+/// instead of field by field.
+#[inline(always)]
+fn heap_key(d: f64, rank: u32, i: u32) -> u128 {
+    ((d.to_bits() as u128) << 64) | ((rank as u128) << 32) | i as u128
 }
 
 /// A [`SearchSpace`] over one graph that lays each node's edges out by node index the first
