@@ -43,6 +43,8 @@ pub struct FlowGraph {
     /// `adj` as index arrays for the distance searches (node `u`'s neighbours are
     /// `to[first[u]..first[u + 1]]`), laid out at the first search.
     csr: Option<(Vec<u32>, Vec<u32>)>,
+    /// The distance searches' scratch space.
+    scratch: Scratch,
     /// What the lattice was fitted to ([`FlowGraph::relaned`]).
     built: Built,
 }
@@ -56,27 +58,45 @@ struct Built {
     combined: Vec<u8>,
 }
 
-/// The distances (m) to one target over the lane lattice: a breadth-first search from the
-/// target, run only as far as the nodes asked about need ([`FlowGraph::reach`]) and resumed
-/// when a node beyond it is asked about. Every edge is one lane spacing long, so a node's
-/// distance is final when the search first labels it, and a search stopped and resumed labels
-/// every node as one run to the end would (∞ where the target is not reached).
+/// The distances (m) to one target over the lane lattice, known for the nodes that a search
+/// from the target has settled ([`FlowGraph::reach`]): each search is an A* towards the nodes
+/// asked about that are not known yet, and every node it settles keeps its distance. Every
+/// edge joins two neighbouring lane cells and is one lane spacing long, so a bound from the
+/// cells' Manhattan distance in spacings is a consistent lower bound, and a node's hop count is exact when A*
+/// settles it: a node asked about gets the distance of a breadth-first search run to the end
+/// (∞ where the target is not reached).
 struct Field {
-    /// Each node's distance in lane spacings (`u32::MAX`: not labelled yet, or unreached).
+    /// Each node's distance in lane spacings (`u32::MAX`: not settled by a search yet).
     hops: Vec<u32>,
-    /// Labelled nodes not yet expanded, in the order the search labelled them.
-    queue: std::collections::VecDeque<u32>,
+    /// A search ran out of nodes: every node the target reaches is settled, the rest are
+    /// unreached.
+    complete: bool,
 }
 
 impl Field {
     /// Node `i`'s distance (m): its hops times [`LANE_SPACING`], the sum a search adding one
-    /// spacing per edge gives (whole numbers of spacings are exact); ∞ where unlabelled.
+    /// spacing per edge gives (whole numbers of spacings are exact); ∞ where unreached. Only
+    /// for nodes [`FlowGraph::reach`] was asked about (or settled on the way).
     fn dist(&self, i: usize) -> f64 {
         match self.hops[i] {
-            u32::MAX => f64::INFINITY,
+            u32::MAX => {
+                debug_assert!(self.complete, "distance of a node no search was asked about");
+                f64::INFINITY
+            }
             h => h as f64 * LANE_SPACING,
         }
     }
+}
+
+/// Scratch space of the distance searches, kept between them: per node a mark (the search's
+/// number times two, plus one once settled) and tentative hops, valid where the mark is the
+/// current search's, side by side; and the open nodes in buckets by their estimate (hops +
+/// bound), least first.
+#[derive(Default)]
+struct Scratch {
+    run: u32,
+    slots: Vec<[u32; 2]>,
+    buckets: Vec<Vec<u32>>,
 }
 
 impl FlowGraph {
@@ -176,7 +196,7 @@ impl FlowGraph {
             width: grid.width,
             combined: grid.data.clone(),
         };
-        FlowGraph { nodes, index, pos, adj, fields: Default::default(), csr: None, built }
+        FlowGraph { nodes, index, pos, adj, fields: Default::default(), csr: None, scratch: Default::default(), built }
     }
 
     /// For every lane cell of the range `(i0, i1, j0, j1)` (row-major by `i`), whether a cell
@@ -315,43 +335,109 @@ impl FlowGraph {
         }
     }
 
-    /// Runs `target`'s distance search until every node of `at` (indices) is labelled or
+    /// Settles every node of `at` (indices) in `target`'s field: an A* from the target
+    /// (along the edges' directions) towards those not known yet, with a lower bound of the
+    /// Manhattan distance in lane cells to them, stopped when all are settled or
     /// nothing more is reachable.
     fn reach(&mut self, target: NodeKey, at: &[usize]) {
         let n = self.nodes.len();
-        let adj = &self.adj;
+        let (adj, nodes) = (&self.adj, &self.nodes);
         let (first, to) = self.csr.get_or_insert_with(|| {
             let mut first = Vec::with_capacity(n + 1);
             first.push(0u32);
             let mut to = Vec::new();
-            for a in adj {
-                to.extend(a.iter().map(|&v| v as u32));
+            for (u, a) in adj.iter().enumerate() {
+                for &v in a {
+                    // The Manhattan bound holds only for edges between neighbouring cells.
+                    debug_assert_eq!((nodes[u].0 - nodes[v].0).abs() + (nodes[u].1 - nodes[v].1).abs(), 1);
+                    to.push(v as u32);
+                }
                 first.push(to.len() as u32);
             }
             (first, to)
         });
-        let field = self.fields.entry(target).or_insert_with(|| {
-            let mut hops = vec![u32::MAX; n];
-            let mut queue = std::collections::VecDeque::new();
-            if let Some(&t) = self.index.get(&target) {
-                hops[t] = 0;
-                queue.push_back(t as u32);
+        let start = self.index.get(&target).copied();
+        let field =
+            self.fields.entry(target).or_insert_with(|| Field { hops: vec![u32::MAX; n], complete: start.is_none() });
+        if field.complete {
+            return;
+        }
+        let mut goals: Vec<usize> = at.iter().copied().filter(|&i| field.hops[i] == u32::MAX).collect();
+        goals.sort_unstable();
+        goals.dedup();
+        if goals.is_empty() {
+            return;
+        }
+        let Some(t) = start else { return };
+        // The bound: the Manhattan distance in cells to the goal nearest to the others (the
+        // centre), less its distance to the farthest one, at least 0; no more than the
+        // distance to any goal, and consistent. For many goals 0 (a breadth-first order).
+        let (centre, radius) = if goals.len() <= 8 {
+            let spread = |c: NodeKey| {
+                goals.iter().map(|&g| (c.0 - nodes[g].0).abs() + (c.1 - nodes[g].1).abs()).max().unwrap_or(0)
+            };
+            goals.iter().map(|&g| (nodes[g], spread(nodes[g]))).min_by_key(|&(_, r)| r).expect("goals")
+        } else {
+            ((0, 0), i32::MAX)
+        };
+        let bound = |k: NodeKey| -> u32 {
+            ((k.0 - centre.0).abs() + (k.1 - centre.1).abs()).saturating_sub(radius).max(0) as u32
+        };
+        let sc = &mut self.scratch;
+        if sc.slots.len() != n {
+            *sc = Scratch { run: 0, slots: vec![[0; 2]; n], buckets: Vec::new() };
+        }
+        sc.run += 1;
+        if sc.run >= 1 << 31 {
+            sc.slots.iter_mut().for_each(|x| x[0] = 0);
+            sc.run = 1;
+        }
+        let (open, settled) = (sc.run << 1, (sc.run << 1) | 1);
+        let push = |sc: &mut Scratch, v: usize, h: u32| {
+            let f = (h + bound(nodes[v])) as usize;
+            if sc.buckets.len() <= f {
+                sc.buckets.resize_with(f + 1, Vec::new);
             }
-            Field { hops, queue }
-        });
-        // How many of `at` are still unlabelled (a node labelled once keeps its distance).
-        let mut missing = at.iter().filter(|&&i| field.hops[i] == u32::MAX).count();
-        while missing > 0 {
-            let Some(u) = field.queue.pop_front() else { break };
-            let h = field.hops[u as usize] + 1;
-            for &v in &to[first[u as usize] as usize..first[u as usize + 1] as usize] {
-                if field.hops[v as usize] == u32::MAX {
-                    field.hops[v as usize] = h;
-                    field.queue.push_back(v);
-                    missing -= at.iter().filter(|&&i| i == v as usize).count();
+            sc.buckets[f].push(v as u32);
+            sc.slots[v] = [open, h];
+        };
+        push(sc, t, 0);
+        let mut missing = goals.len();
+        // The bound is consistent, so the estimates popped never decrease: one pass over the
+        // buckets.
+        let mut f = 0;
+        'search: while f < sc.buckets.len() {
+            while let Some(u) = sc.buckets[f].pop() {
+                let u = u as usize;
+                let [mark, h] = sc.slots[u];
+                if mark == settled || h as usize + bound(nodes[u]) as usize != f {
+                    continue; // settled already, or queued again with a lower estimate since
+                }
+                sc.slots[u][0] = settled;
+                debug_assert!(field.hops[u] == u32::MAX || field.hops[u] == h);
+                field.hops[u] = h;
+                if goals.binary_search(&u).is_ok() {
+                    missing -= 1;
+                    if missing == 0 {
+                        break 'search;
+                    }
+                }
+                for &v in &to[first[u] as usize..first[u + 1] as usize] {
+                    let v = v as usize;
+                    let [mark, hv] = sc.slots[v];
+                    if mark != settled && (mark != open || hv > h + 1) {
+                        debug_assert!((h + 1 + bound(nodes[v])) as usize >= f, "the bound is consistent");
+                        push(sc, v, h + 1);
+                    }
                 }
             }
+            f += 1;
         }
+        if missing > 0 {
+            // Out of nodes: every node the target reaches is settled.
+            field.complete = true;
+        }
+        sc.buckets.iter_mut().for_each(Vec::clear);
     }
 
     /// The distances to `target` of every node (∞ where unreached): the search run to the end.
@@ -539,6 +625,7 @@ mod tests {
                 adj: adj.clone(),
                 fields: Default::default(),
                 csr: None,
+                scratch: Default::default(),
                 built,
             };
             for _ in 0..4 {
