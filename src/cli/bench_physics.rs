@@ -3,7 +3,7 @@
 use crate::control::{TrackerParams, WaypointTracker};
 use crate::physics::{PhysicsConfig, PhysicsSim, RobotHandle};
 use crate::robot::load_robot;
-use crate::sensor::{cast_sweep, stream_rng, LidarConfig, LidarNoise, Sweep};
+use crate::sensor::{cast_sweep, stream_rng, LidarConfig, LidarNoise, StaticView, Sweep};
 use crate::world::{load_world, Pose2, World};
 use rand::RngExt;
 use std::path::PathBuf;
@@ -188,7 +188,10 @@ fn run_one(
             for (i, &h) in handles.iter().enumerate() {
                 let now = sim.pose(h);
                 let sweep = Sweep { end_time: sim.time(), base_start: last_scan_pose[i], base_end: now };
-                let s = cast_sweep(&sim, h, &lidar, &noise, &sweep, &mut lidar_rngs[i], !pipeline);
+                // A new view per sweep: the binned scene built whole each time.
+                let mut view = StaticView::default();
+                let s =
+                    cast_sweep(&sim, h, &lidar, &noise, &sweep, &mut lidar_rngs[i], (!pipeline).then_some(&mut view));
                 checksum += s.ranges.iter().filter(|r| r.is_finite()).map(|&r| r as f64).sum::<f64>();
                 rays += s.ranges.len() as u64;
                 last_scan_pose[i] = now;

@@ -58,7 +58,7 @@ impl RayScene for QueryPipeline<'_> {
 /// ([`RayScene::cast_sweep`]): the beams are binned by bearing, and each collider, nearest
 /// first, is cast only along the beams of its bearing bins whose best hit so far is farther
 /// than the collider's nearest point, so occluded shapes cost one comparison per beam. Built
-/// once per sweep ([`BinnedScene::for_robot`]: the fixed colliders and every robot but the
+/// once per sweep ([`BinnedScene::for_robot_in`]: the fixed colliders and every robot but the
 /// scanning one); exact, not approximate: every collider whose shape a ray can hit within
 /// range covers that ray's bin.
 pub struct BinnedScene<'a> {
@@ -193,22 +193,8 @@ const ANGLE_EPS: f64 = 1e-4;
 impl<'a> BinnedScene<'a> {
     /// The colliders a LiDAR of `robot` can see, binned for one sweep: the fixed ones from the
     /// simulation's static index, every other robot's footprint at its current pose. Casts
-    /// give what [`PhysicsSim::query_excluding`] gives.
-    pub fn for_robot(
-        sim: &'a PhysicsSim,
-        robot: RobotHandle,
-        center: (f64, f64),
-        pad: f64,
-        range: f64,
-        bins: usize,
-    ) -> Self {
-        let colliders = sim.colliders();
-        let others = sim.other_robots_near(robot, center, range + pad + 1e-3);
-        Self::build_indexed(sim.static_index(), colliders, others, center, pad, range, bins)
-    }
-
-    /// [`Self::for_robot`], with the fixed colliders taken from `view` when it covers this
-    /// sweep (found from a point near enough, for origins spread at least this far; see
+    /// give what [`PhysicsSim::query_excluding`] gives. The fixed colliders are taken from
+    /// `view` when it covers this sweep (found from a point near enough, for origins spread at least this far; see
     /// [`StaticView`]), else found again into `view`, from `center` with [`VIEW_SLACK`] to
     /// spare. The same ranges: a sweep's ranges do not depend on the order of the colliders,
     /// nor on how wide their bearing intervals are, as long as each holds its true bearings.
@@ -222,13 +208,13 @@ impl<'a> BinnedScene<'a> {
         view: &mut StaticView,
     ) -> Self {
         let index = sim.static_index();
+        let others = sim.other_robots_near(robot, center, range + pad + 1e-3);
         if !index.all_copied() {
-            return Self::for_robot(sim, robot, center, pad, range, bins);
+            return Self::build_indexed(index, sim.colliders(), others, center, pad, range, bins);
         }
         if !view.covers(index.id(), range, center, pad) {
             view.refresh(index, center, pad + VIEW_SLACK, range);
         }
-        let others = sim.other_robots_near(robot, center, range + pad + 1e-3);
         let mut movers: Vec<Found<'a>> = others
             .filter_map(|(co, prim, b)| Self::found(prim.map_or(Part::Other(co), Part::Prim), b, center, pad, range))
             .collect();

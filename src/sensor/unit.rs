@@ -67,38 +67,18 @@ impl LidarUnit {
         let now = sim.pose(robot);
         let sweep = Sweep { end_time: sim.time(), base_start: self.last_pose, base_end: now };
         let view = binned.then_some(&mut self.view);
-        let s = cast_sweep_in(sim, robot, &self.config, &self.noise, &sweep, &mut self.rng, view);
+        let s = cast_sweep(sim, robot, &self.config, &self.noise, &sweep, &mut self.rng, view);
         self.last_pose = now;
         self.next_time += self.config.scan_time();
         s
     }
 }
 
-/// Casts one sweep of `robot`'s LiDAR: into the per-sweep binned scene
-/// ([`super::BinnedScene::for_robot`], one bearing bin per two beams) or, with `binned` false,
-/// through the rapier query pipeline; the ranges are the same. Call `sim.sync_queries()` first.
+/// Casts one sweep of `robot`'s LiDAR: into the per-sweep binned scene with the fixed
+/// colliders kept in `view` across sweeps ([`super::BinnedScene::for_robot_in`]; a new view
+/// finds them afresh), one bearing bin per two beams, or through the rapier query pipeline
+/// when `view` is `None`; the same ranges either way. Call `sim.sync_queries()` first.
 pub fn cast_sweep(
-    sim: &PhysicsSim,
-    robot: RobotHandle,
-    cfg: &LidarConfig,
-    noise: &LidarNoise,
-    sweep: &Sweep,
-    rng: &mut impl rand::Rng,
-    binned: bool,
-) -> LaserScan {
-    if binned {
-        let (center, pad) = sweep.origin_spread(cfg, noise);
-        let scene = super::BinnedScene::for_robot(sim, robot, center, pad, cfg.range_max, scene_bins(cfg));
-        scan(cfg, noise, &scene, sweep, rng)
-    } else {
-        scan(cfg, noise, &sim.query_excluding(robot), sweep, rng)
-    }
-}
-
-/// [`cast_sweep`] into the binned scene with the fixed colliders kept in `view` across sweeps
-/// ([`super::BinnedScene::for_robot_in`]), or through the query pipeline when `view` is
-/// `None`; the same ranges either way.
-fn cast_sweep_in(
     sim: &PhysicsSim,
     robot: RobotHandle,
     cfg: &LidarConfig,
