@@ -21,7 +21,7 @@ fn binned_scene_ranges_equal_the_query_pipeline_bit_for_bit() {
 /// standing still.
 #[test]
 fn binned_scene_ranges_equal_the_query_pipeline_in_a_crowd() {
-    let (beams, hits) = compare_scans(11, 48, (26.0, 44.0), (22.0, 38.0), 0.8, 4);
+    let (beams, hits) = compare_scans(11, 48, (26.0, 44.0), (22.0, 38.0), 0.9, 4);
     assert!(beams > 300_000 && hits > beams * 3 / 4, "{hits} hits of {beams} beams");
 }
 
