@@ -380,9 +380,7 @@ impl FlowGraph {
         } else {
             ((0, 0), i32::MAX)
         };
-        let bound = |k: NodeKey| -> u32 {
-            ((k.0 - centre.0).abs() + (k.1 - centre.1).abs()).saturating_sub(radius).max(0) as u32
-        };
+        let bound = |k: NodeKey| -> u32 { ((k.0 - centre.0).abs() + (k.1 - centre.1).abs() - radius).max(0) as u32 };
         let sc = &mut self.scratch;
         if sc.slots.len() != n {
             *sc = Scratch { run: 0, slots: vec![[0; 2]; n], buckets: Vec::new() };
@@ -410,9 +408,10 @@ impl FlowGraph {
             while let Some(u) = sc.buckets[f].pop() {
                 let u = u as usize;
                 let [mark, h] = sc.slots[u];
-                if mark == settled || h as usize + bound(nodes[u]) as usize != f {
-                    continue; // settled already, or queued again with a lower estimate since
+                if mark == settled {
+                    continue; // queued again with a lower estimate, and settled from there
                 }
+                debug_assert_eq!(h as usize + bound(nodes[u]) as usize, f, "an open node's latest entry");
                 sc.slots[u][0] = settled;
                 debug_assert!(field.hops[u] == u32::MAX || field.hops[u] == h);
                 field.hops[u] = h;
@@ -592,9 +591,9 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
-    /// A search stopped at the nodes asked about and resumed for later ones gives every node
-    /// the distance of a breadth-first search run to the end (random lattices with gaps,
-    /// one-way edges and parts the target does not reach).
+    /// Searches for the nodes asked about, one after another on the same fields (each keeping
+    /// what it settled), give every node the distance of a breadth-first search run to the end
+    /// (random lattices with gaps, one-way edges and parts the target does not reach).
     #[test]
     fn a_field_searched_as_far_as_asked_equals_the_full_search() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
